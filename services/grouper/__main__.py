@@ -1,0 +1,17 @@
+"""``python -m services.grouper [COMMAND]``: with no command, runs the grouper service."""
+
+import sys
+
+from common.cli import dispatch
+
+COMMANDS = {
+    "serve": ("services.grouper.cli.serve", "run the grouper service on Zenoh (default)"),
+    "evaluate": ("services.grouper.cli.evaluate", "score a grouping method under a protocol"),
+    "predict": ("services.grouper.cli.predict", "write predicted groups for a scene file"),
+    "train": ("services.grouper.cli.train", "train a GROWL model and write it with a manifest"),
+    "plot": ("services.grouper.cli.plot", "draw frames and result summaries as PNG"),
+    "query": ("services.grouper.cli.query", "get groups/** from a running system and print them"),
+}
+
+if __name__ == "__main__":
+    sys.exit(dispatch("python -m services.grouper", COMMANDS, default="serve"))

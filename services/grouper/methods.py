@@ -1,0 +1,33 @@
+"""The registry of grouping methods by name (``--method NAME``).
+
+Imports are lazy so that ``--method gcff`` does not pay for importing torch.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from services.grouper.estimator import GroupEstimator
+
+# name -> "module:Class"
+METHODS: dict[str, str] = {
+    "gcff": "services.grouper.baselines.gcff:GCFF",
+    "reform": "services.grouper.baselines.reform:REFORM",
+    "proximity": "services.grouper.baselines.proximity:Proximity",
+    "one-group": "services.grouper.baselines.one_group:OneGroup",
+    "growl": "services.grouper.growl.estimator:GROWL",
+}
+
+
+def method_names() -> list[str]:
+    return sorted(METHODS)
+
+
+def make_method(name: str, **params: Any) -> GroupEstimator:
+    """Build a method by name; ``ValueError`` names the unknown method or parameter."""
+    if name not in METHODS:
+        raise ValueError(f"unknown method '{name}' (known: {', '.join(method_names())})")
+    module_name, class_name = METHODS[name].split(":")
+    cls = getattr(importlib.import_module(module_name), class_name)
+    return cls(**params)
