@@ -1,0 +1,1 @@
+"""Baseline grouping methods compared with GROWL: GCFF, REFORM, proximity and one-group."""

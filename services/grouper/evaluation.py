@@ -1,0 +1,178 @@
+"""The reusable evaluation loop: fit a method on each split's training part, predict its test part, score.
+
+Every split of a protocol (``protocols.py``) is run; a method with a ``seed`` parameter is also run
+over ``seeds`` training seeds on protocols whose splits are fixed. Test frames are scored with
+Setti's metric at T = 2/3 and T = 1 (the canonical numbers) and, for comparison with the GROWL
+paper only, with the GROWL-compatible scorer. The result is a plain dict ready for ``json.dumps``:
+per-run scores and a summary of mean ± std over runs (std with ddof = 1; 0 for a single run).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from common import growl_compat_metric
+from common.group_metric import TWO_THIRDS, score_frames
+from common.scene import Frame
+from services.grouper.estimator import GroupEstimator
+from services.grouper.methods import make_method
+from services.grouper.protocols import Split, make_splits
+
+THRESHOLDS = {"T=2/3": TWO_THIRDS, "T=1": 1.0}
+LEAKY_PROTOCOLS = {"paper": "random frame-level split of a 3-s sequence: temporally leaky, for paper comparison only"}
+SUMMARY_KEYS = ("precision", "recall", "f1", "mean_frame_f1")
+
+
+def score_predictions(test: Sequence[Frame], predictions: Sequence[Sequence[Sequence[str]]]) -> dict[str, Any]:
+    """Setti scores at both thresholds plus the GROWL-compatible score, as dicts."""
+    truths = [f.groups for f in test]
+    out: dict[str, Any] = {name: score_frames(truths, predictions, t).as_dict() for name, t in THRESHOLDS.items()}
+    out["growl_compat"] = growl_compat_metric.score_frames(truths, predictions, ids=[f.ids for f in test]).as_dict()
+    return out
+
+
+def run_split(
+    method: str, params: dict[str, Any], split: Split, estimator_factory: Callable[..., GroupEstimator] = make_method
+) -> dict[str, Any]:
+    """Fit on ``split.train`` (choosing on ``split.validation``), predict and score ``split.test``."""
+    estimator = estimator_factory(method, **params)
+    t0 = time.perf_counter()
+    estimator.fit(split.train, split.validation or None)
+    fit_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    predictions = [estimator.predict(f) for f in split.test]
+    predict_s = time.perf_counter() - t0
+    return {
+        "split": split.name,
+        "n_train": len(split.train),
+        "n_validation": len(split.validation),
+        "n_test": len(split.test),
+        "model_id": getattr(estimator, "model_id", repr(estimator)),
+        "sha256": getattr(estimator, "sha256", ""),
+        "fitted_params": _jsonable(estimator.get_params()),
+        "fit_s": fit_s,
+        "predict_ms_per_frame": 1000.0 * predict_s / max(1, len(split.test)),
+        "scores": score_predictions(split.test, predictions),
+    }
+
+
+def evaluate(
+    method: str,
+    frames: Sequence[Frame],
+    protocol: str,
+    params: dict[str, Any] | None = None,
+    train_frames: Sequence[Frame] | None = None,
+    seeds: int | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Evaluate ``method`` under ``protocol``.
+
+    Args:
+        method: a name known to ``methods.make_method``.
+        frames: the annotated frames (``--data``); for ``cross`` these are the test frames.
+        protocol: ``paper``, ``temporal``, ``folds5`` or ``cross``.
+        params: method parameters (``--set``); unknown names raise ``ValueError`` before any fitting.
+        train_frames: training frames for ``cross``.
+        seeds: ``paper``: number of random splits (default 5). Other protocols: number of training
+            seeds for methods with a ``seed`` parameter (default 1); ignored for deterministic methods.
+        progress: called with a one-line message after each run.
+    """
+    params = dict(params or {})
+    probe = make_method(method, **params)  # fail early on unknown method or parameter
+    if protocol != "cross" and train_frames:
+        raise ValueError(f"--train is used only by --protocol cross (got --protocol {protocol})")
+    if not frames:
+        raise ValueError("no frames to evaluate")
+    splits = make_splits(protocol, frames, train_frames, seeds=seeds or 5)
+    runs_per_split: list[tuple[Split, dict[str, Any]]] = []
+    has_seed = "seed" in probe.params
+    n_seeds = 1 if protocol == "paper" or not has_seed else max(1, seeds or 1)
+    base_seed = int(probe.get_params().get("seed", 0) or 0) if has_seed else 0
+    for index, split in enumerate(splits):
+        for k in range(n_seeds):
+            p = dict(params)
+            if has_seed:  # paper: one training seed per random split; else k-th seed on a fixed split
+                p["seed"] = base_seed + (index if protocol == "paper" else k)
+            runs_per_split.append((split, p))
+    runs = []
+    for split, p in runs_per_split:
+        run = run_split(method, p, split)
+        if "seed" in p:
+            run["seed"] = p["seed"]
+        runs.append(run)
+        if progress:
+            s = run["scores"]
+            progress(
+                f"{method} {split.name}{' seed ' + str(p['seed']) if 'seed' in p else ''}: "
+                f"F1@2/3 {s['T=2/3']['f1']:.3f}  F1@1 {s['T=1']['f1']:.3f}  ({run['fit_s']:.1f} s fit)"
+            )
+    return {
+        "method": method,
+        "params": _jsonable(params),
+        "protocol": protocol,
+        "leaky": protocol in LEAKY_PROTOCOLS,
+        "note": LEAKY_PROTOCOLS.get(protocol, ""),
+        "n_frames": len(frames),
+        "n_train_frames": len(train_frames or []),
+        "runs": runs,
+        "summary": summarise(runs),
+    }
+
+
+def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Mean and std (ddof = 1; 0 for one run) of each score over runs."""
+    summary: dict[str, Any] = {"runs": len(runs)}
+    for name in list(THRESHOLDS) + ["growl_compat"]:
+        keys = SUMMARY_KEYS if name in THRESHOLDS else ("precision", "recall", "f1")
+        summary[name] = {k: _mean_std([r["scores"][name][k] for r in runs]) for k in keys}
+    return summary
+
+
+def _mean_std(values: Sequence[float]) -> dict[str, float]:
+    arr = np.asarray(values, dtype=np.float64)
+    if arr.size == 0:
+        return {"mean": math.nan, "std": math.nan}
+    return {"mean": float(arr.mean()), "std": float(arr.std(ddof=1)) if arr.size > 1 else 0.0}
+
+
+def format_table(result: dict[str, Any]) -> str:
+    """A plain-text table of the summary (P, R, F1 at T = 2/3 and T = 1, mean ± std over runs)."""
+    s = result["summary"]
+    lines = [
+        f"method {result['method']}  protocol {result['protocol']}  runs {s['runs']}"
+        + (f"  params {result['params']}" if result["params"] else ""),
+    ]
+    if result["leaky"]:
+        lines.append(f"WARNING: protocol '{result['protocol']}' is TEMPORALLY LEAKY ({result['note']})")
+    lines.append(f"{'':8} {'P':>15} {'R':>15} {'F1':>15}")
+    for name in THRESHOLDS:
+        cells = [f"{s[name][k]['mean']:.3f} ± {s[name][k]['std']:.3f}" for k in ("precision", "recall", "f1")]
+        lines.append(f"{name:8} " + " ".join(f"{c:>15}" for c in cells))
+    g = s["growl_compat"]
+    lines.append(
+        f"(GROWL-paper scorer, lenient, for comparison only: F1 {g['f1']['mean']:.3f} ± {g['f1']['std']:.3f})"
+    )
+    for run in result["runs"]:
+        sc = run["scores"]
+        lines.append(
+            f"  {run['split']:<10}{(' seed ' + str(run['seed'])) if 'seed' in run else '':<8} "
+            f"train {run['n_train']:>4} val {run['n_validation']:>4} test {run['n_test']:>4}  "
+            f"F1@2/3 {sc['T=2/3']['f1']:.3f}  F1@1 {sc['T=1']['f1']:.3f}  {run['model_id']}"
+        )
+    return "\n".join(lines)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    return str(value)
