@@ -1,0 +1,92 @@
+"""``growl.service_info`` v1: what a running service is and how it is doing.
+
+Answered by each service's info queryable ``<ns>/<robot>/info/<service>`` and published once a
+second on ``<ns>/<robot>/stats/<service>`` (same payload, so one decoder serves both).
+
+Fields: ``schema``, ``v`` (1), ``service`` (``detector`` | ``orientation`` | ``grouper``), ``robot``,
+``namespace``, ``incarnation`` (``"<pid>@<host>:<started_ns>"``), ``pid``, ``host``, ``started_ns``,
+``now_ns``, ``model`` (map: ``id``, ``sha256`` and any further str/number details, e.g. backend
+name), ``versions`` (map name -> version string: python, eclipse-zenoh, numpy, msgpack, torch, opencv,
+growl-groups), ``counters`` (map: ``received``, ``processed``, ``published``, ``dropped`` (inputs
+overwritten before they were processed, latest-only queues), ``rejected`` (malformed payloads),
+``unmatched`` (inputs without a partner, e.g. detections without their depth frame)), ``status``
+(``"ok"`` or why nothing is being published), ``last_rejection`` (str | nil), ``config`` (map of the
+service's settings, str/number/bool values).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field as dc_field
+from typing import Any
+
+from common.messages import codec
+from common.messages.codec import MessageError
+
+SCHEMA = "growl.service_info"
+VERSION = 1
+COUNTERS = ("received", "processed", "published", "dropped", "rejected", "unmatched")
+
+
+@dataclass(frozen=True)
+class ServiceInfo:
+    service: str
+    robot: str
+    namespace: str
+    incarnation: str
+    pid: int
+    host: str
+    started_ns: int
+    now_ns: int
+    model: dict[str, Any]
+    versions: dict[str, str]
+    counters: dict[str, int]
+    status: str = "ok"
+    last_rejection: str | None = None
+    config: dict[str, Any] = dc_field(default_factory=dict)
+
+
+def _scalar_map(value: Any, where: str) -> dict[str, Any]:
+    m = codec.as_map(value, where)
+    for k, v in m.items():
+        codec.as_str(k, f"{where} key")
+        if v is not None and not isinstance(v, (str, int, float, bool)):
+            raise MessageError(f"{where}.{k}: must be a string, number, bool or nil, got {type(v).__name__}")
+    return dict(m)
+
+
+def encode(msg: ServiceInfo) -> bytes:
+    return codec.pack(SCHEMA, VERSION, {
+        "service": msg.service, "robot": msg.robot, "namespace": msg.namespace,
+        "incarnation": msg.incarnation, "pid": int(msg.pid), "host": msg.host,
+        "started_ns": int(msg.started_ns), "now_ns": int(msg.now_ns),
+        "model": dict(msg.model), "versions": dict(msg.versions),
+        "counters": {k: int(msg.counters.get(k, 0)) for k in COUNTERS},
+        "status": msg.status, "last_rejection": msg.last_rejection, "config": dict(msg.config),
+    })
+
+
+def decode(data: bytes) -> ServiceInfo:
+    obj = codec.unpack(data, SCHEMA, VERSION)
+    w = SCHEMA
+    model = _scalar_map(codec.field(obj, "model", w), f"{w}.model")
+    for k in ("id", "sha256"):
+        codec.as_str(codec.field(model, k, f"{w}.model"), f"{w}.model.{k}")
+    counters_m = codec.as_map(codec.field(obj, "counters", w), f"{w}.counters")
+    counters = {k: codec.as_int(codec.field(counters_m, k, f"{w}.counters"), f"{w}.counters.{k}", 0) for k in COUNTERS}
+    last = obj.get("last_rejection")
+    return ServiceInfo(
+        service=codec.as_str(codec.field(obj, "service", w), f"{w}.service"),
+        robot=codec.as_str(codec.field(obj, "robot", w), f"{w}.robot"),
+        namespace=codec.as_str(codec.field(obj, "namespace", w), f"{w}.namespace"),
+        incarnation=codec.as_str(codec.field(obj, "incarnation", w), f"{w}.incarnation"),
+        pid=codec.as_int(codec.field(obj, "pid", w), f"{w}.pid", 0),
+        host=codec.as_str(codec.field(obj, "host", w), f"{w}.host"),
+        started_ns=codec.as_int(codec.field(obj, "started_ns", w), f"{w}.started_ns", 0),
+        now_ns=codec.as_int(codec.field(obj, "now_ns", w), f"{w}.now_ns", 0),
+        model=model,
+        versions=codec.as_str_map(codec.field(obj, "versions", w), f"{w}.versions"),
+        counters=counters,
+        status=codec.as_str(obj.get("status", "ok"), f"{w}.status"),
+        last_rejection=None if last is None else codec.as_str(last, f"{w}.last_rejection"),
+        config=_scalar_map(obj.get("config", {}), f"{w}.config"),
+    )

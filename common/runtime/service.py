@@ -1,0 +1,218 @@
+"""``ServiceRuntime``: the Zenoh side of one service process, shared by the three runners.
+
+It owns the session, the latest-only ``Inbox``, declared publishers, the liveliness token (declared
+by ``ready()``, i.e. only after the model has loaded), the info queryable and the once-a-second
+stats publication, SIGTERM/SIGINT handling, the counters, and the rate-limited warnings about
+rejected payloads and about why nothing is being published.
+
+Queries are served from one small thread that polls channel-style queryables, so no reply work runs
+inside a Zenoh callback; subscriber callbacks only enqueue (inbox.py).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import socket
+import threading
+import time
+from typing import Any, Callable
+
+from common.keys import Keys
+from common.messages import ENCODINGS, service_info
+from common.messages.service_info import COUNTERS, ServiceInfo
+from common.runtime.inbox import Inbox, Item
+from common.runtime.rate_log import RateLimitedLog
+from common.runtime.versions import software_versions
+from common.runtime.zenoh_config import ZenohSettings, open_session
+
+QueryHandler = Callable[[Any], None]
+
+
+class ServiceRuntime:
+    """Use as a context manager::
+
+        with ServiceRuntime("detector", keys, settings, config) as rt:
+            rt.subscribe(keys.camera_frame)
+            pub = rt.publisher(keys.detections, "growl.detections")
+            rt.ready({"id": backend.name, "sha256": ""})
+            while rt.running:
+                for item in rt.inbox.wait(0.5): ...
+    """
+
+    def __init__(self, name: str, keys: Keys, settings: ZenohSettings, config: dict[str, Any] | None = None,
+                 idle_after_s: float = 3.0, logger: logging.Logger | None = None) -> None:
+        self.name = name
+        self.keys = keys
+        self.settings = settings
+        self.config = dict(config or {})
+        self.log = logger or logging.getLogger(f"growl.{name}")
+        self.rate_log = RateLimitedLog(self.log, interval_s=5.0)
+        self.stop = threading.Event()
+        self.counters = {k: 0 for k in COUNTERS}
+        self._lock = threading.Lock()
+        self.started_ns = time.time_ns()
+        self.host = socket.gethostname()
+        self.incarnation = f"{os.getpid()}@{self.host}:{self.started_ns}"
+        self.model: dict[str, Any] = {"id": "", "sha256": ""}
+        self.versions = software_versions()
+        self.last_rejection: str | None = None
+        self.status = "starting"
+        self.idle_reason: str | None = None
+        self.idle_after_s = idle_after_s
+        self._last_publish = time.monotonic()
+        self._inputs: list[str] = []
+        self._queryables: list[tuple[Any, QueryHandler]] = []
+        self._subscribers: list[Any] = []
+        self._token = None
+        self._thread: threading.Thread | None = None
+        self.inbox = Inbox(on_receive=lambda: self.count("received"), on_drop=lambda: self.count("dropped"))
+        self.session = None
+
+    # -- lifecycle ---------------------------------------------------------------------------
+    def __enter__(self) -> "ServiceRuntime":
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, self._on_signal)
+        self.session = open_session(self.settings)
+        self._thread = threading.Thread(target=self._serve, name=f"{self.name}-queries", daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop.set()
+        self.inbox.wake()
+        if self._token is not None:
+            self._token.undeclare()  # observers see the service leave before the session closes
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+        for sub in self._subscribers:
+            sub.undeclare()
+        for q, _ in self._queryables:
+            q.undeclare()
+        self.session.close()
+        self.log.info("%s stopped (counters %s)", self.name, self.counters)
+
+    def _on_signal(self, signum: int, frame: object) -> None:
+        self.log.info("%s: signal %d, stopping", self.name, signum)
+        self.stop.set()
+        self.inbox.wake()
+
+    @property
+    def running(self) -> bool:
+        return not self.stop.is_set()
+
+    # -- declarations --------------------------------------------------------------------------
+    def subscribe(self, key: str, capacity: int = 1) -> None:
+        callback = self.inbox.add(key, capacity)
+        self._subscribers.append(self.session.declare_subscriber(key, callback))
+        self._inputs.append(key)
+
+    def publisher(self, key: str, schema: str, priority: str = "DATA"):
+        import zenoh
+
+        return self.session.declare_publisher(
+            key, encoding=zenoh.Encoding(ENCODINGS[schema]),
+            congestion_control=zenoh.CongestionControl.DROP, priority=getattr(zenoh.Priority, priority))
+
+    def serve_queries(self, key: str, handler: QueryHandler) -> None:
+        """Answer queries on ``key`` with ``handler(query)`` from the runtime's query thread."""
+        self._queryables.append((self.session.declare_queryable(key, complete=True), handler))
+
+    def ready(self, model: dict[str, Any]) -> None:
+        """The model is loaded and publishers exist: declare the info queryable, the liveliness
+        token and start publishing stats."""
+        self.model = {"id": str(model.get("id", "")), "sha256": str(model.get("sha256", ""))} | {
+            k: v for k, v in model.items() if k not in ("id", "sha256") and isinstance(v, (str, int, float, bool))}
+        self.serve_queries(self.keys.info(self.name), self._answer_info)
+        self._stats_pub = self.publisher(self.keys.stats(self.name), service_info.SCHEMA, "BACKGROUND")
+        self._token = self.session.liveliness().declare_token(self.keys.alive(self.name))
+        self.status = "ok"
+        self._last_publish = time.monotonic()
+        self.log.info("%s ready: model %s (sha256 %s), keys under %s", self.name, self.model["id"],
+                      self.model["sha256"][:12] or "-", self.keys.base)
+
+    # -- bookkeeping -------------------------------------------------------------------------
+    def count(self, counter: str, n: int = 1) -> None:
+        with self._lock:
+            self.counters[counter] += n
+
+    def published(self) -> None:
+        self.count("published")
+        self._last_publish = time.monotonic()
+        self.idle_reason = None
+
+    def reject(self, item: Item, error: Exception) -> None:
+        """A malformed input: count it, remember why, warn (rate-limited) and carry on."""
+        self.count("rejected")
+        self.last_rejection = f"{item.key}: {error}"
+        self.rate_log.warning("rejected", f"{self.name}: rejected a payload on {item.key} ({len(item.data)} bytes): {error}")
+
+    def unmatched(self, reason: str) -> None:
+        """An input that could not be used (no partner); ``reason`` explains it."""
+        self.count("unmatched")
+        self.idle_reason = reason
+        self.rate_log.warning("unmatched", f"{self.name}: {reason}")
+
+    def info_payload(self) -> ServiceInfo:
+        with self._lock:
+            counters = dict(self.counters)
+        return ServiceInfo(
+            service=self.name, robot=self.keys.robot, namespace=self.keys.namespace, incarnation=self.incarnation,
+            pid=os.getpid(), host=self.host, started_ns=self.started_ns, now_ns=time.time_ns(), model=self.model,
+            versions=self.versions, counters=counters, status=self.status, last_rejection=self.last_rejection,
+            config={k: v for k, v in self.config.items() if v is None or isinstance(v, (str, int, float, bool))},
+        )
+
+    def _why_idle(self) -> str:
+        with self._lock:
+            received, rejected, processed = self.counters["received"], self.counters["rejected"], self.counters["processed"]
+        inputs = ", ".join(self._inputs) or "(no inputs)"
+        if received == 0:
+            return f"nothing received on {inputs} yet: is the upstream running, on the same router and namespace?"
+        if self.idle_reason:
+            return self.idle_reason
+        if rejected and rejected >= received:
+            return f"every input was rejected; last: {self.last_rejection}"
+        if processed == 0:
+            return f"received {received} payloads but processed none yet"
+        return f"no new input on {inputs} for {time.monotonic() - self._last_publish:.0f} s"
+
+    # -- the query / stats thread ---------------------------------------------------------------
+    def _answer_info(self, query: Any) -> None:
+        query.reply(self.keys.info(self.name), service_info.encode(self.info_payload()),
+                    encoding=ENCODINGS[service_info.SCHEMA])
+
+    def _serve(self) -> None:
+        next_stats = time.monotonic() + 1.0
+        while not self.stop.is_set():
+            busy = False
+            for queryable, handler in list(self._queryables):
+                query = queryable.try_recv()
+                if query is None:
+                    continue
+                busy = True
+                try:
+                    with query:
+                        handler(query)
+                except Exception as exc:  # a bad query must not end the thread
+                    self.rate_log.warning("query", f"{self.name}: query {query.selector} failed: {exc}")
+            now = time.monotonic()
+            if self._token is not None and now >= next_stats:
+                next_stats = now + 1.0
+                if now - self._last_publish > self.idle_after_s:
+                    self.status = f"idle: {self._why_idle()}"
+                    self.rate_log.info("idle", f"{self.name}: nothing published for {now - self._last_publish:.0f} s: {self._why_idle()}")
+                else:
+                    self.status = "ok"
+                try:
+                    self._stats_pub.put(service_info.encode(self.info_payload()))
+                except Exception as exc:
+                    self.rate_log.warning("stats", f"{self.name}: could not publish stats: {exc}")
+            if not busy:
+                time.sleep(0.005)
+
+
+def setup_logging(level: str = "INFO") -> None:
+    logging.basicConfig(level=getattr(logging, level.upper(), logging.INFO),
+                        format="%(asctime)s %(name)s %(levelname)s %(message)s")
