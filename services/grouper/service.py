@@ -1,0 +1,84 @@
+"""The grouper service: ``<ns>/<robot>/people`` in, ``groups/<robot>`` out (published and queryable).
+
+A thin runner around ``GrouperStep``: latest-only input, so a slow method skips frames instead of
+lagging; every result is published and kept in a short history that queries on ``groups/<robot>``
+read (``?last=N``). Accepts ``people`` payloads from the orientation service or from any external
+tracker (third-person mode, e.g. the dataset replay tool).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import logging
+from typing import Any
+
+from common.keys import Keys
+from common.messages import ENCODINGS, MessageError, groups, people
+from common.runtime.service import ServiceRuntime
+from common.runtime.zenoh_config import ZenohSettings
+from services.grouper.history import GroupsHistory, QueryError, parse_query
+from services.grouper.methods import make_method
+from services.grouper.step_payload import GrouperStep
+
+log = logging.getLogger("growl.grouper")
+
+
+def default_method() -> str:
+    """``growl`` (bundled model) when it is installed in this checkout, else the proximity baseline."""
+    return "growl" if importlib.util.find_spec("services.grouper.growl.estimator") else "proximity"
+
+
+def load_method(method: str, params: dict[str, Any], model: str | None):
+    if model:
+        params = {**params, "model": model}
+    return make_method(method, **params)
+
+
+def run_grouper(keys: Keys, settings: ZenohSettings, method: str, params: dict[str, Any], model: str | None = None,
+                history_size: int = 100) -> int:
+    estimator = load_method(method, params, model)
+    history = GroupsHistory(history_size)
+    config = {"method": method, "model_path": model or "", "history": history_size,
+              **{f"param.{k}": v for k, v in params.items()}}
+    with ServiceRuntime("grouper", keys, settings, config, logger=log) as rt:
+        step = GrouperStep(method, estimator, rt.incarnation)
+        rt.subscribe(keys.people, capacity=1)
+        pub = rt.publisher(keys.groups, groups.SCHEMA, "INTERACTIVE_HIGH")
+
+        def answer(query: Any) -> None:
+            try:
+                n = parse_query(query.parameters, history.capacity)
+            except QueryError as exc:
+                query.reply_err(str(exc))
+                return
+            items = history.last(n)
+            if not items:
+                query.reply_err(f"no groups yet: nothing received on {keys.people}")
+                return
+            for data in items:
+                query.reply(keys.groups, data, encoding=ENCODINGS[groups.SCHEMA])
+
+        rt.serve_queries(keys.groups, answer)
+        rt.ready({"id": step.model.model_id, "sha256": step.model.sha256, "method": method})
+        last_groups = None
+        while rt.running:
+            for item in rt.inbox.wait(0.5):
+                try:
+                    msg = people.decode(item.data)
+                except MessageError as exc:
+                    rt.reject(item, exc)
+                    continue
+                try:
+                    out = step(msg, item.received_ns)
+                except Exception as exc:  # a method failing on one odd frame must not stop the service
+                    rt.reject(item, RuntimeError(f"{method} failed on seq {msg.seq}: {exc}"))
+                    continue
+                rt.count("processed")
+                data = groups.encode(out)
+                pub.put(data)
+                history.add(data)
+                rt.published()
+                if out.member_groups() != last_groups:
+                    last_groups = out.member_groups()
+                    log.debug("seq %d: groups %s", out.seq, last_groups)
+    return 0

@@ -1,0 +1,41 @@
+"""Dataset replay: frames of a ``../shared/datasets/<name>/frames.jsonl`` file as ``growl.people``.
+
+Third-person mode: the positions are the dataset's own floor coordinates (``frame_id`` = dataset
+name), the ids are the dataset's person ids, so the grouper's output can be scored against the
+file's ground truth by frame (``seq`` = index of the frame in the file).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+from common.messages.people import People, PersonEntry
+from common.messages.trace import Stage
+from common.scene import Frame
+
+
+def dataset_path(name_or_path: str) -> Path:
+    """A dataset name under ``$GROWL_DATASETS`` (default: ``../shared/datasets`` beside the repo), or a file path."""
+    p = Path(name_or_path)
+    if p.suffix == ".jsonl" or p.is_file():
+        if not p.is_file():
+            raise FileNotFoundError(f"dataset file not found: {p}")
+        return p
+    root = Path(os.environ.get("GROWL_DATASETS", Path(__file__).resolve().parents[3] / "shared" / "datasets"))
+    path = root / name_or_path / "frames.jsonl"
+    if not path.is_file():
+        known = sorted(d.name for d in root.iterdir() if (d / "frames.jsonl").is_file()) if root.is_dir() else []
+        raise FileNotFoundError(f"no dataset {name_or_path!r} at {path} (known: {', '.join(known) or 'none'})")
+    return path
+
+
+def people_from_frame(frame: Frame, robot: str, seq: int, frame_id: str, stamp_ns: int | None = None) -> People:
+    """One dataset frame as a people payload (ground-truth groups are not sent)."""
+    now = time.time_ns() if stamp_ns is None else stamp_ns
+    return People(
+        robot=robot, seq=seq, stamp_ns=now, frame_id=frame_id, source=f"replay:{frame_id}:{frame.frame}",
+        people=tuple(PersonEntry(p.id, p.x, p.y, p.theta) for p in frame.people),
+        trace=(Stage("replay", frame_id, "", f"{os.getpid()}", now, now),),
+    )
