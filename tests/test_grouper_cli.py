@@ -132,3 +132,23 @@ def test_predict_user_errors(scene, tmp_path, capsys):
     code, _, err = _cli(["predict", "--method", "proximity", "--data", str(tmp_path / "none.jsonl"), "--out", str(out_path)], capsys)
     assert code == 2 and "no such file" in err
     assert not out_path.exists()
+
+
+def test_predict_reform_needs_training(scene, tmp_path, capsys):
+    out_path = tmp_path / "out.jsonl"
+    code, _, err = _cli(["predict", "--method", "reform", "--data", str(scene), "--out", str(out_path)], capsys)
+    assert code == 2 and "not fitted" in err and "Traceback" not in err
+    code, _, _ = _cli(["predict", "--method", "reform", "--train", str(scene), "--data", str(scene), "--out", str(out_path)], capsys)
+    assert code == 0
+    truth = read_frames(scene)
+    assert score_frames([f.groups for f in truth], [f.groups for f in read_frames(out_path)], 1.0).f1 == 1.0
+
+
+def test_evaluate_gcff_preset(scene, capsys):
+    code, out, _ = _cli(
+        ["evaluate", "--method", "gcff", "--set", "preset=cocktail_party", "--data", str(scene), "--protocol", "temporal", "--json"],
+        capsys,
+    )
+    assert code == 0
+    run = json.loads(out)["runs"][0]
+    assert run["fitted_params"]["stride_cm"] == 70.0 and run["model_id"].startswith("gcff(")
