@@ -2,7 +2,8 @@
 
 Fields: ``schema``, ``v`` (1), ``robot``, ``seq`` and ``stamp_ns`` (copied from the camera frame),
 ``camera`` (the frame's camera map, so consumers need not have seen the frame),
-``detections`` (list of ``{"box": [x0, y0, x1, y1] pixels, "score": float}``), ``trace`` (trace.py).
+``detections`` (list of ``{"box": [x0, y0, x1, y1] pixels, "score": float, "position": [x, y] | nil}``;
+``position`` is the floor position in the robot frame, metres, where the backend measures it), ``trace`` (trace.py).
 An empty ``detections`` list is a valid result (nobody seen) and is still published.
 """
 
@@ -22,6 +23,7 @@ VERSION = 1
 class BoxDetection:
     box: tuple[float, float, float, float]  # x0, y0, x1, y1 in pixels
     score: float
+    position: tuple[float, float] | None = None  # floor (x, y), robot frame, metres
 
 
 @dataclass(frozen=True)
@@ -40,7 +42,9 @@ def encode(msg: Detections) -> bytes:
         "seq": int(msg.seq),
         "stamp_ns": int(msg.stamp_ns),
         "camera": dict(msg.camera),
-        "detections": [{"box": [float(v) for v in d.box], "score": float(d.score)} for d in msg.detections],
+        "detections": [{"box": [float(v) for v in d.box], "score": float(d.score),
+                        "position": None if d.position is None else [float(d.position[0]), float(d.position[1])]}
+                       for d in msg.detections],
         "trace": encode_trace(msg.trace),
     })
 
@@ -52,8 +56,14 @@ def decode(data: bytes) -> Detections:
     for i, d in enumerate(codec.as_list(codec.field(obj, "detections", w), f"{w}.detections")):
         dw = f"{w}.detections[{i}]"
         m = codec.as_map(d, dw)
+        position = m.get("position")
+        if position is not None:
+            xy = codec.as_list(position, f"{dw}.position")
+            if len(xy) != 2:
+                raise codec.MessageError(f"{dw}.position: must be [x, y], got {len(xy)} numbers")
+            position = (codec.as_float(xy[0], f"{dw}.position[0]"), codec.as_float(xy[1], f"{dw}.position[1]"))
         dets.append(BoxDetection(codec.as_box(codec.field(m, "box", dw), f"{dw}.box"),
-                                 codec.as_float(codec.field(m, "score", dw), f"{dw}.score")))
+                                 codec.as_float(codec.field(m, "score", dw), f"{dw}.score"), position))
     return Detections(
         robot=codec.as_str(codec.field(obj, "robot", w), f"{w}.robot"),
         seq=codec.as_int(codec.field(obj, "seq", w), f"{w}.seq", 0),

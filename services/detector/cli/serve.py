@@ -1,0 +1,51 @@
+"""``python -m services.detector [serve]``: run the detector service.
+
+``--backend`` (env GROWL_DETECTOR_BACKEND, default ``depth``), ``--model`` (env GROWL_DETECTOR_MODEL,
+for the ``onnx`` backend), ``--option KEY=VALUE`` for backend settings, plus the shared flags.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+from common.cli import UserError
+from common.runtime.service import setup_logging
+from common.runtime.service_args import add_service_arguments, keys_from_args
+from common.runtime.zenoh_config import settings_from_args
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from services.detector.backends import DEFAULT_BACKEND, backend_names
+
+    parser.add_argument("--backend", default=os.environ.get("GROWL_DETECTOR_BACKEND", DEFAULT_BACKEND), choices=backend_names(),
+                        help="detector backend (env GROWL_DETECTOR_BACKEND; default %(default)s)")
+    parser.add_argument("--model", default=os.environ.get("GROWL_DETECTOR_MODEL"),
+                        help="model file for backends that load one, e.g. onnx (env GROWL_DETECTOR_MODEL)")
+    parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                        help="backend option, value parsed as JSON when it can be (repeatable)")
+    add_service_arguments(parser)
+
+
+def parse_options(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise UserError(f"--option expects KEY=VALUE, got {item!r}")
+        try:
+            out[key.strip()] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key.strip()] = value
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    setup_logging(args.log_level)
+    from services.detector.service import run_detector
+
+    options = parse_options(args.option)
+    if args.model:
+        options["model"] = args.model
+    return run_detector(keys_from_args(args), settings_from_args(args), args.backend, options)

@@ -1,0 +1,42 @@
+"""The detector service: ``<ns>/<robot>/camera/rgbd`` in, ``<ns>/<robot>/detections`` out.
+
+A thin runner around ``DetectorStep``; latest frame only, so a slow backend skips frames instead of
+lagging behind the camera.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+from common.keys import Keys
+from common.messages import MessageError, camera_frame, detections
+from common.runtime.service import ServiceRuntime
+from common.runtime.zenoh_config import ZenohSettings
+from services.detector.backends import make_backend
+from services.detector.step_payload import DetectorStep
+
+log = logging.getLogger("growl.detector")
+
+
+def run_detector(keys: Keys, settings: ZenohSettings, backend_name: str, options: dict[str, Any]) -> int:
+    backend = make_backend(backend_name, **options)
+    config = {"backend": backend_name, **{f"option.{k}": v for k, v in options.items()}}
+    with ServiceRuntime("detector", keys, settings, config, logger=log) as rt:
+        step = DetectorStep(backend, rt.incarnation)
+        rt.subscribe(keys.camera_frame, capacity=1)
+        pub = rt.publisher(keys.detections, detections.SCHEMA, "DATA_HIGH")
+        described = {k: v for k, v in backend.describe().items() if isinstance(v, (str, int, float, bool))}
+        rt.ready({"id": step.model_id, "sha256": step.sha256, **described, "backend": backend.name})
+        while rt.running:
+            for item in rt.inbox.wait(0.5):
+                try:
+                    frame = camera_frame.decode(item.data, with_rgb=step.needs_rgb)
+                    out = step(frame, item.received_ns)
+                except (MessageError, ValueError) as exc:  # malformed payload or a frame the camera model rejects
+                    rt.reject(item, exc)
+                    continue
+                rt.count("processed")
+                pub.put(detections.encode(out))
+                rt.published()
+    return 0

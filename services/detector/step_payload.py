@@ -1,0 +1,51 @@
+"""The detector's pure step: a ``growl.camera_frame`` in, a ``growl.detections`` payload out.
+
+Wraps the perception step ``services.detector.step.detect_people``; no Zenoh here.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+from common.camera import CameraModel
+from common.messages.camera_frame import CameraFrame
+from common.messages.detections import BoxDetection, Detections
+from common.messages.trace import Stage
+from services.detector.backends.base import DetectorBackend
+from services.detector.step import detect_people
+
+# backends that look at colour; the others never need the JPEG decoded
+RGB_BACKENDS = frozenset({"hog", "onnx"})
+
+
+def backend_identity(backend: DetectorBackend) -> tuple[str, str]:
+    """(model_id, sha256) of a backend: the model id and hash it describes, else its name and ""."""
+    d = backend.describe()
+    model_id = str(d.get("model_id") or d.get("model") or backend.name)
+    return model_id, str(d.get("sha256", ""))
+
+
+@dataclass
+class DetectorStep:
+    backend: DetectorBackend
+    incarnation: str = ""
+    clock: Callable[[], int] = time.time_ns
+
+    def __post_init__(self) -> None:
+        self.model_id, self.sha256 = backend_identity(self.backend)
+        self.needs_rgb = self.backend.name in RGB_BACKENDS
+
+    def __call__(self, frame: CameraFrame, received_ns: int) -> Detections:
+        camera = CameraModel.from_dict(frame.camera)
+        truth = dict(frame.truth.boxes) if frame.truth is not None else None
+        found = detect_people(self.backend, frame.rgb, frame.depth_mm, camera, truth_boxes=truth)
+        stage = Stage("detector", self.model_id, self.sha256, self.incarnation, received_ns, self.clock())
+        return Detections(
+            robot=frame.robot, seq=frame.seq, stamp_ns=frame.stamp_ns, camera=dict(frame.camera),
+            detections=tuple(BoxDetection(tuple(float(v) for v in d.box), float(d.score),
+                                          None if d.position is None else (float(d.position[0]), float(d.position[1])))
+                             for d in found),
+            trace=(stage,),
+        )

@@ -1,0 +1,58 @@
+"""The orientation service: ``<ns>/<robot>/detections`` + ``<ns>/<robot>/camera/rgbd`` in,
+``<ns>/<robot>/people`` out.
+
+Depth frames go into a small bounded buffer (camera input keeps the 4 most recent frames, the
+buffer 8) and detections (latest only) are joined with the depth frame of the same ``seq``.
+"""
+
+from __future__ import annotations
+
+import logging
+
+from common.keys import Keys
+from common.messages import MessageError, camera_frame, detections, people
+from common.runtime.service import ServiceRuntime
+from common.runtime.zenoh_config import ZenohSettings
+from services.orientation.step_payload import Joiner, OrientationStep
+
+log = logging.getLogger("growl.orientation")
+
+
+def run_orientation(keys: Keys, settings: ZenohSettings, model: str | None, mode: str, buffer_size: int = 8,
+                    threads: int = 1) -> int:
+    import torch
+
+    torch.set_num_threads(threads)
+    from services.orientation.estimator import OrientationEstimator
+
+    estimator = OrientationEstimator.load(model)
+    config = {"model_path": model or "", "mode": mode, "depth_buffer": buffer_size, "torch_threads": threads}
+    with ServiceRuntime("orientation", keys, settings, config, logger=log) as rt:
+        step = OrientationStep(estimator, mode, rt.incarnation)
+        joiner = Joiner(buffer_size)
+        rt.subscribe(keys.camera_frame, capacity=4)
+        rt.subscribe(keys.detections, capacity=1)
+        pub = rt.publisher(keys.people, people.SCHEMA, "DATA_HIGH")
+        rt.ready({"id": step.model_id, "sha256": step.sha256, "mode": mode})
+        while rt.running:
+            for item in rt.inbox.wait(0.5):
+                try:
+                    if item.key == keys.camera_frame:
+                        result = joiner.add_depth(camera_frame.decode(item.data, with_rgb=False), item.received_ns)
+                    else:
+                        result = joiner.add_detections(detections.decode(item.data), item.received_ns)
+                except MessageError as exc:
+                    rt.reject(item, exc)
+                    continue
+                for reason in result.unmatched:
+                    rt.unmatched(reason)
+                for dets, received_ns, depth in result.ready:
+                    try:
+                        out = step(dets, depth, received_ns)
+                    except ValueError as exc:  # e.g. boxes outside the depth image
+                        rt.reject(item, exc)
+                        continue
+                    rt.count("processed")
+                    pub.put(people.encode(out))
+                    rt.published()
+    return 0

@@ -1,0 +1,69 @@
+"""``python -m services.sources demo [--rate 10] [--hold 4] [--seed 0] [--duration S | --frames N]``.
+
+Publishes ``growl.camera_frame`` payloads on ``<ns>/<robot>/camera/rgbd``: RGB as JPEG, depth raw
+(``--depth-format png`` for a network link), with ground truth attached.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import threading
+import time
+
+from common.runtime.service import setup_logging
+from common.runtime.service_args import add_service_arguments, keys_from_args
+from common.runtime.zenoh_config import open_session, settings_from_args
+
+log = logging.getLogger("growl.demo")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--rate", type=float, default=10.0, help="frames per second (default %(default)s)")
+    parser.add_argument("--hold", type=float, default=4.0, help="seconds each scene lasts before the next (default %(default)s)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed of the scene sequence (default %(default)s)")
+    parser.add_argument("--duration", type=float, default=None, help="stop after S seconds")
+    parser.add_argument("--frames", type=int, default=None, help="stop after N frames")
+    parser.add_argument("--depth-format", choices=("raw", "png"), default="raw", help="depth encoding (default %(default)s)")
+    parser.add_argument("--rgb-format", choices=("jpeg", "raw"), default="jpeg", help="colour encoding (default %(default)s)")
+    parser.add_argument("--render-scale", type=float, default=1.0, help="ray-cast resolution factor, <1 is faster (default %(default)s)")
+    parser.add_argument("--no-walkers", action="store_true", help="scenes without walking people")
+    parser.add_argument("--wait-subscriber", type=float, default=10.0, help="seconds to wait for a subscriber before sending (default %(default)s)")
+    add_service_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    setup_logging(args.log_level)
+    import zenoh
+
+    from common.camera import DEFAULT_CAMERA
+    from common.messages import ENCODINGS, camera_frame
+    from services.sources.demo_camera import DemoScenario, camera_frame_message
+    from services.sources.pacing import Pacer, wait_for_subscriber
+
+    keys = keys_from_args(args)
+    layout = {"n_walkers": (0, 0)} if args.no_walkers else {}
+    scenario = DemoScenario(args.seed, args.rate, args.hold, DEFAULT_CAMERA, args.render_scale, layout)
+    stop = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.set())
+    with open_session(settings_from_args(args)) as session:
+        pub = session.declare_publisher(keys.camera_frame, encoding=zenoh.Encoding(ENCODINGS[camera_frame.SCHEMA]),
+                                        congestion_control=zenoh.CongestionControl.DROP)
+        if not wait_for_subscriber(pub, args.wait_subscriber, stop):
+            log.warning("no subscriber on %s after %.0f s; sending anyway", keys.camera_frame, args.wait_subscriber)
+        log.info("demo camera on %s at %.1f fps, scenes of %.1f s, seed %d", keys.camera_frame, args.rate, args.hold, args.seed)
+        pacer = Pacer(args.rate, stop)
+        end = None if args.duration is None else time.monotonic() + args.duration
+        seq = 0
+        for frame in scenario.frames():
+            if stop.is_set() or (end is not None and time.monotonic() >= end) or (args.frames is not None and seq >= args.frames):
+                break
+            msg = camera_frame_message(frame, keys.robot, seq, time.time_ns(), DEFAULT_CAMERA)
+            pub.put(camera_frame.encode(msg, rgb_format=args.rgb_format, depth_format=args.depth_format))
+            seq += 1
+            if not pacer.wait():
+                break
+        log.info("sent %d frames", seq)
+    return 0

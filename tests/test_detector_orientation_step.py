@@ -1,0 +1,88 @@
+"""The detector's and the orientation service's pure steps and the depth/detections join (no Zenoh)."""
+
+import numpy as np
+import pytest
+
+from common.camera import DEFAULT_CAMERA
+from common.messages import camera_frame, detections
+from common.messages.camera_frame import CameraFrame, FrameTruth
+from common.messages.detections import BoxDetection, Detections
+from services.orientation.step_payload import Joiner
+
+
+def frame(seq: int, depth=None, truth=None) -> CameraFrame:
+    d = np.zeros((DEFAULT_CAMERA.height, DEFAULT_CAMERA.width), np.uint16) if depth is None else depth
+    return CameraFrame("r1", seq, 1000 + seq, DEFAULT_CAMERA.to_dict(), d, None, "test", truth)
+
+
+def dets(seq: int) -> Detections:
+    return Detections("r1", seq, 1000 + seq, DEFAULT_CAMERA.to_dict(), (BoxDetection((10, 10, 50, 200), 0.9),))
+
+
+def test_joiner_pairs_by_sequence_number():
+    j = Joiner(capacity=3)
+    for s in (1, 2, 3):
+        assert j.add_depth(frame(s), s).ready == []
+    r = j.add_detections(dets(2), 99)
+    assert [(d.seq, rn, f.seq) for d, rn, f in r.ready] == [(2, 99, 2)] and r.unmatched == []
+
+
+def test_joiner_waits_for_a_late_depth_frame():
+    j = Joiner(capacity=3)
+    j.add_depth(frame(1), 1)
+    assert j.add_detections(dets(2), 5).ready == []  # depth 2 not here yet
+    r = j.add_depth(frame(2), 6)
+    assert [d.seq for d, _, _ in r.ready] == [2] and j.pending is None
+
+
+def test_joiner_gives_up_on_missing_or_evicted_frames_with_a_reason():
+    j = Joiner(capacity=2)
+    for s in (1, 2, 3, 4):
+        j.add_depth(frame(s), s)
+    r = j.add_detections(dets(1), 9)  # evicted
+    assert r.ready == [] and "seq 1" in r.unmatched[0] and "3..4" in r.unmatched[0]
+    j.add_detections(dets(7), 9)  # waits
+    r = j.add_detections(dets(8), 9)  # replaces the pending one
+    assert "seq 7 replaced by seq 8" in r.unmatched[0]
+    j2 = Joiner(capacity=4)
+    j2.add_depth(frame(1), 1)
+    j2.add_depth(frame(3), 3)  # frame 2 was dropped upstream
+    r = j2.add_detections(dets(2), 9)
+    assert r.ready == [] and "without it" in r.unmatched[0]
+
+
+def test_detector_step_truth_backend_returns_the_truth_boxes():
+    from services.detector.backends import make_backend
+    from services.detector.step_payload import DetectorStep
+
+    truth = FrameTruth(boxes={"a": (100.0, 50.0, 180.0, 400.0), "b": (300.0, 60.0, 360.0, 380.0)})
+    step = DetectorStep(make_backend("truth"), "1@h:1", clock=lambda: 5000)
+    wire = camera_frame.decode(camera_frame.encode(frame(4, truth=truth)))
+    out = step(wire, received_ns=4000)
+    assert out.seq == 4 and out.stamp_ns == 1004
+    assert sorted(d.box for d in out.detections) == sorted(truth.boxes.values())
+    assert out.trace[0].service == "detector" and out.trace[0].received_ns == 4000 and out.trace[0].published_ns == 5000
+    assert detections.decode(detections.encode(out)) == out
+
+
+def test_detector_step_depth_backend_finds_the_synthetic_people():
+    from common.synthetic import synthetic_scene
+    from services.detector.backends import make_backend
+    from services.detector.backends.base import box_iou
+    from services.detector.step_payload import DetectorStep
+
+    sf = synthetic_scene(3)
+    msg = CameraFrame("r1", 0, 0, DEFAULT_CAMERA.to_dict(), sf.depth_mm, sf.rgb)
+    out = DetectorStep(make_backend("depth"))(camera_frame.decode(camera_frame.encode(msg)), 0)
+    matched = sum(any(box_iou(d.box, t) >= 0.5 for d in out.detections) for t in sf.boxes.values())
+    assert matched >= len(sf.boxes) - 1 and len(out.detections) <= len(sf.boxes) + 1
+
+
+def test_detector_step_rejects_a_frame_whose_camera_is_impossible():
+    from services.detector.backends import make_backend
+    from services.detector.step_payload import DetectorStep
+
+    bad = frame(1)
+    bad = CameraFrame(bad.robot, 1, 1, {**bad.camera, "fx": -5.0}, bad.depth_mm)
+    with pytest.raises(ValueError, match="focal"):
+        DetectorStep(make_backend("depth"))(bad, 0)
