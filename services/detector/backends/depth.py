@@ -1,0 +1,204 @@
+"""``depth`` backend: people as blobs on a floor occupancy grid built from depth and the camera pose.
+
+1. Back-project every ``stride``-th valid depth pixel to the robot frame (known height and pitch).
+2. Mark floor cells (``cell_m``) holding points in the body band (torso to head height:
+   ``band_m``); low furniture and the floor never enter it, walls are removed by their height.
+3. 8-connected components of the (lightly closed) occupancy grid are candidates; keep those with
+   enough points, a plausible top height and a person-sized footprint. A footprint too wide for
+   one person is split along the widest gap in its height profile (two people shoulder to shoulder).
+4. The image box spans the pixels of the blob's points from the floor up, and reaches down to
+   where the floor position projects (the feet, often lost to depth holes).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import Any
+
+import cv2
+import numpy as np
+
+from common.camera import CameraModel
+from common.synthetic.sensor import kinect_sigma_m
+from services.detector.backends.base import Detection, DetectorBackend, TruthBoxes, check_image, clip_box
+
+
+@lru_cache(maxsize=8)
+def _rays(camera: CameraModel, stride: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Robot-frame ray directions (per unit depth) for the subsampled pixel grid, plus u, v."""
+    vs, us = np.mgrid[stride // 2:camera.height:stride, stride // 2:camera.width:stride]
+    xn = (us - camera.cx) / camera.fx
+    yn = (vs - camera.cy) / camera.fy
+    r = camera.rotation
+    rx = (r[0, 0] * xn + r[0, 1] * yn + r[0, 2]).astype(np.float32)
+    ry = (r[1, 0] * xn + r[1, 1] * yn + r[1, 2]).astype(np.float32)
+    rz = (r[2, 0] * xn + r[2, 1] * yn + r[2, 2]).astype(np.float32)
+    return rx, ry, rz, us.astype(np.int32), vs.astype(np.int32)
+
+
+class DepthBlobDetector(DetectorBackend):
+    """Floor-grid blob detector.
+
+    Args:
+        stride: use every ``stride``-th pixel in each direction (2 = a quarter of the points).
+        cell_m: floor grid cell size, metres.
+        band_m: (low, high) heights of the points that mark occupancy (torso to head).
+        min_top_m, max_top_m: accepted range for a blob's top height (98th percentile).
+        max_footprint_m: accepted largest extent of a blob on the floor.
+        min_points_1m: minimum band pixels for a person at 1 m; scales with 1/distance^2.
+        min_band_px: minimum band pixels at any distance (full-resolution pixel units).
+        split_width_m: blobs wider than this are split at their head tops.
+        max_range_m: ignore points farther than this.
+    """
+
+    name = "depth"
+
+    def __init__(self, stride: int = 2, cell_m: float = 0.05, band_m: tuple[float, float] = (0.95, 2.2),
+                 min_top_m: float = 1.2, max_top_m: float = 2.2, max_footprint_m: float = 1.0,
+                 min_points_1m: float = 1000.0, min_band_px: float = 200.0, max_range_m: float = 8.0, split_width_m: float = 0.7) -> None:
+        if stride < 1 or cell_m <= 0 or band_m[0] >= band_m[1]:
+            raise ValueError(f"depth detector: bad stride/cell/band ({stride}, {cell_m}, {band_m})")
+        self.stride = int(stride)
+        self.cell_m = float(cell_m)
+        self.band_m = (float(band_m[0]), float(band_m[1]))
+        self.min_top_m = float(min_top_m)
+        self.max_top_m = float(max_top_m)
+        self.max_footprint_m = float(max_footprint_m)
+        self.min_points_1m = float(min_points_1m)
+        self.min_band_px = float(min_band_px)
+        self.max_range_m = float(max_range_m)
+        self.split_width_m = float(split_width_m)
+
+    def describe(self) -> dict[str, Any]:
+        return {"backend": self.name, "stride": self.stride, "cell_m": self.cell_m, "band_m": list(self.band_m),
+                "top_m": [self.min_top_m, self.max_top_m], "max_footprint_m": self.max_footprint_m}
+
+    def detect(self, rgb: np.ndarray | None, depth_mm: np.ndarray | None, camera: CameraModel,
+               truth_boxes: TruthBoxes = None) -> list[Detection]:
+        depth_mm = check_image("depth", depth_mm, camera, None, np.uint16)
+        s = self.stride
+        rx, ry, rz, us, vs = _rays(camera, s)
+        z = depth_mm[s // 2::s, s // 2::s].astype(np.float32) * np.float32(0.001)
+        valid = (z > 0) & (z < self.max_range_m)
+        zv = z[valid]
+        X = zv * rx[valid]
+        Y = zv * ry[valid]
+        Z = np.float32(camera.height_m) + zv * rz[valid]
+        u = us[valid]
+        v = vs[valid]
+
+        # floor grid covering the field of view
+        cell = self.cell_m
+        x_max = self.max_range_m
+        y_max = x_max * (camera.width / 2) / camera.fx + 0.5
+        nx, ny = int(math.ceil(x_max / cell)), int(math.ceil(2 * y_max / cell))
+        gi = np.floor(X / cell).astype(np.int32)
+        gj = np.floor((Y + y_max) / cell).astype(np.int32)
+        on_grid = (gi >= 0) & (gi < nx) & (gj >= 0) & (gj < ny)
+        # walls and tall furniture: cells with points well above any head
+        high = on_grid & (Z > self.max_top_m + 0.1)
+        tall = np.bincount(gi[high] * ny + gj[high], minlength=nx * ny).reshape(nx, ny) > 0
+        inside = on_grid & (Z > 0.1) & (Z <= self.max_top_m + 0.1)
+        gi, gj, X, Y, Z, u, v = gi[inside], gj[inside], X[inside], Y[inside], Z[inside], u[inside], v[inside]
+        flat = gi * ny + gj
+        band = (Z >= self.band_m[0]) & (Z <= self.band_m[1])
+        occupied = np.bincount(flat[band], minlength=nx * ny).reshape(nx, ny)
+        occ = ((occupied > 0) & ~tall).astype(np.uint8)
+        occ = cv2.morphologyEx(occ, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+        occ &= ~self._grow_by_noise(tall.astype(np.uint8))
+        n_labels, labels = cv2.connectedComponents(occ, connectivity=8)
+        if n_labels <= 1:
+            return []
+        point_label = labels.reshape(-1)[flat]
+
+        # per-blob statistics in one pass: sort the labelled points by blob
+        order = np.argsort(point_label, kind="stable")
+        sorted_labels = point_label[order]
+        starts = np.searchsorted(sorted_labels, np.arange(n_labels + 1))
+        detections: list[Detection] = []
+        for k in range(1, n_labels):
+            idx = order[starts[k]:starts[k + 1]]
+            if len(idx) == 0:
+                continue
+            for members in self._split(idx, X, Y, Z):
+                det = self._blob(members, X, Y, Z, u, v, band, camera)
+                if det is not None:
+                    detections.append(det)
+        return detections
+
+    def _grow_by_noise(self, mask: np.ndarray) -> np.ndarray:
+        """Dilate a floor mask (rows = distance) by about 2.5 sigma of the depth noise at each
+        distance, so that a noisy wall's scattered points are all caught."""
+        out = np.zeros_like(mask)
+        rows = mask.shape[0]
+        edges = [0.0, 3.0, 4.5, 6.0, 7.0, 100.0]
+        for lo, hi in zip(edges[:-1], edges[1:]):
+            r0, r1 = int(lo / self.cell_m), min(rows, int(math.ceil(hi / self.cell_m)))
+            if r0 >= rows:
+                break
+            sigma = float(kinect_sigma_m(np.float64(hi if hi < 50 else 8.0)))
+            k = 1 + 2 * max(1, int(math.ceil(2.5 * sigma / self.cell_m)))
+            grown = cv2.dilate(mask, np.ones((k, k), np.uint8))
+            out[r0:r1] = grown[r0:r1]
+        return out
+
+    def _split(self, idx: np.ndarray, X: np.ndarray, Y: np.ndarray, Z: np.ndarray) -> list[np.ndarray]:
+        """Split a blob too wide for one person at its head tops: local maxima of the per-cell
+        top height, at least ``split_width_m / 2`` apart, each seeds one person; points go to
+        the nearest seed on the floor."""
+        px, py = X[idx], Y[idx]
+        ext = math.hypot(float(np.percentile(px, 98) - np.percentile(px, 2)), float(np.percentile(py, 98) - np.percentile(py, 2)))
+        if ext < self.split_width_m:
+            return [idx]
+        cell = self.cell_m * 2  # head-sized cells
+        ci = np.floor(px / cell).astype(np.int64)
+        cj = np.floor(py / cell).astype(np.int64)
+        key = (ci - ci.min()) * (cj.max() - cj.min() + 1) + (cj - cj.min())
+        uniq, inverse = np.unique(key, return_inverse=True)
+        top = np.full(len(uniq), -np.inf)
+        np.maximum.at(top, inverse, Z[idx])
+        cx = np.zeros(len(uniq))
+        cy = np.zeros(len(uniq))
+        cnt = np.bincount(inverse, minlength=len(uniq)).astype(np.float64)
+        cx = np.bincount(inverse, weights=px, minlength=len(uniq)) / cnt
+        cy = np.bincount(inverse, weights=py, minlength=len(uniq)) / cnt
+        radius = self.split_width_m / 2
+        seeds: list[int] = []
+        for c in np.argsort(-top):
+            if top[c] < self.min_top_m:
+                break
+            if all((cx[c] - cx[s]) ** 2 + (cy[c] - cy[s]) ** 2 >= radius ** 2 for s in seeds):
+                seeds.append(int(c))
+        if len(seeds) < 2:
+            return [idx]
+        d2 = (px[:, None] - cx[seeds][None, :]) ** 2 + (py[:, None] - cy[seeds][None, :]) ** 2
+        owner = np.argmin(d2, axis=1)
+        return [idx[owner == k] for k in range(len(seeds)) if np.any(owner == k)]
+
+    def _blob(self, idx, X, Y, Z, u, v, band, camera: CameraModel) -> Detection | None:
+        in_band = idx[band[idx]]
+        if len(in_band) == 0:
+            return None
+        xm, ym = float(np.median(X[in_band])), float(np.median(Y[in_band]))
+        dist = math.hypot(xm, ym)
+        # expected number of band points ~ 1/distance^2 (pixel area), relative to stride
+        need = max(self.min_points_1m / max(dist, 0.5) ** 2, self.min_band_px) / (self.stride ** 2)
+        if len(in_band) < need:
+            return None
+        top = float(np.percentile(Z[idx], 98))
+        if not (self.min_top_m <= top <= self.max_top_m):
+            return None
+        px, py = X[in_band], Y[in_band]
+        ext = math.hypot(float(np.percentile(px, 98) - np.percentile(px, 2)), float(np.percentile(py, 98) - np.percentile(py, 2)))
+        if ext > self.max_footprint_m:
+            return None
+        s = self.stride
+        half = s / 2.0
+        x0, x1 = float(u[idx].min()) - half + 0.5, float(u[idx].max()) + half + 0.5
+        y0, y1 = float(v[idx].min()) - half + 0.5, float(v[idx].max()) + half + 0.5
+        foot = camera.project(np.array([[xm, ym, 0.0]]))[0]
+        if np.isfinite(foot[1]):
+            y1 = max(y1, float(foot[1]))
+        score = float(min(1.0, len(in_band) / (3 * need + 1e-9))) * float(min(1.0, top / 1.5))
+        return Detection(clip_box((x0, y0, x1, y1), camera), score, (xm, ym))
