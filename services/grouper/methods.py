@@ -17,6 +17,7 @@ METHODS: dict[str, str] = {
     "proximity": "services.grouper.baselines.proximity:Proximity",
     "one-group": "services.grouper.baselines.one_group:OneGroup",
     "growl": "services.grouper.growl.estimator:GROWL",
+    "growl-paper": "services.grouper.growl.estimator:GROWLPaper",
 }
 
 

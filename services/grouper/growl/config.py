@@ -1,0 +1,104 @@
+"""Named GROWL configurations: ``paper`` (the paper's text, made leakage-free) and ``best`` (ours).
+
+Every ``best`` improvement is one field, so an ablation is ``replace(BEST, field=paper_value)``
+(``ablations()`` lists them, each with the row label used in docs/RESULTS.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any
+
+LOSSES = ("bce", "balanced", "positives")
+
+
+@dataclass(frozen=True)
+class GrowlConfig:
+    """Everything that defines how a GROWL model is built and trained.
+
+    Attributes:
+        encoding: node input, ``raw`` (x, y, theta), ``raw-noori`` (x, y) or ``invariant``
+            (egocentric pair geometry in the messages, see ``features``).
+        decoder_pairs: feed the decoder the pair features (distance, bearings, effort angle).
+        symmetric: symmetric decoder (mean of both orders).
+        loss: ``bce`` (mean BCE over positives and all negatives, the paper's negative injection),
+            ``balanced`` (positives and negatives weighted equally), ``positives`` (no negatives:
+            the paper's ``edg`` ablation).
+        threshold: link threshold; ``None`` chooses it on validation frames.
+        grouping: ``components`` (paper) or ``average`` (average linkage, no bridge chaining).
+        augment: random rotation/translation/reflection/scale/orientation jitter of training scenes.
+        radius: message-passing graph radius in metres; ``None`` = fully connected.
+        hidden: embedding width. epochs, lr, batch_size: optimisation (Adam).
+        select_checkpoint: keep the epoch with the best validation F1 (else the last epoch).
+        weight_decay: Adam weight decay.
+    """
+
+    encoding: str = "raw"
+    decoder_pairs: bool = False
+    symmetric: bool = False
+    loss: str = "bce"
+    threshold: float | None = 0.5
+    grouping: str = "components"
+    augment: bool = False
+    radius: float | None = None
+    hidden: int = 20
+    epochs: int = 100
+    lr: float = 0.01
+    batch_size: int = 16
+    select_checkpoint: bool = False
+    weight_decay: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "GrowlConfig":
+        known = {f.name for f in fields(cls)}
+        unknown = set(d) - known
+        if unknown:
+            raise ValueError(f"unknown GROWL configuration keys: {', '.join(sorted(unknown))}")
+        return cls(**d)
+
+
+PAPER = GrowlConfig()
+
+BEST = GrowlConfig(
+    encoding="invariant",
+    decoder_pairs=True,
+    symmetric=True,
+    loss="balanced",
+    threshold=None,
+    grouping="average",
+    augment=True,
+    radius=None,
+    hidden=32,
+    epochs=40,
+    lr=0.005,
+    batch_size=16,
+    select_checkpoint=True,
+)
+
+CONFIGS: dict[str, GrowlConfig] = {"paper": PAPER, "best": BEST}
+
+
+def get_config(name: str) -> GrowlConfig:
+    if name not in CONFIGS:
+        raise ValueError(f"unknown GROWL configuration '{name}' (known: {', '.join(CONFIGS)})")
+    return CONFIGS[name]
+
+
+def ablations() -> dict[str, GrowlConfig]:
+    """Row label -> configuration: the paper's ablations and each ``best`` improvement switched off."""
+    return {
+        "GROWL paper": PAPER,
+        "GROWL-O (paper, no orientation)": replace(PAPER, encoding="raw-noori"),
+        "GROWL paper, no negative injection": replace(PAPER, loss="positives"),
+        "GROWL best": BEST,
+        "best - invariant inputs (raw x, y, theta)": replace(BEST, encoding="raw"),
+        "best - pair features in decoder": replace(BEST, decoder_pairs=False),
+        "best - symmetric decoder": replace(BEST, symmetric=False),
+        "best - class-balanced loss (plain BCE)": replace(BEST, loss="bce"),
+        "best - validation threshold (0.5)": replace(BEST, threshold=0.5),
+        "best - average linkage (components)": replace(BEST, grouping="components"),
+        "best - augmentation": replace(BEST, augment=False),
+    }

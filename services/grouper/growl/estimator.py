@@ -1,0 +1,160 @@
+"""``GROWL``: the GROWL link predictor behind the ``GroupEstimator`` interface.
+
+``make_method("growl")`` loads the bundled default model (``models/growl/default.pt``, the ``best``
+configuration trained on every shared metric dataset, see its manifest) the first time it is needed;
+``make_method("growl", model="path")`` loads another file. ``fit`` trains a fresh network of the named
+configuration, replacing any loaded model, so protocols never score the bundled model.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+import torch
+
+from common.scene import Frame, Group
+from services.grouper.estimator import GroupEstimator
+from services.grouper.growl import checkpoint
+from services.grouper.growl.config import GrowlConfig, get_config
+from services.grouper.growl.features import frame_arrays
+from services.grouper.growl.inference import directed_probabilities, groups_from_probabilities, link_matrix
+from services.grouper.growl.model import GROWLNet
+from services.grouper.protocols import temporal_holdout
+
+
+class GROWL(GroupEstimator):
+    """GraphSAGE-mean link prediction over the observable people graph, grouped by the configured rule.
+
+    Params:
+        model: model file to load ("" = the bundled default, loaded lazily; ignored after ``fit``).
+        config: configuration ``fit`` trains (``best`` or ``paper``).
+        seed: training seed.
+        epochs: training epochs (0 = the configuration's).
+        threshold: link threshold override (negative = the model's own, chosen on validation).
+        threads: torch intra-op threads while this estimator runs (1 = one core).
+        progress: show a training progress bar.
+    """
+
+    name = "growl"
+    params = {"model": "", "config": "best", "seed": 0, "epochs": 0, "threshold": -1.0, "threads": 1, "progress": False}
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._net: GROWLNet | None = None
+        self._config: GrowlConfig | None = None
+        self._threshold = 0.5
+        self.model_id = ""
+        self.sha256 = ""
+        self.training: dict[str, Any] = {}
+        get_config(self.config)  # fail early on an unknown name
+
+    # -- model state ---------------------------------------------------------------------------
+    def _ensure_model(self) -> None:
+        if self._net is not None:
+            return
+        path = self.model or str(checkpoint.DEFAULT_MODEL)
+        loaded = checkpoint.load(path)
+        self._net, self._config, self._threshold = loaded.net, loaded.config, loaded.threshold
+        self.sha256 = loaded.sha256
+        self.model_id = str(loaded.meta.get("model_id") or f"growl:{path}")
+
+    @property
+    def threshold_used(self) -> float:
+        self._ensure_model()
+        return self._threshold if self.threshold < 0 else float(self.threshold)
+
+    @property
+    def growl_config(self) -> GrowlConfig:
+        self._ensure_model()
+        assert self._config is not None
+        return self._config
+
+    def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> "GROWL":
+        from services.grouper.growl.training import train  # training code is not needed to predict
+
+        frames = list(frames)
+        if validation is None:
+            frames, validation = temporal_holdout(frames)
+        config = get_config(self.config)
+        with _threads(self.threads):
+            result = train(
+                config, frames, validation, seed=self.seed, progress=self.progress, epochs=self.epochs or None
+            )
+        self._net, self._config, self._threshold = result.net, config, result.threshold
+        self.sha256 = checkpoint.sha256_bytes(checkpoint.to_bytes(result.net, config, result.threshold))
+        self.model_id = f"growl-{self.config}-seed{self.seed}-fitted"
+        self.training = {
+            "epoch": result.epoch,
+            "threshold": result.threshold,
+            "validation": result.validation,
+            "seconds": result.seconds,
+        }
+        return self
+
+    # -- inference -----------------------------------------------------------------------------
+    def _directed(self, frames: Sequence[Frame]) -> list[np.ndarray]:
+        self._ensure_model()
+        assert self._net is not None and self._config is not None
+        with _threads(self.threads):
+            return directed_probabilities(self._net, self._config, [frame_arrays(f) for f in frames])
+
+    def predict(self, frame: Frame) -> tuple[Group, ...]:
+        return self.predict_many([frame])[0]
+
+    def predict_many(self, frames: Sequence[Frame]) -> list[tuple[Group, ...]]:
+        """Groups of several frames in one batched pass (faster than ``predict`` per frame)."""
+        frames = list(frames)
+        out: list[tuple[Group, ...]] = [()] * len(frames)
+        todo = [k for k, f in enumerate(frames) if len(f) >= 2]
+        if not todo:
+            return out
+        probs = self._directed([frames[k] for k in todo])
+        for k, p in zip(todo, probs):
+            out[k] = groups_from_probabilities(frames[k].ids, p, self.growl_config, self.threshold_used)
+        return out
+
+    def pair_probabilities(self, frame: Frame) -> np.ndarray:
+        """Symmetric ``(n, n)`` same-group probabilities (mean of both orders), diagonal 0."""
+        n = len(frame)
+        if n < 2:
+            return np.zeros((n, n))
+        d = self._directed([frame])[0]
+        p = 0.5 * (d + d.T)
+        np.fill_diagonal(p, 0.0)
+        return p
+
+    def link_probabilities(self, frame: Frame) -> np.ndarray:
+        """The symmetric matrix the grouping step thresholds (see ``inference.link_matrix``)."""
+        if len(frame) < 2:
+            return np.zeros((len(frame), len(frame)))
+        return link_matrix(self._directed([frame])[0], self.growl_config)
+
+
+class _threads:
+    """Context manager: run torch with ``n`` intra-op threads, then restore."""
+
+    def __init__(self, n: int) -> None:
+        self.n = max(1, int(n))
+
+    def __enter__(self) -> None:
+        self.before = torch.get_num_threads()
+        if self.before != self.n:
+            torch.set_num_threads(self.n)
+
+    def __exit__(self, *exc: object) -> None:
+        if torch.get_num_threads() != self.before:
+            torch.set_num_threads(self.before)
+
+
+class GROWLPaper(GROWL):
+    """GROWL in the ``paper`` configuration (``--method growl-paper``). Nothing is bundled for it: ``fit``
+    first, or pass ``model=`` a file trained with ``train --config paper``."""
+
+    name = "growl-paper"
+    params = {**GROWL.params, "config": "paper"}
+
+    def _ensure_model(self) -> None:
+        if self._net is None and not self.model:
+            raise ValueError("growl-paper has no bundled model: fit it under a protocol or pass model=FILE")
+        super()._ensure_model()

@@ -1,0 +1,135 @@
+"""The GROWL network: two GraphSAGE-mean layers over the frame's people and a pair decoder.
+
+Dense and batched: a batch of ``B`` frames padded to ``N`` people, a ``(B, N, N)`` adjacency (built
+from observables, see ``features``) and optional ``(B, N, N, E)`` ordered-pair features. A frame has at
+most a few hundred people, so dense ``N x N`` tensors are small and faster than sparse scatter code;
+no graph library is needed.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class SAGEMean(nn.Module):
+    """GraphSAGE layer with the mean aggregator (Hamilton et al. 2017), optionally edge-conditioned.
+
+    .. math::
+        h_i' = W_{self} h_i + W_{neigh} \\frac{1}{|N(i)|} \\sum_{j \\in N(i)} [h_j \\,;\\, \\psi(e_{ij})] + b
+
+    with :math:`\\psi(e) = \\mathrm{ReLU}(W_e e)` when ``edge_dim > 0`` (the neighbour's position and
+    heading as seen by i) and the neighbour term 0 for a node without neighbours.
+
+    Args:
+        in_dim: node input width ``F``.
+        out_dim: output width ``H``.
+        edge_dim: pair-feature width ``E``; 0 gives plain GraphSAGE-mean.
+        edge_hidden: width of :math:`\\psi`.
+
+    Shapes:
+        - h: ``(B, N, F)``; adjacency: ``(B, N, N)`` (row i lists i's neighbours);
+          pairs: ``(B, N, N, E)`` or ``None``.
+        - output: ``(B, N, H)``.
+    """
+
+    def __init__(self, in_dim: int, out_dim: int, edge_dim: int = 0, edge_hidden: int = 16) -> None:
+        super().__init__()
+        self.edge_dim = edge_dim
+        self.self_linear = nn.Linear(in_dim, out_dim)
+        neigh_in = in_dim + (edge_hidden if edge_dim else 0)
+        self.neigh_linear = nn.Linear(neigh_in, out_dim, bias=False)
+        self.edge_linear = nn.Linear(edge_dim, edge_hidden) if edge_dim else None
+        gain = nn.init.calculate_gain("relu")
+        for lin in (self.self_linear, self.neigh_linear, self.edge_linear):
+            if lin is not None:
+                nn.init.xavier_uniform_(lin.weight, gain=gain)
+
+    def forward(self, h: torch.Tensor, adjacency: torch.Tensor, pairs: torch.Tensor | None = None) -> torch.Tensor:
+        degree = adjacency.sum(-1, keepdim=True).clamp(min=1.0)  # (B, N, 1)
+        neigh = torch.bmm(adjacency, h) / degree  # (B, N, F)
+        if self.edge_linear is not None:
+            if pairs is None:
+                raise ValueError("this SAGEMean layer is edge-conditioned and needs pair features")
+            psi = torch.relu(self.edge_linear(pairs))  # (B, N, N, edge_hidden)
+            edge_mean = (adjacency.unsqueeze(-1) * psi).sum(2) / degree  # (B, N, edge_hidden)
+            neigh = torch.cat([neigh, edge_mean], dim=-1)
+        return self.self_linear(h) + self.neigh_linear(neigh)
+
+
+class PairDecoder(nn.Module):
+    """Two-layer MLP on a concatenated pair code -> same-group logit.
+
+    ``s_ij = w_2^T ReLU(W_1 [h_i ; h_j ; e_ij] + b_1) + b_2``, computed without materialising the
+    concatenation (``W_1 = [A B C]`` split per block). ``symmetric=True`` returns ``(s_ij + s_ji) / 2``;
+    the paper's decoder is the asymmetric one.
+
+    Shapes:
+        - h: ``(B, N, H)``; pairs: ``(B, N, N, E)`` or ``None``.
+        - output: logits ``(B, N, N)``.
+    """
+
+    def __init__(self, emb_dim: int, hidden: int, pair_dim: int = 0, symmetric: bool = False) -> None:
+        super().__init__()
+        self.first = nn.Linear(emb_dim, hidden)  # applied to h_i
+        self.second = nn.Linear(emb_dim, hidden, bias=False)  # applied to h_j
+        self.pair = nn.Linear(pair_dim, hidden, bias=False) if pair_dim else None
+        self.out = nn.Linear(hidden, 1)
+        self.symmetric = symmetric
+
+    def _logits(self, a: torch.Tensor, b: torch.Tensor, e: torch.Tensor | None) -> torch.Tensor:
+        z = a.unsqueeze(2) + b.unsqueeze(1)  # (B, N, N, hidden)
+        if e is not None:
+            z = z + e
+        return self.out(torch.relu(z)).squeeze(-1)
+
+    def forward(self, h: torch.Tensor, pairs: torch.Tensor | None = None) -> torch.Tensor:
+        a, b = self.first(h), self.second(h)
+        e = self.pair(pairs) if self.pair is not None else None
+        s = self._logits(a, b, e)
+        if not self.symmetric:
+            return s
+        # s[j, i] is the same pair scored with the roles swapped (j's embedding first, j's view of it).
+        return 0.5 * (s + s.transpose(1, 2))
+
+
+class GROWLNet(nn.Module):
+    """Encoder (2 x ``SAGEMean``, ReLU between, none after) + ``PairDecoder``.
+
+    Args:
+        node_dim: node input width ``F``.
+        hidden: embedding width ``H`` (the paper's 20); also the decoder's hidden width.
+        pair_dim: width ``E`` of the pair features in the batch.
+        edge_messages: condition the encoder's messages on pair features (invariant encoding).
+        decoder_pairs: give the decoder the pair features (distance, bearings, effort).
+        symmetric: symmetric decoder.
+        edge_hidden: width of the message edge code.
+
+    Shapes:
+        - nodes ``(B, N, F)``, adjacency ``(B, N, N)``, pairs ``(B, N, N, E)`` -> logits ``(B, N, N)``.
+    """
+
+    def __init__(
+        self,
+        node_dim: int,
+        hidden: int,
+        pair_dim: int,
+        edge_messages: bool = False,
+        decoder_pairs: bool = False,
+        symmetric: bool = False,
+        edge_hidden: int = 16,
+    ) -> None:
+        super().__init__()
+        e = pair_dim if edge_messages else 0
+        self.layer1 = SAGEMean(node_dim, hidden, e, edge_hidden)
+        self.layer2 = SAGEMean(hidden, hidden, e, edge_hidden)
+        self.decoder = PairDecoder(hidden, hidden, pair_dim if decoder_pairs else 0, symmetric)
+        self.uses_pairs = edge_messages or decoder_pairs
+
+    def embed(self, nodes: torch.Tensor, adjacency: torch.Tensor, pairs: torch.Tensor | None) -> torch.Tensor:
+        """Node embeddings ``(B, N, H)``."""
+        h = torch.relu(self.layer1(nodes, adjacency, pairs))
+        return self.layer2(h, adjacency, pairs)
+
+    def forward(self, nodes: torch.Tensor, adjacency: torch.Tensor, pairs: torch.Tensor | None) -> torch.Tensor:
+        return self.decoder(self.embed(nodes, adjacency, pairs), pairs)

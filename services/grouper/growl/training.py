@@ -1,0 +1,164 @@
+"""Fitting a GROWL network: mini-batches of frames, several epochs, fixed seed, validation-only choices.
+
+Unlike the published code (100 Adam steps on one frame, then the next, REFERENCES.md §1.4), every
+epoch visits all training frames in a fresh random order in mini-batches of padded frames. The
+encoder's graph is the observable one from ``features`` — never the ground-truth groups.
+"""
+
+from __future__ import annotations
+
+import copy
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from common.group_metric import TWO_THIRDS, score_frames
+from common.scene import Frame
+from services.grouper.growl import features
+from services.grouper.growl.config import GrowlConfig
+from services.grouper.growl.inference import build_net, directed_probabilities, groups_from_probabilities
+from services.grouper.growl.model import GROWLNet
+
+THRESHOLD_GRID = tuple(round(float(t), 2) for t in np.arange(0.05, 0.96, 0.05))
+
+
+@dataclass
+class TrainResult:
+    net: GROWLNet
+    threshold: float
+    epoch: int  # the epoch kept (1-based)
+    validation: dict[str, float] = field(default_factory=dict)  # F1 at T=2/3 and T=1 on validation
+    history: list[dict[str, float]] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+class ProgressBar:
+    """A one-line text progress bar on stderr (no dependency)."""
+
+    def __init__(self, total: int, enabled: bool = True, width: int = 30) -> None:
+        self.total, self.enabled, self.width, self.start = total, enabled, width, time.time()
+
+    def update(self, done: int, note: str = "") -> None:
+        if not self.enabled:
+            return
+        filled = int(self.width * done / max(self.total, 1))
+        bar = "#" * filled + "." * (self.width - filled)
+        elapsed = time.time() - self.start
+        sys.stderr.write(f"\r[{bar}] {done}/{self.total} {elapsed:5.1f}s {note}")
+        if done >= self.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def pair_loss(logits: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor, kind: str) -> torch.Tensor:
+    """Loss over valid ordered pairs.
+
+    ``bce``: mean BCE over positives and all negatives (negative injection). ``balanced``: the
+    positive and negative means weighted equally, so many negatives cannot drown the positives.
+    ``positives``: BCE over positive pairs only (no negative injection).
+    """
+    per_pair = F.binary_cross_entropy_with_logits(logits, labels, reduction="none")
+    pos = valid & (labels > 0.5)
+    neg = valid & (labels <= 0.5)
+    if kind == "bce":
+        return per_pair[valid].mean()
+    if kind == "positives":
+        return per_pair[pos].mean() if pos.any() else logits.sum() * 0.0
+    if kind == "balanced":
+        terms = [per_pair[m].mean() for m in (pos, neg) if m.any()]
+        return sum(terms) / len(terms)
+    raise ValueError(f"unknown loss '{kind}'")
+
+
+def validation_scores(
+    net: GROWLNet, config: GrowlConfig, frames: Sequence[Frame], thresholds: Sequence[float]
+) -> tuple[float, dict[str, float]]:
+    """Best threshold among ``thresholds`` by mean of F1@2/3 and F1@1 on ``frames``, and its scores."""
+    scenes = [features.frame_arrays(f) for f in frames]
+    probs = directed_probabilities(net, config, scenes)
+    truths = [f.groups for f in frames]
+    best: tuple[float, float, dict[str, float]] | None = None
+    for t in thresholds:
+        pred = [groups_from_probabilities(f.ids, p, config, t) for f, p in zip(frames, probs)]
+        f23 = score_frames(truths, pred, TWO_THIRDS).f1
+        f1 = score_frames(truths, pred, 1.0).f1
+        key = 0.5 * (f23 + f1)
+        if best is None or key > best[0] + 1e-12:
+            best = (key, float(t), {"f1_t23": f23, "f1_t1": f1})
+    assert best is not None
+    return best[1], best[2]
+
+
+def train(
+    config: GrowlConfig,
+    train_frames: Sequence[Frame],
+    validation: Sequence[Frame] = (),
+    seed: int = 0,
+    progress: bool = False,
+    epochs: int | None = None,
+) -> TrainResult:
+    """Train a network for ``config`` on ``train_frames``.
+
+    ``validation`` frames are the only frames used to choose the threshold (``config.threshold is
+    None``) and the checkpoint (``config.select_checkpoint``); without them the last epoch and 0.5
+    (or the configured threshold) are kept.
+    """
+    if not train_frames:
+        raise ValueError("GROWL training needs at least one training frame")
+    t0 = time.time()
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    epochs = config.epochs if epochs is None else epochs
+    net = build_net(config)
+    optimiser = torch.optim.Adam(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    data = [(f.positions(), f.orientations(), f.same_group_matrix()) for f in train_frames]
+    validation = list(validation)
+    thresholds = THRESHOLD_GRID if config.threshold is None else (config.threshold,)
+    fixed_threshold = 0.5 if config.threshold is None else config.threshold
+    bar = ProgressBar(epochs, progress)
+    best_key, best_state, best_epoch, best_thr, best_val = -1.0, None, epochs, fixed_threshold, {}
+    history: list[dict[str, float]] = []
+    for epoch in range(1, epochs + 1):
+        net.train()
+        order = rng.permutation(len(data))
+        total, batches = 0.0, 0
+        for start in range(0, len(order), config.batch_size):
+            idx = order[start : start + config.batch_size]
+            scenes, labels = [], []
+            for i in idx:
+                pos, theta, same = data[i]
+                if config.augment:
+                    pos, theta = features.augment(pos, theta, rng)
+                scenes.append((pos, theta))
+                labels.append(same)
+            batch = features.encode(scenes, config.encoding, config.radius, labels)
+            logits = net(batch.nodes, batch.adjacency, batch.pairs)
+            loss = pair_loss(logits, batch.labels, batch.pair_mask, config.loss)
+            optimiser.zero_grad()
+            loss.backward()
+            optimiser.step()
+            total += float(loss.detach())
+            batches += 1
+        row = {"epoch": epoch, "loss": total / max(batches, 1)}
+        last = epoch == epochs
+        if validation and (config.select_checkpoint or last):
+            thr, val = validation_scores(net, config, validation, thresholds)
+            row.update(val)
+            row["threshold"] = thr
+            key = 0.5 * (val["f1_t23"] + val["f1_t1"])
+            if (config.select_checkpoint and key > best_key + 1e-12) or (not config.select_checkpoint and last):
+                best_key, best_state, best_epoch, best_thr, best_val = key, copy.deepcopy(net.state_dict()), epoch, thr, val
+        history.append(row)
+        note = f"loss {row['loss']:.4f}" + (f" val {row['f1_t23']:.3f}/{row['f1_t1']:.3f}" if "f1_t23" in row else "")
+        bar.update(epoch, note)
+    if best_state is not None:
+        net.load_state_dict(best_state)
+    else:
+        best_epoch = epochs
+    net.eval()
+    return TrainResult(net, best_thr, best_epoch, best_val, history, time.time() - t0)
