@@ -1,0 +1,123 @@
+"""Per-frame inference time of every grouping method versus crowd size, on one CPU core.
+
+    python -m benchmarks.bench_grouping [--sizes 6 18 50 100 200] [--frames 15]
+
+Scenes are random F-formation-like layouts (``random_scene``): groups of 2–5 people on a circle of
+radius 0.6–1.0 m around an o-space centre, facing it with ±20° noise, plus singletons; centres are
+spread over a square that grows with n so that density stays SALSA-like. Learned methods are fitted
+first (REFORM on SALSA poster session: first 60 % train, next 20 % validation — once per
+classifier kind as well as with its own selection; GCFF uses its Cocktail Party preset, proximity
+its default 1.5 m). GROWL is timed if ``make_method("growl")`` loads. Prints the median over
+``--frames`` scenes per size, in milliseconds.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
+    os.environ[_var] = "1"  # one core: must be set before numpy is imported
+
+import argparse
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from common.scene import Frame, Person
+from common.scene_io import read_frames
+from services.grouper.methods import make_method
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "datasets"
+SIZES = (6, 18, 50, 100, 200)
+
+
+def random_scene(rng: np.random.Generator, n: int, name: str = "bench") -> Frame:
+    """n people: about 70 % in F-formations of 2–5, the rest alone; density ~0.25 people / m²."""
+    side = math.sqrt(n / 0.25)
+    people, groups, k = [], [], 0
+    while k < n:
+        size = 1 if rng.random() < 0.3 else int(rng.integers(2, 6))
+        size = min(size, n - k)
+        cx, cy = rng.uniform(0, side, 2)
+        radius = rng.uniform(0.6, 1.0)
+        start = rng.uniform(-math.pi, math.pi)
+        members = []
+        for m in range(size):
+            if size == 1:
+                x, y, theta = cx, cy, rng.uniform(-math.pi, math.pi)
+            else:
+                a = start + 2 * math.pi * m / size + rng.normal(0, 0.2)
+                x, y = cx + radius * math.cos(a), cy + radius * math.sin(a)
+                theta = math.atan2(cy - y, cx - x) + rng.normal(0, math.radians(20))
+            pid = f"p{k}"
+            people.append(Person(pid, float(x), float(y), float(math.remainder(theta, 2 * math.pi))))
+            members.append(pid)
+            k += 1
+        if size >= 2:
+            groups.append(tuple(members))
+    return Frame(name, tuple(people), tuple(groups))
+
+
+def _methods():
+    """(label, fitted estimator) pairs; GROWL only if it loads."""
+    salsa = read_frames(SHARED / "salsa_ps" / "frames.jsonl")
+    a, b = int(0.6 * len(salsa)), int(0.8 * len(salsa))
+    train, val = salsa[:a], salsa[a:b]
+    out = [("gcff", make_method("gcff", preset="cocktail_party"))]
+    reform = make_method("reform").fit(train, val)
+    out.append((f"reform (selected: {reform.model_id})", reform))
+    for kind in ("logistic", "knn", "trees"):
+        est = make_method("reform", classifier=kind).fit(train, val)
+        out.append((f"reform {est.model_id}", est))
+    out.append(("proximity", make_method("proximity")))
+    out.append(("one-group", make_method("one-group")))
+    try:
+        out.append(("growl", make_method("growl")))
+    except Exception as exc:  # not trained or not importable yet: report, do not fail
+        print(f"growl not timed: {type(exc).__name__}: {exc}", file=sys.stderr)
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    parser.add_argument("--frames", type=int, default=15, help="scenes per size (median reported)")
+    args = parser.parse_args(argv)
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:
+        pass
+    rng = np.random.default_rng(0)
+    scenes = {n: [random_scene(rng, n, f"n{n}_{k}") for k in range(args.frames)] for n in args.sizes}
+    methods = _methods()
+    header = f"| method | " + " | ".join(f"n={n}" for n in args.sizes) + " |"
+    print("median per-frame inference time, ms, one core (OMP/BLAS threads = 1, torch threads = 1)")
+    print(header)
+    print("|" + " --- |" * (len(args.sizes) + 1))
+    for label, est in methods:
+        try:
+            est.predict(scenes[args.sizes[0]][0])  # warm-up (imports, lazy model loading)
+        except Exception as exc:  # e.g. GROWL without a trained model: report it, time the rest
+            print(f"| {label} | unavailable: {type(exc).__name__}: {exc} |", flush=True)
+            continue
+        cells = []
+        for n in args.sizes:
+            est.predict(scenes[n][0])  # warm-up per size
+            times = []
+            for frame in scenes[n]:
+                t0 = time.perf_counter()
+                est.predict(frame)
+                times.append(1000.0 * (time.perf_counter() - t0))
+            cells.append(f"{statistics.median(times):.2f}")
+        print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
