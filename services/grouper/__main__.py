@@ -11,6 +11,7 @@ COMMANDS = {
     "train": ("services.grouper.cli.train", "train a GROWL model and write it with a manifest"),
     "plot": ("services.grouper.cli.plot", "draw frames and result summaries as PNG"),
     "query": ("services.grouper.cli.query", "get groups/** from a running system and print them"),
+    "watch": ("services.grouper.cli.watch", "print groups as they change and refresh a picture of them"),
 }
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ from common.keys import Keys
 from common.messages import ENCODINGS, MessageError, groups, people
 from common.runtime.service import ServiceRuntime
 from common.runtime.zenoh_config import ZenohSettings
+from common.scene import Frame, Person
 from services.grouper.history import GroupsHistory, QueryError, parse_query
 from services.grouper.methods import make_method
 from services.grouper.step_payload import GrouperStep
@@ -29,9 +30,15 @@ def default_method() -> str:
 
 
 def load_method(method: str, params: dict[str, Any], model: str | None):
+    """Build the method and run it once on a tiny frame, so lazily loaded weights are in memory
+    (and the model id known) before the service declares itself alive."""
     if model:
         params = {**params, "model": model}
-    return make_method(method, **params)
+    estimator = make_method(method, **params)
+    warm = Frame("warm-up", (Person("a", 0.0, 0.0, 0.0), Person("b", 0.8, 0.0, 3.14), Person("c", 4.0, 4.0, 1.0)))
+    estimator.predict(warm)
+    estimator.pair_probabilities(warm)
+    return estimator
 
 
 def run_grouper(keys: Keys, settings: ZenohSettings, method: str, params: dict[str, Any], model: str | None = None,
