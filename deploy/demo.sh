@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The whole pipeline on embedded defaults: a local Python router, the detector (depth backend),
+# the orientation service (bundled model), the grouper (bundled GROWL model) and the demo camera
+# (synthetic RGB-D scenes where groups form, change and leave). Prints the groups as they change,
+# with the running Setti F1 against the synthetic truth, and keeps refreshing a picture.
+#
+#   deploy/demo.sh [--duration S] [--picture PATH] [--rate FPS]
+#
+# Ctrl-C (or --duration) stops everything it started.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+DURATION=""; PICTURE=${GROWL_PICTURE:-demo_groups.png}; RATE=${GROWL_DEMO_RATE:-10}
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --duration) DURATION="$2"; shift ;;
+    --picture) PICTURE="$2"; shift ;;
+    --rate) RATE="$2"; shift ;;
+    -h|--help) sed -n '2,10p' "$0"; exit 0 ;;
+    *) echo "demo.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+  esac
+  shift
+done
+export GROWL_RUN_DIR=${GROWL_RUN_DIR:-/tmp/growl-demo-${USER:-user}}
+export GROWL_DEMO_RATE=$RATE
+PY=${GROWL_PYTHON:-$([ -x .venv/bin/python ] && echo .venv/bin/python || echo python3)}
+trap 'deploy/stop.sh >/dev/null' EXIT
+trap 'exit 130' INT TERM
+deploy/start.sh
+WATCH=(--picture "$PICTURE")
+[ -n "$DURATION" ] && WATCH+=(--duration "$DURATION")
+# the watcher subscribes first, so the camera (which waits for a subscriber) starts right after
+"$PY" -m services.grouper watch "${WATCH[@]}" &
+echo $! >"$GROWL_RUN_DIR/watch.pid"
+"$PY" -m services.sources demo --rate "$RATE" >"$GROWL_RUN_DIR/demo.log" 2>&1 &
+echo $! >"$GROWL_RUN_DIR/demo.pid"
+echo "picture: $PICTURE (refreshed every second)"
+wait "$(cat "$GROWL_RUN_DIR/watch.pid")"
