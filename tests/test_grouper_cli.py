@@ -152,3 +152,14 @@ def test_evaluate_gcff_preset(scene, capsys):
     assert code == 0
     run = json.loads(out)["runs"][0]
     assert run["fitted_params"]["stride_cm"] == 70.0 and run["model_id"].startswith("gcff(")
+
+
+def test_evaluate_repeats_seeded_methods(scene, capsys):
+    code, out, _ = _cli(
+        ["evaluate", "--method", "reform", "--data", str(scene), "--protocol", "temporal", "--seeds", "2", "--json"], capsys
+    )
+    assert code == 0
+    result = json.loads(out)
+    assert [r["seed"] for r in result["runs"]] == [0, 1] and result["summary"]["runs"] == 2
+    code, _, err = _cli(["evaluate", "--method", "proximity", "--data", str(scene), "--protocol", "temporal", "--seeds", "0"], capsys)
+    assert code == 2 and "--seeds must be >= 1" in err

@@ -1,0 +1,114 @@
+"""The ``grouping`` section of docs/RESULTS.md: every grouping method on every benchmark setting.
+
+Extend ``GROUPING_METHODS`` to add rows (e.g. GROWL); ``SETTINGS`` lists the data and protocols.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+from common.scene_io import read_frames
+from services.grouper.evaluation import evaluate
+
+DATASETS = Path(__file__).resolve().parents[1].parent / "shared" / "datasets"
+DATA_ARG = "../shared/datasets/{name}/frames.jsonl"  # as written in the reproduce commands (repo root)
+
+# (row label, method name, --set parameters, --seeds); growl rows are appended by the GROWL work.
+GROUPING_METHODS: list[tuple[str, str, dict[str, Any], int | None]] = [
+    ("GCFF", "gcff", {}, None),
+    ("REFORM", "reform", {}, None),
+    ("proximity", "proximity", {}, None),
+    ("one-group", "one-group", {}, None),
+]
+
+# (test data, protocol, training data for 'cross', orientation)
+SETTINGS: list[tuple[str, str, str | None, str]] = [
+    ("salsa_ps", "temporal", None, "head"),
+    ("salsa_cpp", "cross", "salsa_ps", "head"),
+    ("cocktail_party", "folds5", None, "head"),
+    ("coffeebreak", "folds5", None, "head"),
+]
+
+
+def command(method: str, params: dict[str, Any], seeds: int | None, data: str, protocol: str, train: str | None, orientation: str) -> str:
+    parts = ["python -m services.grouper evaluate", f"--method {method}", f"--data {DATA_ARG.format(name=data)}"]
+    if train:
+        parts.append(f"--train {DATA_ARG.format(name=train)}")
+    parts.append(f"--protocol {protocol}")
+    if orientation != "head":
+        parts.append(f"--orientation {orientation}")
+    if seeds:
+        parts.append(f"--seeds {seeds}")
+    parts += [f"--set {k}={v}" for k, v in params.items()]
+    return " ".join(parts)
+
+
+def _cell(stat: dict[str, float], runs: int) -> str:
+    return f"{stat['mean']:.3f}" if runs == 1 else f"{stat['mean']:.3f} ± {stat['std']:.3f}"
+
+
+def grouping_section() -> str:
+    rows, details, commands = [], [], []
+    cache: dict[tuple[str, str], list] = {}
+
+    def frames(name: str, orientation: str):
+        if (name, orientation) not in cache:
+            cache[(name, orientation)] = read_frames(DATASETS / name / "frames.jsonl", orientation=orientation)
+        return cache[(name, orientation)]
+
+    for data, protocol, train, orientation in SETTINGS:
+        for label, method, params, seeds in GROUPING_METHODS:
+            t0 = time.perf_counter()
+            result = evaluate(
+                method, frames(data, orientation), protocol, params,
+                frames(train, orientation) if train else None, seeds,
+            )
+            elapsed = time.perf_counter() - t0
+            s, n = result["summary"], result["summary"]["runs"]
+            setting = f"{data} ({protocol}{', trained on ' + train if train else ''})"
+            selected = sorted({r["model_id"] for r in result["runs"]})
+            cells = [_cell(s[t][k], n) for t in ("T=2/3", "T=1") for k in ("precision", "recall", "f1")]
+            rows.append(f"| {setting} | {label} | " + " | ".join(cells) + f" | {_cell(s['growl_compat']['f1'], n)} | {n} |")
+            degenerate = {k: sum(r["scores"]["T=2/3"]["degenerate"][k] for r in result["runs"]) for k in ("no_detection", "no_truth", "both_empty")}
+            n_test = sum(r["n_test"] for r in result["runs"])
+            details.append(
+                f"| {setting} | {label} | {_cell(s['T=2/3']['mean_frame_f1'], n)} | {_cell(s['T=1']['mean_frame_f1'], n)} | "
+                f"{n_test} | {degenerate['no_detection']} / {degenerate['no_truth']} / {degenerate['both_empty']} | "
+                + "; ".join(f"`{m}`" for m in selected) + " |"
+            )
+            commands.append(f"    {command(method, params, seeds, data, protocol, train, orientation)}   # {elapsed:.0f} s")
+    return "\n".join(
+        [
+            "## Grouping (Setti metric)",
+            "",
+            "Setti's F1 (REFERENCES.md §2.5–2.6): per frame, a ground-truth group is matched by a detected group",
+            "with |g ∩ d| / max(|g|, |d|) >= T; F1 of the frame-mean precision and recall. Singletons ignored.",
+            "Protocols (services/grouper/protocols.py): `temporal` = contiguous 60/20/20 train/validation/test;",
+            "`cross` = train on all of salsa_ps (last 20 % as validation), test on all of salsa_cpp; `folds5` =",
+            "DANTE's five contiguous folds, validation beside the test fold (coffeebreak: Seq1 then Seq2 in",
+            "file order, so one fold spans both). Hyperparameters are chosen on validation frames only: GCFF",
+            "stride/MDL by F1 at T=2/3, REFORM classifier and hyperparameter by F1 at T=1, proximity distance",
+            "by F1 at T=2/3. Orientation: head (SALSA `theta`). ± is the std over folds (ddof = 1); a single",
+            "split has none. \"GROWL-compat\" is the lenient scorer of the GROWL paper (common/growl_compat_metric.py),",
+            "shown only to explain the paper's numbers: it gives one-group 1.0.",
+            "",
+            "| setting | method | P @2/3 | R @2/3 | F1 @2/3 | P @1 | R @1 | F1 @1 | GROWL-compat F1 | runs |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+            *rows,
+            "",
+            "Secondary figures: mean of per-frame F1 (not the canonical number), test frames summed over runs,",
+            "degenerate test frames (no detected group / no true group / neither; Setti scores them P, R =",
+            "1, 0 / 0, 1 / 1, 1), and the model each run selected on its validation frames.",
+            "",
+            "| setting | method | frame-mean F1 @2/3 | frame-mean F1 @1 | test frames | degenerate | selected model(s) |",
+            "| --- | --- | --- | --- | --- | --- | --- |",
+            *details,
+            "",
+            "Reproduce the whole table with `python -m benchmarks.make_results --section grouping`, or one row with",
+            "(from the repository root; the time each took here on one shared core is noted):",
+            "",
+            *commands,
+        ]
+    )
