@@ -1,0 +1,106 @@
+"""``python -m services.orientation train``: render synthetic crops, train the biternion network,
+write the weights and a manifest (data, recipe, scores, sha256) to ``--out``."""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from common.cli import UserError
+from services.orientation.estimator import DEFAULT_MODEL_DIR, WEIGHTS_NAME, MANIFEST_NAME
+from services.orientation.training import Recipe, progress_bar, train_network
+from services.orientation.metrics import orientation_scores
+
+NICR_DEFAULT = Path(__file__).resolve().parents[3].parent / "shared" / "fixtures" / "nicr_orientation_examples"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--train", type=int, default=30000, help="synthetic training crops (default 30000)")
+    p.add_argument("--val", type=int, default=3000, help="synthetic validation crops (default 3000)")
+    p.add_argument("--epochs", type=int, default=16)
+    p.add_argument("--batch", type=int, default=128)
+    p.add_argument("--lr", type=float, default=3e-3)
+    p.add_argument("--seed", type=int, default=0, help="data and training seed (validation uses seed + 1)")
+    p.add_argument("--workers", type=int, default=2, help="processes rendering crops")
+    p.add_argument("--threads", type=int, default=2, help="torch threads (at most 2 on shared machines)")
+    p.add_argument("--out", default=str(DEFAULT_MODEL_DIR), help="output folder for weights + manifest")
+    p.add_argument("--cache", default=None, help="optional .npz to reuse/save the rendered crops")
+    p.add_argument("--nicr", default=str(NICR_DEFAULT), help="NICR-layout crop folder to report on (not used for selection)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _data(args) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+    from services.orientation.dataset import make_synthetic_crops
+
+    if args.cache and Path(args.cache).is_file():
+        d = np.load(args.cache)
+        if len(d["train_x"]) == args.train and len(d["val_x"]) == args.val and int(d["seed"]) == args.seed:
+            return d["train_x"], d["train_y"], d["val_x"], d["val_y"], float(d["seconds"])
+        print(f"cache {args.cache} does not match --train/--val/--seed; re-rendering", file=sys.stderr)
+    t0 = time.perf_counter()
+    show = None if args.quiet else (lambda i, n: progress_bar("rendering train crops", i, n))
+    tx, ty = make_synthetic_crops(args.train, args.seed, workers=args.workers, progress=show)
+    show = None if args.quiet else (lambda i, n: progress_bar("rendering val crops", i, n))
+    vx, vy = make_synthetic_crops(args.val, args.seed + 1, workers=args.workers, progress=show)
+    seconds = time.perf_counter() - t0
+    if args.cache:
+        np.savez(args.cache, train_x=tx, train_y=ty, val_x=vx, val_y=vy, seed=args.seed, seconds=seconds)
+    return tx, ty, vx, vy, seconds
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.train < 1 or args.val < 1 or args.epochs < 1:
+        raise UserError("--train, --val and --epochs must be >= 1")
+    torch.set_num_threads(max(1, args.threads))
+    tx, ty, vx, vy, data_s = _data(args)
+    print(f"data: {len(tx)} train + {len(vx)} val crops in {data_s:.0f} s", file=sys.stderr)
+    recipe = Recipe(epochs=args.epochs, batch=args.batch, lr=args.lr, seed=args.seed)
+    result = train_network(tx, ty, vx, vy, recipe, log=lambda m: print(m, file=sys.stderr), show_progress=not args.quiet)
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    weights = out / WEIGHTS_NAME
+    half = {k: (v.half() if v.is_floating_point() else v) for k, v in result.model.state_dict().items()}
+    torch.save(half, weights)
+    sha = hashlib.sha256(weights.read_bytes()).hexdigest()
+
+    from services.orientation.estimator import OrientationEstimator
+
+    est = OrientationEstimator.load(str(weights), manifest={"recipe": {"width": recipe.width, "hidden": recipe.hidden}})
+    scores = {"synthetic_val": orientation_scores(est.predict_crops(vx, flip_tta=False), vy),
+              "synthetic_val_flip_tta": orientation_scores(est.predict_crops(vx, flip_tta=True), vy)}
+    # test-time flipping is chosen on synthetic validation only
+    use_tta = scores["synthetic_val_flip_tta"]["mae_deg"] < scores["synthetic_val"]["mae_deg"]
+    nicr = Path(args.nicr)
+    if nicr.is_dir():
+        from services.orientation.dataset import load_crop_folder
+
+        nx, ny, _ = load_crop_folder(nicr)
+        scores["nicr_real"] = orientation_scores(est.predict_crops(nx, flip_tta=use_tta), ny)
+    manifest = {
+        "model": "biternion-cnn",
+        "weights": WEIGHTS_NAME,
+        "sha256": sha,
+        "bytes": weights.stat().st_size,
+        "made_by": "python -m services.orientation " + " ".join(sys.argv[2:] if sys.argv[1:2] == ["train"] else sys.argv[1:]),
+        "data": {"generator": "services.orientation.dataset.make_synthetic_crops", "train": len(tx), "val": len(vx),
+                 "train_seed": args.seed, "val_seed": args.seed + 1, "crop_size": list(tx.shape[1:]), "render_seconds": round(data_s, 1)},
+        "recipe": {**recipe.__dict__, "loss": "von Mises on biternions", "optimiser": "AdamW + OneCycle",
+                   "augmentation": "horizontal flip (phi -> -phi)", "selection": "best synthetic-val MAE epoch",
+                   "best_epoch": result.best_epoch, "train_seconds": round(result.seconds, 1), "threads": args.threads},
+        "inference": {"flip_tta": bool(use_tta), "convention": "ray-relative, 0 = facing the camera, +90 deg = facing image-right"},
+        "scores": scores,
+        "history": result.history,
+        "environment": {"torch": torch.__version__, "python": platform.python_version()},
+    }
+    (out / MANIFEST_NAME).write_text(json.dumps(manifest, indent=2) + "\n")
+    print(json.dumps({"weights": str(weights), "sha256": sha, "scores": scores}, indent=2))
+    return 0

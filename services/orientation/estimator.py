@@ -1,0 +1,101 @@
+"""``OrientationEstimator``: the trained biternion network behind a numpy interface.
+
+``OrientationEstimator.load()`` loads the bundled model (``models/orientation/``: weights +
+manifest); ``.predict(depth_mm, boxes)`` returns one ray-relative orientation (radians, NICR
+convention, see ``common.camera``) per box.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import torch
+
+from services.orientation.network import BiternionNet, angle
+from services.orientation.preprocess import CROP_SIZE, crop_depth, net_input
+
+DEFAULT_MODEL_DIR = Path(__file__).resolve().parents[2] / "models" / "orientation"
+WEIGHTS_NAME = "biternion.pt"
+MANIFEST_NAME = "manifest.json"
+
+
+class OrientationEstimator:
+    """Body orientation from depth crops.
+
+    Attributes:
+        model_id: "biternion-cnn@<first 12 hex of sha256>".
+        sha256: of the weights file.
+        flip_tta: average the prediction with that of the mirrored crop (chosen at training time
+            on synthetic validation data, recorded in the manifest).
+    """
+
+    def __init__(self, model: BiternionNet, sha256: str, flip_tta: bool = False, manifest: dict | None = None) -> None:
+        self.model = model.eval()
+        self.sha256 = sha256
+        self.model_id = f"biternion-cnn@{sha256[:12]}"
+        self.flip_tta = bool(flip_tta)
+        self.manifest = manifest or {}
+
+    @classmethod
+    def load(cls, path: str | None = None, manifest: dict[str, Any] | None = None) -> "OrientationEstimator":
+        """Load weights from ``path`` (a folder with a manifest, or a weights file); ``None`` =
+        the bundled default. ``FileNotFoundError``/``ValueError`` say what is missing or broken."""
+        p = DEFAULT_MODEL_DIR if path is None else Path(path)
+        if p.is_dir():
+            mpath = p / MANIFEST_NAME
+            if not mpath.is_file():
+                raise FileNotFoundError(f"{p}: no {MANIFEST_NAME} (train one with 'python -m services.orientation train')")
+            try:
+                manifest = json.loads(mpath.read_text())
+            except json.JSONDecodeError as exc:
+                raise ValueError(f"{mpath}: not valid JSON ({exc})") from None
+            weights = p / str(manifest.get("weights", WEIGHTS_NAME))
+        else:
+            weights = p
+            if manifest is None and (p.parent / MANIFEST_NAME).is_file():
+                manifest = json.loads((p.parent / MANIFEST_NAME).read_text())
+        if not weights.is_file():
+            raise FileNotFoundError(f"orientation weights not found: {weights}")
+        blob = weights.read_bytes()
+        sha = hashlib.sha256(blob).hexdigest()
+        manifest = manifest or {}
+        if manifest.get("sha256") and manifest["sha256"] != sha and weights.name == manifest.get("weights"):
+            raise ValueError(f"{weights}: sha256 {sha[:12]}... does not match the manifest's {manifest['sha256'][:12]}...")
+        recipe = manifest.get("recipe", {})
+        model = BiternionNet(width=int(recipe.get("width", 16)), hidden=int(recipe.get("hidden", 128)))
+        try:
+            state = torch.load(weights, map_location="cpu", weights_only=True)
+            model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in state.items()})
+        except Exception as exc:  # corrupt or foreign file: one clear line
+            raise ValueError(f"{weights}: not a biternion-cnn state dict ({exc})") from None
+        flip = bool(manifest.get("inference", {}).get("flip_tta", False))
+        return cls(model, sha, flip, manifest)
+
+    def predict_crops(self, crops_mm: np.ndarray, flip_tta: bool | None = None) -> np.ndarray:
+        """Ray-relative angles (n,) radians for uint16 crops (n, 126, 48) in mm."""
+        crops_mm = np.asarray(crops_mm)
+        if crops_mm.ndim != 3 or crops_mm.shape[1:] != CROP_SIZE:
+            raise ValueError(f"crops must have shape (n, {CROP_SIZE[0]}, {CROP_SIZE[1]}), got {crops_mm.shape}")
+        tta = self.flip_tta if flip_tta is None else flip_tta
+        out = []
+        with torch.inference_mode():
+            for s in range(0, len(crops_mm), 256):
+                x = torch.from_numpy(net_input(crops_mm[s:s + 256]))
+                b = self.model(x)
+                if tta:
+                    b = b + self.model(torch.flip(x, dims=[3])) * torch.tensor([1.0, -1.0])
+                out.append(angle(b).numpy().astype(np.float64))
+        return np.concatenate(out) if out else np.zeros(0)
+
+    def predict(self, depth_mm: np.ndarray, boxes: Sequence[Sequence[float]]) -> np.ndarray:
+        """One ray-relative orientation (radians) per (x0, y0, x1, y1) box in ``depth_mm``."""
+        if not isinstance(depth_mm, np.ndarray) or depth_mm.ndim != 2 or depth_mm.dtype != np.uint16:
+            raise ValueError("depth_mm must be a 2-D uint16 array (millimetres)")
+        if len(boxes) == 0:
+            return np.zeros(0)
+        crops = np.stack([crop_depth(depth_mm, box) for box in boxes])
+        return self.predict_crops(crops)

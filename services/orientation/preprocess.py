@@ -1,0 +1,67 @@
+"""Depth crops for the orientation network: sampling a box on a fixed grid, and the net input.
+
+One definition serves training (synthetic crops are ray-cast on exactly this grid) and inference
+(real frames are sampled on it), so both see the same nearest-neighbour resampling.
+
+Net input, 2 channels (distance-invariant, unlike a global standardisation):
+* channel 0: ``clip((z - z_ref) / 0.5 m, -1.5, 1.5)`` inside the mask, 0 outside, where ``z_ref``
+  is the median valid depth of the crop's central region (rows 15-60 %, columns 30-70 %: the
+  torso, whatever the pose);
+* channel 1: the mask = valid depth within +-0.5 m of ``z_ref`` (a depth segmentation of the
+  person from background and occluders).
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+CROP_SIZE = (126, 48)  # (height, width), as in Deep-Orientation's depth input
+BAND_M = 0.5
+CLIP = 1.5
+
+
+def crop_grid(box: Sequence[float], image_width: int, image_height: int,
+              size: tuple[int, int] = CROP_SIZE) -> tuple[np.ndarray, np.ndarray]:
+    """Integer pixel columns (W,) and rows (H,) sampling ``box`` (x0, y0, x1, y1) at ``size``."""
+    x0, y0, x1, y1 = (float(v) for v in box)
+    if not (x1 > x0 and y1 > y0):
+        raise ValueError(f"crop box must have positive size, got {tuple(box)}")
+    h, w = size
+    us = np.floor(x0 + (np.arange(w) + 0.5) * (x1 - x0) / w).astype(np.int64)
+    vs = np.floor(y0 + (np.arange(h) + 0.5) * (y1 - y0) / h).astype(np.int64)
+    return np.clip(us, 0, image_width - 1), np.clip(vs, 0, image_height - 1)
+
+
+def crop_depth(depth_mm: np.ndarray, box: Sequence[float], size: tuple[int, int] = CROP_SIZE) -> np.ndarray:
+    """The (H, W) uint16 nearest-neighbour crop of ``depth_mm`` inside ``box``."""
+    us, vs = crop_grid(box, depth_mm.shape[1], depth_mm.shape[0], size)
+    return depth_mm[vs[:, None], us[None, :]]
+
+
+def reference_depth(z: np.ndarray) -> np.ndarray:
+    """Median valid depth (metres) of each crop's central region; z (n, H, W), 0 = invalid."""
+    n, h, w = z.shape
+    core = z[:, int(0.15 * h):int(0.6 * h), int(0.3 * w):int(0.7 * w)].reshape(n, -1)
+    core = np.where(core > 0, core, np.nan)
+    with np.errstate(all="ignore"):
+        ref = np.nanmedian(core, axis=1)
+    # no valid core (rare: a hole over the torso): fall back to the whole crop
+    missing = ~np.isfinite(ref)
+    if missing.any():
+        whole = np.where(z[missing] > 0, z[missing], np.nan).reshape(int(missing.sum()), -1)
+        with np.errstate(all="ignore"):
+            ref[missing] = np.nanmedian(whole, axis=1)
+    return np.nan_to_num(ref, nan=0.0)
+
+
+def net_input(crops_mm: np.ndarray) -> np.ndarray:
+    """uint16 crops (n, H, W) in mm -> float32 net input (n, 2, H, W)."""
+    if crops_mm.ndim == 2:
+        crops_mm = crops_mm[None]
+    z = crops_mm.astype(np.float32) * np.float32(0.001)
+    ref = reference_depth(z)[:, None, None].astype(np.float32)
+    mask = (z > 0) & (np.abs(z - ref) < BAND_M) & (ref > 0)
+    rel = np.clip((z - ref) / BAND_M, -CLIP, CLIP) * mask
+    return np.stack([rel, mask.astype(np.float32)], axis=1).astype(np.float32)

@@ -1,0 +1,25 @@
+"""The orientation service's pure step: depth frame + detections in, people on the floor out."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from common.camera import CameraModel
+from services.orientation.placement import PlacedPerson, place
+
+
+def orient_and_place(depth_mm: np.ndarray, detections: Sequence, camera: CameraModel, estimator,
+                     mode: str = "metric") -> list[PlacedPerson]:
+    """Estimate each detection's ray-relative orientation from its depth crop (``estimator``:
+    an ``OrientationEstimator``) and place it (``placement.place``)."""
+    if not isinstance(depth_mm, np.ndarray) or depth_mm.shape != (camera.height, camera.width):
+        shape = getattr(depth_mm, "shape", None)
+        raise ValueError(f"depth image shape {shape} does not match the camera ({camera.height}, {camera.width})")
+    if depth_mm.dtype != np.uint16:
+        raise ValueError(f"depth image must be uint16 millimetres, got {depth_mm.dtype}")
+    if not detections:
+        return []
+    phis = estimator.predict(depth_mm, [d.box for d in detections])
+    return place(depth_mm, detections, camera, phis, mode=mode)
