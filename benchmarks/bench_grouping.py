@@ -82,11 +82,8 @@ def _methods():
     return out
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
-    parser.add_argument("--frames", type=int, default=15, help="scenes per size (median reported)")
-    args = parser.parse_args(argv)
+def timing_table(sizes=SIZES, frames: int = 15) -> list[str]:
+    """Markdown table lines: median per-frame ``predict`` time (ms) per method and crowd size."""
     try:
         import torch
 
@@ -94,20 +91,19 @@ def main(argv=None) -> int:
     except ImportError:
         pass
     rng = np.random.default_rng(0)
-    scenes = {n: [random_scene(rng, n, f"n{n}_{k}") for k in range(args.frames)] for n in args.sizes}
-    methods = _methods()
-    header = f"| method | " + " | ".join(f"n={n}" for n in args.sizes) + " |"
-    print("median per-frame inference time, ms, one core (OMP/BLAS threads = 1, torch threads = 1)")
-    print(header)
-    print("|" + " --- |" * (len(args.sizes) + 1))
-    for label, est in methods:
+    scenes = {n: [random_scene(rng, n, f"n{n}_{k}") for k in range(frames)] for n in sizes}
+    lines = [
+        "| method | " + " | ".join(f"n={n}" for n in sizes) + " |",
+        "|" + " --- |" * (len(sizes) + 1),
+    ]
+    for label, est in _methods():
         try:
-            est.predict(scenes[args.sizes[0]][0])  # warm-up (imports, lazy model loading)
+            est.predict(scenes[sizes[0]][0])  # warm-up (imports, lazy model loading)
         except Exception as exc:  # e.g. GROWL without a trained model: report it, time the rest
-            print(f"| {label} | unavailable: {type(exc).__name__}: {exc} |", flush=True)
+            lines.append(f"| {label} | unavailable: {type(exc).__name__}: {exc} |")
             continue
         cells = []
-        for n in args.sizes:
+        for n in sizes:
             est.predict(scenes[n][0])  # warm-up per size
             times = []
             for frame in scenes[n]:
@@ -115,7 +111,36 @@ def main(argv=None) -> int:
                 est.predict(frame)
                 times.append(1000.0 * (time.perf_counter() - t0))
             cells.append(f"{statistics.median(times):.2f}")
-        print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def speed_section() -> str:
+    """The ``grouping-speed`` section of docs/RESULTS.md."""
+    return "\n".join(
+        [
+            "## Grouping inference time",
+            "",
+            "Median per-frame `predict` time in milliseconds over 15 random F-formation layouts per size, one",
+            "core (OMP/BLAS threads = 1, torch threads = 1), on the shared development machine (other jobs",
+            "were running, so treat differences under ~2x as noise). Measured by",
+            "`python -m benchmarks.bench_grouping` (this section: `python -m benchmarks.make_results --section grouping-speed`).",
+            "REFORM is fitted on salsa_ps (60 % train / 20 % validation); its KNN variant searches a 10 000-pair",
+            "training subsample by brute force.",
+            "",
+            *timing_table(),
+        ]
+    )
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    parser.add_argument("--frames", type=int, default=15, help="scenes per size (median reported)")
+    args = parser.parse_args(argv)
+    print("median per-frame inference time, ms, one core (OMP/BLAS threads = 1, torch threads = 1)")
+    for line in timing_table(tuple(args.sizes), args.frames):
+        print(line, flush=True)
     return 0
 
 
