@@ -49,6 +49,7 @@ class ServiceRuntime:
         self.config = dict(config or {})
         self.log = logger or logging.getLogger(f"growl.{name}")
         self.rate_log = RateLimitedLog(self.log, interval_s=5.0)
+        self.idle_log = RateLimitedLog(self.log, interval_s=30.0)  # "why nothing is published" repeats slowly
         self.stop = threading.Event()
         self.counters = {k: 0 for k in COUNTERS}
         self._lock = threading.Lock()
@@ -202,7 +203,7 @@ class ServiceRuntime:
                 next_stats = now + 1.0
                 if now - self._last_publish > self.idle_after_s:
                     self.status = f"idle: {self._why_idle()}"
-                    self.rate_log.info("idle", f"{self.name}: nothing published for {now - self._last_publish:.0f} s: {self._why_idle()}")
+                    self.idle_log.info("idle", f"{self.name}: nothing published for {now - self._last_publish:.0f} s: {self._why_idle()}")
                 else:
                     self.status = "ok"
                 try:

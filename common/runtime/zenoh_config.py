@@ -10,7 +10,7 @@ flag                   environment                 default
 =====================  ==========================  ==========================================
 ``--connect``          ``GROWL_CONNECT``           ``tcp/127.0.0.1:7447`` (comma separated)
 ``--listen``           ``GROWL_LISTEN``            peer: ``tcp/127.0.0.1:0``; client: none
-``--mode``             ``GROWL_ZENOH_MODE``        ``peer`` for services, ``client`` for tools
+``--zenoh-mode``       ``GROWL_ZENOH_MODE``        ``peer`` for services, ``client`` for tools
 ``--zenoh-config``     ``GROWL_ZENOH_CONFIG``      none (a JSON5 file applied first)
 ``--cfg KEY:JSON5``    (repeatable)                none (any Zenoh config path)
 =====================  ==========================  ==========================================
@@ -54,7 +54,7 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser, default_mode: str = "pe
                    help="endpoints to connect to, comma separated (env GROWL_CONNECT; default %(default)s)")
     g.add_argument("--listen", default=os.environ.get("GROWL_LISTEN"),
                    help="endpoints to listen on, comma separated (env GROWL_LISTEN; default: loopback port 0 for peers)")
-    g.add_argument("--mode", default=os.environ.get("GROWL_ZENOH_MODE", default_mode), choices=MODES,
+    g.add_argument("--zenoh-mode", dest="zenoh_mode", default=os.environ.get("GROWL_ZENOH_MODE", default_mode), choices=MODES,
                    help="zenoh session mode (env GROWL_ZENOH_MODE; default %(default)s)")
     g.add_argument("--zenoh-config", default=os.environ.get("GROWL_ZENOH_CONFIG"),
                    help="a Zenoh JSON5 config file applied before the flags (env GROWL_ZENOH_CONFIG)")
@@ -70,7 +70,7 @@ def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
             raise ValueError(f"--cfg expects KEY:JSON5VALUE, got {item!r}")
         extra.append((key, value))
     listen = _split(args.listen) if args.listen else None
-    return ZenohSettings(mode=args.mode, connect=_split(args.connect), listen=listen,
+    return ZenohSettings(mode=args.zenoh_mode, connect=_split(args.connect), listen=listen,
                          config_file=args.zenoh_config, extra=tuple(extra))
 
 

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import logging
 
+import numpy as np
+
 from common.keys import Keys
 from common.messages import MessageError, camera_frame, detections, people
 from common.runtime.service import ServiceRuntime
@@ -26,6 +28,8 @@ def run_orientation(keys: Keys, settings: ZenohSettings, model: str | None, mode
     from services.orientation.estimator import OrientationEstimator
 
     estimator = OrientationEstimator.load(model)
+    # warm up (first torch call allocates and picks kernels: ~5x slower) before declaring ready
+    estimator.predict(np.full((480, 640), 2500, np.uint16), [(200.0, 60.0, 280.0, 420.0)])
     config = {"model_path": model or "", "mode": mode, "depth_buffer": buffer_size, "torch_threads": threads}
     with ServiceRuntime("orientation", keys, settings, config, logger=log) as rt:
         step = OrientationStep(estimator, mode, rt.incarnation)
