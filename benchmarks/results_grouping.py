@@ -18,6 +18,7 @@ DATA_ARG = "../shared/datasets/{name}/frames.jsonl"  # as written in the reprodu
 # (row label, method name, --set parameters, --seeds); growl rows are appended by the GROWL work.
 GROUPING_METHODS: list[tuple[str, str, dict[str, Any], int | None]] = [
     ("GCFF", "gcff", {}, None),
+    ("GCFF, fixed 70 cm / 30000 cm²", "gcff", {"preset": "cocktail_party"}, None),
     ("REFORM", "reform", {}, None),
     ("proximity", "proximity", {}, None),
     ("one-group", "one-group", {}, None),
@@ -92,7 +93,10 @@ def grouping_section() -> str:
             "stride/MDL by F1 at T=2/3, REFORM classifier and hyperparameter by F1 at T=1, proximity distance",
             "by F1 at T=2/3. Orientation: head (SALSA `theta`). ± is the std over folds (ddof = 1); a single",
             "split has none. \"GROWL-compat\" is the lenient scorer of the GROWL paper (common/growl_compat_metric.py),",
-            "shown only to explain the paper's numbers: it gives one-group 1.0.",
+            "shown only to explain the paper's numbers: it gives one-group 1.0. \"GCFF, fixed 70 cm / 30000 cm²\" is",
+            "GCFF with its published Cocktail Party setting and no tuning (the setting GROWL's paper cites for its",
+            "GCFF baseline, here in the units it was made for); on cocktail_party it was chosen by GCFF's authors",
+            "on these very frames, so that row is not a held-out result.",
             "",
             "| setting | method | P @2/3 | R @2/3 | F1 @2/3 | P @1 | R @1 | F1 @1 | GROWL-compat F1 | runs |",
             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",

@@ -79,6 +79,18 @@ def test_knn_matches_brute_force_and_weights_by_inverse_distance():
     assert grid[4] == pytest.approx(expected, abs=1e-4)
 
 
+def test_pruned_knn_search_is_exact():
+    """Many training points and queries, some far outside the training range: pruning must not change kNN."""
+    rng = np.random.default_rng(4)
+    X = rng.normal(size=(4000, 2)) * [3, 1] + [5, 2]
+    m = WeightedKNN(k=6).fit(X, (rng.random(4000) < 0.3).astype(float))
+    Q = np.vstack([rng.normal(size=(600, 2)) * [3, 1] + [5, 2], rng.uniform(-30, 40, (200, 2))])
+    dist, _ = m.neighbours(Q, 6)
+    Zx, Zq = (X - m.mean_) / m.scale_, (Q - m.mean_) / m.scale_
+    ref = np.sort(np.linalg.norm(Zq[:, None] - Zx[None], axis=-1), axis=1)[:, :6]
+    assert dist == pytest.approx(ref, abs=2e-3)
+
+
 def test_tree_fits_a_step_and_bagging_averages_prefixes():
     rng = np.random.default_rng(2)
     X = rng.uniform(0, 1, size=(2000, 2))
