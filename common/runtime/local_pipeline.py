@@ -1,0 +1,105 @@
+"""Start the router and services as separate local processes on a free loopback port, with their
+own namespace and robot id; used by the integration test and the pipeline benchmark.
+
+Readiness is the services' liveliness tokens (``common.health.wait_alive``), never a sleep. Every
+process is stopped by its own pid (SIGTERM, then SIGKILL after 10 s).
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+from common.keys import Keys
+from common.runtime.zenoh_config import ZenohSettings, open_session
+
+ROOT = Path(__file__).resolve().parents[2]
+SERVICES = ("detector", "orientation", "grouper")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class ServiceFailed(RuntimeError):
+    """A service exited or did not come up; the message carries the end of its log."""
+
+
+class LocalPipeline:
+    def __init__(self, log_dir: Path, prefix: str = "lp", env: dict[str, str] | None = None) -> None:
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.port = free_port()
+        self.keys = Keys(f"{prefix}{uuid.uuid4().hex[:8]}", f"r{uuid.uuid4().hex[:6]}")
+        self.endpoint = f"tcp/127.0.0.1:{self.port}"
+        self.env = {**os.environ, "GROWL_CONNECT": self.endpoint, "GROWL_NS": self.keys.namespace,
+                    "GROWL_ROBOT": self.keys.robot, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1", **(env or {})}
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.logs: dict[str, Path] = {}
+        self.session = None
+        self._n = 0
+
+    # -- processes ----------------------------------------------------------------------------
+    def start(self, name: str, *args: str) -> subprocess.Popen:
+        self._n += 1
+        log = self.log_dir / f"{self._n:02d}-{name}.log"
+        self.logs[name] = log
+        with log.open("w") as out:
+            proc = subprocess.Popen([sys.executable, *args], cwd=ROOT, env=self.env, stdout=out, stderr=subprocess.STDOUT)
+        self.procs[name] = proc
+        return proc
+
+    def start_router(self) -> None:
+        self.start("router", "-m", "common.router", "--listen", self.endpoint)
+        self.session = open_session(ZenohSettings(mode="client", connect=(self.endpoint,)), timeout_s=20)
+
+    def log_text(self, name: str, tail: int = 3000) -> str:
+        path = self.logs.get(name)
+        return path.read_text()[-tail:] if path and path.is_file() else ""
+
+    def wait_services(self, names: set[str], timeout_s: float) -> None:
+        """Until every service in ``names`` holds its liveliness token; ``ServiceFailed`` at once if
+        one of them exits, or after ``timeout_s``."""
+        from common.health import wait_alive
+
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if wait_alive(self.session, self.keys, names, timeout_s=1.0) >= names:
+                return
+            dead = [n for n in names if self.procs[n].poll() is not None]
+            if dead:
+                raise ServiceFailed(f"{dead} exited:\n" + "\n".join(f"--- {n}\n{self.log_text(n)}" for n in dead))
+        raise ServiceFailed(f"not alive after {timeout_s} s: {sorted(names)}\n" +
+                            "\n".join(f"--- {n}\n{self.log_text(n, 1500)}" for n in names))
+
+    def stop(self, name: str) -> int:
+        proc = self.procs.pop(name)
+        if proc.poll() is None:
+            proc.terminate()
+        try:
+            return proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+            return -9
+
+    def stop_all(self) -> dict[str, int]:
+        codes = {}
+        for name in ("demo", "grouper", "orientation", "detector"):
+            if name in self.procs:
+                codes[name] = self.stop(name)
+        for name in [n for n in self.procs if n != "router"]:
+            codes[name] = self.stop(name)
+        if self.session is not None:
+            self.session.close()
+            self.session = None
+        if "router" in self.procs:
+            codes["router"] = self.stop("router")
+        return codes
