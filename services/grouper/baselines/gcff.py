@@ -87,7 +87,8 @@ def unary_costs(positions_cm: np.ndarray, focal: np.ndarray, centres: np.ndarray
 
 
 def _energy(unary: np.ndarray, labels: np.ndarray, mdl: float) -> float:
-    return float(unary[np.arange(labels.size), labels].sum() + mdl * np.unique(labels).size)
+    used = np.count_nonzero(np.bincount(labels, minlength=unary.shape[1]))
+    return float(unary[np.arange(labels.size), labels].sum() + mdl * used)
 
 
 def expansion_move(unary: np.ndarray, labels: np.ndarray, alpha: int, mdl: float) -> np.ndarray:
