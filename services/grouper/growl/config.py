@@ -31,6 +31,10 @@ class GrowlConfig:
         hidden: embedding width. epochs, lr, batch_size: optimisation (Adam).
         select_checkpoint: keep the epoch with the best validation F1 (else the last epoch).
         weight_decay: Adam weight decay.
+        jitter: augmentation strength (1.0: scale +-10 %, orientation noise sigma 0.1 rad).
+        min_steps: at least this many optimiser steps (more epochs on small training sets).
+        drop_people: augmentation that removes up to this fraction of a training scene's people, so
+            groups shrink and some members are left alone (singletons, rare in a poster session).
     """
 
     encoding: str = "raw"
@@ -47,6 +51,9 @@ class GrowlConfig:
     batch_size: int = 16
     select_checkpoint: bool = False
     weight_decay: float = 0.0
+    jitter: float = 1.0
+    min_steps: int = 0
+    drop_people: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -78,27 +85,26 @@ BEST = GrowlConfig(
     select_checkpoint=True,
 )
 
-CONFIGS: dict[str, GrowlConfig] = {"paper": PAPER, "best": BEST}
+# name -> (row label, configuration): the paper's ablations and each ``best`` improvement switched off.
+# Every name is also a configuration (``--set config=NAME``), so each ablation row has a command.
+ABLATIONS: dict[str, tuple[str, GrowlConfig]] = {
+    "paper": ("GROWL paper", PAPER),
+    "paper-noori": ("GROWL-O (paper, no orientation)", replace(PAPER, encoding="raw-noori")),
+    "paper-positives": ("GROWL paper, no negative injection", replace(PAPER, loss="positives")),
+    "best": ("GROWL best", BEST),
+    "best-raw": ("best - invariant inputs (raw x, y, theta)", replace(BEST, encoding="raw")),
+    "best-nopairs": ("best - pair features in decoder", replace(BEST, decoder_pairs=False)),
+    "best-asymmetric": ("best - symmetric decoder", replace(BEST, symmetric=False)),
+    "best-bce": ("best - class-balanced loss (plain BCE)", replace(BEST, loss="bce")),
+    "best-thr05": ("best - validation threshold (0.5)", replace(BEST, threshold=0.5)),
+    "best-components": ("best - average linkage (components)", replace(BEST, grouping="components")),
+    "best-noaugment": ("best - augmentation", replace(BEST, augment=False)),
+}
+
+CONFIGS: dict[str, GrowlConfig] = {name: cfg for name, (_, cfg) in ABLATIONS.items()}
 
 
 def get_config(name: str) -> GrowlConfig:
     if name not in CONFIGS:
         raise ValueError(f"unknown GROWL configuration '{name}' (known: {', '.join(CONFIGS)})")
     return CONFIGS[name]
-
-
-def ablations() -> dict[str, GrowlConfig]:
-    """Row label -> configuration: the paper's ablations and each ``best`` improvement switched off."""
-    return {
-        "GROWL paper": PAPER,
-        "GROWL-O (paper, no orientation)": replace(PAPER, encoding="raw-noori"),
-        "GROWL paper, no negative injection": replace(PAPER, loss="positives"),
-        "GROWL best": BEST,
-        "best - invariant inputs (raw x, y, theta)": replace(BEST, encoding="raw"),
-        "best - pair features in decoder": replace(BEST, decoder_pairs=False),
-        "best - symmetric decoder": replace(BEST, symmetric=False),
-        "best - class-balanced loss (plain BCE)": replace(BEST, loss="bce"),
-        "best - validation threshold (0.5)": replace(BEST, threshold=0.5),
-        "best - average linkage (components)": replace(BEST, grouping="components"),
-        "best - augmentation": replace(BEST, augment=False),
-    }

@@ -113,7 +113,11 @@ def train(
     t0 = time.time()
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    epochs = config.epochs if epochs is None else epochs
+    if epochs is None:  # an explicit epoch count wins over min_steps
+        epochs = config.epochs
+        batches_per_epoch = -(-len(train_frames) // config.batch_size)
+        if config.min_steps and epochs * batches_per_epoch < config.min_steps:
+            epochs = -(-config.min_steps // batches_per_epoch)
     net = build_net(config)
     optimiser = torch.optim.Adam(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     data = [(f.positions(), f.orientations(), f.same_group_matrix()) for f in train_frames]
@@ -132,8 +136,11 @@ def train(
             scenes, labels = [], []
             for i in idx:
                 pos, theta, same = data[i]
+                if config.drop_people > 0 and len(pos) > 2:
+                    keep = features.drop_people(len(pos), rng, config.drop_people)
+                    pos, theta, same = pos[keep], theta[keep], same[np.ix_(keep, keep)]
                 if config.augment:
-                    pos, theta = features.augment(pos, theta, rng)
+                    pos, theta = features.augment(pos, theta, rng, config.jitter)
                 scenes.append((pos, theta))
                 labels.append(same)
             batch = features.encode(scenes, config.encoding, config.radius, labels)

@@ -1,0 +1,112 @@
+"""GROWL speed on one CPU core: inference per frame versus crowd size, and training times.
+
+    python -m benchmarks.bench_growl [--sizes 6 18 50 100 200] [--frames 15] [--no-training]
+
+Inference: the bundled default model (``make_method("growl")``) on the random F-formation layouts of
+``bench_grouping.random_scene``; the median total ``predict`` time is split into the network (features
++ forward pass) and the grouping step. Training: one paper-protocol run (``paper`` configuration, 60 %
+of salsa_ps, its 5-seed split 0), the ``best`` configuration on the same frames, and the shipped
+default model (``best`` on all four datasets), next to the fitting time of GCFF (its validation grid)
+and REFORM (its classifier selection) on the same paper-protocol frames. Medians; one core.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
+    os.environ[_var] = "1"  # one core: must be set before numpy is imported
+
+import argparse
+import statistics
+import sys
+import time
+
+import numpy as np
+import torch
+
+from benchmarks.bench_grouping import SHARED, random_scene
+from common.scene_io import read_frames
+from services.grouper.growl.features import frame_arrays
+from services.grouper.growl.inference import directed_probabilities, groups_from_probabilities
+from services.grouper.methods import make_method
+from services.grouper.protocols import paper_splits, temporal_holdout
+
+SIZES = (6, 18, 50, 100, 200)
+
+
+def inference_rows(sizes=SIZES, frames: int = 15) -> list[str]:
+    est = make_method("growl")
+    rng = np.random.default_rng(0)
+    lines = [
+        f"model `{est.model_id}` (sha256 {est.sha256[:12]}), threshold {est.threshold_used:.2f}",
+        "",
+        "| people | predict total (ms) | network (ms) | grouping (ms) |",
+        "| --- | --- | --- | --- |",
+    ]
+    for n in sizes:
+        scenes = [random_scene(rng, n, f"n{n}_{k}") for k in range(frames)]
+        est.predict(scenes[0])  # warm-up
+        total, net, grp = [], [], []
+        for f in scenes:
+            t0 = time.perf_counter()
+            est.predict(f)
+            t1 = time.perf_counter()
+            d = directed_probabilities(est._net, est.growl_config, [frame_arrays(f)])[0]
+            t2 = time.perf_counter()
+            groups_from_probabilities(f.ids, d, est.growl_config, est.threshold_used)
+            t3 = time.perf_counter()
+            total.append(1000 * (t1 - t0))
+            net.append(1000 * (t2 - t1))
+            grp.append(1000 * (t3 - t2))
+        lines.append(f"| {n} | {statistics.median(total):.2f} | {statistics.median(net):.2f} | {statistics.median(grp):.2f} |")
+    return lines
+
+
+def _fit_seconds(method: str, train, val, **params) -> float:
+    t0 = time.perf_counter()
+    make_method(method, **params).fit(train, val)
+    return time.perf_counter() - t0
+
+
+def training_rows() -> list[str]:
+    ps = read_frames(SHARED / "salsa_ps" / "frames.jsonl")
+    split = paper_splits(ps, seeds=1)[0]
+    lines = ["| what | frames (train + validation) | seconds |", "| --- | --- | --- |"]
+    n = f"{len(split.train)} + {len(split.validation)}"
+    for label, method, params in (
+        ("GROWL paper configuration, one paper-protocol run", "growl", {"config": "paper"}),
+        ("GROWL best configuration, same frames", "growl", {"config": "best"}),
+        ("GCFF (stride/MDL grid on validation)", "gcff", {}),
+        ("REFORM (classifier selection on validation)", "reform", {}),
+    ):
+        lines.append(f"| {label} | {n} | {_fit_seconds(method, split.train, split.validation, **params):.1f} |")
+    fit, val = [], []
+    for name in ("salsa_ps", "salsa_cpp", "cocktail_party", "coffeebreak"):
+        a, b = temporal_holdout(read_frames(SHARED / name / "frames.jsonl"))
+        fit += a
+        val += b
+    secs = _fit_seconds("growl", fit, val, config="best")
+    lines.append(f"| GROWL shipped default model (best, 4 datasets) | {len(fit)} + {len(val)} | {secs:.1f} |")
+    return lines
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
+    parser.add_argument("--frames", type=int, default=15)
+    parser.add_argument("--no-training", action="store_true", help="skip the training-time measurements")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    print("GROWL median per-frame inference time, one core")
+    for line in inference_rows(tuple(args.sizes), args.frames):
+        print(line, flush=True)
+    if not args.no_training:
+        print("\ntraining / fitting time, one core")
+        for line in training_rows():
+            print(line, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

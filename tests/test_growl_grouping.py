@@ -1,0 +1,56 @@
+"""Links -> groups: components chain through a bridge person, average linkage does not."""
+
+import numpy as np
+import pytest
+
+from services.grouper.growl.grouping import average_linkage, connected_components, group_labels
+
+
+def _bridge() -> np.ndarray:
+    # two triads {0,1,2} and {4,5,6}; person 3 stands between them, linked to 2 and to 4
+    p = np.full((7, 7), 0.05)
+    for group in ([0, 1, 2], [4, 5, 6]):
+        for i in group:
+            for j in group:
+                p[i, j] = 0.95
+    p[3, 2] = p[2, 3] = 0.9
+    p[3, 4] = p[4, 3] = 0.9
+    np.fill_diagonal(p, 0.0)
+    return p
+
+
+def _partition(labels):
+    groups = {}
+    for i, lab in enumerate(labels):
+        groups.setdefault(int(lab), []).append(i)
+    return sorted(sorted(g) for g in groups.values())
+
+
+def test_components_chain_two_groups_through_a_bridge():
+    assert _partition(group_labels(_bridge(), 0.5, "components")) == [[0, 1, 2, 3, 4, 5, 6]]
+
+
+def test_average_linkage_does_not_chain_through_a_bridge():
+    parts = _partition(average_linkage(_bridge(), 0.5))
+    assert [0, 1, 2] in [sorted(set(g) - {3}) for g in parts]
+    assert not any({0, 4} <= set(g) for g in parts)
+    assert len(parts) in (2, 3)
+
+
+def test_average_linkage_keeps_components_apart_and_isolates_singletons():
+    p = np.zeros((5, 5))
+    p[0, 1] = p[1, 0] = 0.9
+    p[2, 3] = p[3, 2] = 0.6
+    assert _partition(average_linkage(p, 0.5)) == [[0, 1], [2, 3], [4]]
+    assert _partition(average_linkage(p, 0.7)) == [[0, 1], [2], [3], [4]]
+
+
+def test_connected_components_labels():
+    adj = np.zeros((4, 4), bool)
+    adj[0, 2] = adj[2, 0] = True
+    assert connected_components(adj).tolist() == [0, 1, 0, 2]
+
+
+def test_unknown_grouping_is_named():
+    with pytest.raises(ValueError, match="unknown grouping 'nope'"):
+        group_labels(np.zeros((2, 2)), 0.5, "nope")

@@ -1,0 +1,119 @@
+"""GROWL network: shapes, permutation equivariance, symmetric pair scores, invariance of ``best``."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from services.grouper.growl import features
+from services.grouper.growl.config import BEST, PAPER
+from services.grouper.growl.inference import build_net, directed_probabilities
+from services.grouper.growl.model import GROWLNet, SAGEMean
+
+torch.set_num_threads(1)
+
+
+def _scene(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return rng.uniform(0, 6, size=(n, 2)), rng.uniform(-math.pi, math.pi, size=n)
+
+
+def test_batch_shapes_and_padding_mask():
+    scenes = [_scene(5, 1), _scene(3, 2)]
+    batch = features.encode(scenes, "invariant", labels=[np.eye(5, dtype=bool), np.eye(3, dtype=bool)])
+    assert batch.nodes.shape == (2, 5, 1)
+    assert batch.pairs.shape == (2, 5, 5, features.PAIR_DIM)
+    assert batch.mask.tolist() == [[True] * 5, [True] * 3 + [False] * 2]
+    assert batch.adjacency[1, :3, :3].sum() == 6 and batch.adjacency[1, 3:].sum() == 0
+    assert batch.pair_mask[1].sum() == 6 and not batch.pair_mask[0].diagonal().any()
+    net = build_net(BEST)
+    logits = net(batch.nodes, batch.adjacency, batch.pairs)
+    assert logits.shape == (2, 5, 5)
+    h = net.embed(batch.nodes, batch.adjacency, batch.pairs)
+    assert h.shape == (2, 5, BEST.hidden)
+
+
+def test_padding_does_not_change_real_people():
+    small = _scene(4, 3)
+    alone = features.encode([small], "invariant")
+    padded = features.encode([small, _scene(9, 4)], "invariant")
+    net = build_net(BEST).eval()
+    a = net(alone.nodes, alone.adjacency, alone.pairs)[0]
+    b = net(padded.nodes, padded.adjacency, padded.pairs)[0, :4, :4]
+    assert torch.allclose(a, b, atol=1e-5)
+
+
+@pytest.mark.parametrize("config", [PAPER, BEST], ids=["paper", "best"])
+def test_embeddings_are_permutation_equivariant(config):
+    torch.manual_seed(0)
+    pos, theta = _scene(7, 5)
+    perm = np.random.default_rng(1).permutation(7)
+    net = build_net(config).eval()
+    b1 = features.encode([(pos, theta)], config.encoding)
+    b2 = features.encode([(pos[perm], theta[perm])], config.encoding)
+    h1 = net.embed(b1.nodes, b1.adjacency, b1.pairs)[0]
+    h2 = net.embed(b2.nodes, b2.adjacency, b2.pairs)[0]
+    assert torch.allclose(h1[perm], h2, atol=1e-5)
+    s1 = net(b1.nodes, b1.adjacency, b1.pairs)[0]
+    s2 = net(b2.nodes, b2.adjacency, b2.pairs)[0]
+    assert torch.allclose(s1[perm][:, perm], s2, atol=1e-5)
+
+
+def test_best_decoder_is_symmetric_and_paper_decoder_is_not():
+    torch.manual_seed(0)
+    scene = [_scene(6, 6)]
+    best = directed_probabilities(build_net(BEST), BEST, scene)[0]
+    assert np.allclose(best, best.T, atol=1e-6)
+    paper = directed_probabilities(build_net(PAPER), PAPER, scene)[0]
+    assert not np.allclose(paper, paper.T, atol=1e-4)  # the paper's decoder scores (i, j) != (j, i)
+
+
+def test_best_is_invariant_to_rotating_and_translating_the_scene():
+    torch.manual_seed(0)
+    pos, theta = _scene(9, 7)
+    a = 1.234
+    rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    moved = (pos @ rot.T + np.array([-40.0, 17.5]), theta + a)
+    net = build_net(BEST)
+    p1 = directed_probabilities(net, BEST, [(pos, theta)])[0]
+    p2 = directed_probabilities(net, BEST, [moved])[0]
+    assert np.allclose(p1, p2, atol=1e-4)
+    # the paper's raw (x, y, theta) input is not invariant: the same move changes its scores
+    paper = build_net(PAPER)
+    q1 = directed_probabilities(paper, PAPER, [(pos, theta)])[0]
+    q2 = directed_probabilities(paper, PAPER, [moved])[0]
+    assert not np.allclose(q1, q2, atol=1e-3)
+
+
+def test_sage_mean_matches_its_formula():
+    torch.manual_seed(0)
+    layer = SAGEMean(3, 4)
+    h = torch.randn(1, 4, 3)
+    adj = torch.tensor([[[0, 1, 1, 0], [1, 0, 0, 0], [1, 0, 0, 0], [0, 0, 0, 0]]], dtype=torch.float32)
+    out = layer(h, adj)
+    expect0 = layer.self_linear(h[0, 0]) + layer.neigh_linear((h[0, 1] + h[0, 2]) / 2)
+    expect3 = layer.self_linear(h[0, 3])  # no neighbours: neighbour term 0
+    assert torch.allclose(out[0, 0], expect0, atol=1e-6)
+    assert torch.allclose(out[0, 3], expect3, atol=1e-6)
+
+
+def test_radius_graph_limits_neighbours():
+    pos = np.array([[0.0, 0.0], [1.0, 0.0], [5.0, 0.0]])
+    batch = features.encode([(pos, np.zeros(3))], "invariant", radius=2.0)
+    assert batch.adjacency[0].tolist() == [[0, 1, 0], [1, 0, 0], [0, 0, 0]]
+
+
+def test_pair_features_geometry():
+    # i at origin facing +x, j 2 m ahead facing back at i: bearings 0 and effort 0
+    pf = features.pair_features(np.array([[0.0, 0.0], [2.0, 0.0]]), np.array([0.0, math.pi]))
+    d, cb, sb, cb2, sb2, crel, srel, effort = pf[0, 1, :8]
+    assert d == pytest.approx(2.0) and cb == pytest.approx(1.0) and cb2 == pytest.approx(1.0)
+    assert crel == pytest.approx(-1.0) and effort == pytest.approx(0.0, abs=1e-6)
+    assert pf[0, 1, 8] == pytest.approx(1.0)  # focal points 0.5 m ahead of each: 1 m apart
+
+
+def test_growlnet_requires_pairs_for_edge_messages():
+    net = GROWLNet(1, 8, features.PAIR_DIM, edge_messages=True)
+    with pytest.raises(ValueError, match="pair features"):
+        net(torch.ones(1, 3, 1), torch.ones(1, 3, 3), None)
