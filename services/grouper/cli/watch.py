@@ -11,6 +11,7 @@ import argparse
 import collections
 import signal
 import statistics
+import sys
 import threading
 import time
 
@@ -46,7 +47,12 @@ def run(args: argparse.Namespace) -> int:
     last_members = None
     next_picture = 0.0
     end = None if args.duration is None else time.monotonic() + args.duration
-    with open_session(settings_from_args(args)) as session:
+    try:
+        session = open_session(settings_from_args(args))
+    except ConnectionError as exc:
+        print(f"watch: {exc}", file=sys.stderr)
+        return 1
+    with session:
         subs = [session.declare_subscriber(keys.groups, inbox.add(keys.groups, 1)),
                 session.declare_subscriber(keys.camera_frame, inbox.add(keys.camera_frame, 16))]
         print(f"watching {keys.groups} (camera {keys.camera_frame})", flush=True)
