@@ -73,8 +73,7 @@ class ServiceRuntime:
 
     # -- lifecycle ---------------------------------------------------------------------------
     def __enter__(self) -> "ServiceRuntime":
-        for sig in (signal.SIGTERM, signal.SIGINT):
-            signal.signal(sig, self._on_signal)
+        self._old_handlers = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGTERM, signal.SIGINT)}
         self.session = open_session(self.settings)
         self._thread = threading.Thread(target=self._serve, name=f"{self.name}-queries", daemon=True)
         self._thread.start()
@@ -92,6 +91,8 @@ class ServiceRuntime:
         for q, _ in self._queryables:
             q.undeclare()
         self.session.close()
+        for sig, handler in self._old_handlers.items():
+            signal.signal(sig, handler)
         self.log.info("%s stopped (counters %s)", self.name, self.counters)
 
     def _on_signal(self, signum: int, frame: object) -> None:
