@@ -132,6 +132,12 @@ def test_predict_user_errors(scene, tmp_path, capsys):
     code, _, err = _cli(["predict", "--method", "proximity", "--data", str(tmp_path / "none.jsonl"), "--out", str(out_path)], capsys)
     assert code == 2 and "no such file" in err
     assert not out_path.exists()
+    code, _, err = _cli(["predict", "--method", "proximity", "--data", str(scene), "--out", str(tmp_path)], capsys)
+    assert code == 2 and "cannot write" in err and "Traceback" not in err
+    no_body = tmp_path / "nobody.jsonl"
+    no_body.write_text(json.dumps(_frame("x", 0, with_body=False)) + "\n")
+    code, _, err = _cli(["predict", "--method", "proximity", "--orientation", "body", "--data", str(no_body), "--out", str(out_path)], capsys)
+    assert code == 2 and "nobody.jsonl" in err and "no theta_body" in err
 
 
 def test_predict_reform_needs_training(scene, tmp_path, capsys):

@@ -39,9 +39,15 @@ def run(args: argparse.Namespace) -> int:
         estimator.fit(read_many(args.train, args.orientation))
     out = []
     for frame in frames:
-        seen = frame.with_orientation(args.orientation)
+        try:
+            seen = frame.with_orientation(args.orientation)
+        except ValueError as exc:
+            raise UserError(f"{args.data}: {exc}") from None
         out.append(frame.with_groups(estimator.predict(seen)))
-    write_frames(args.out, out)
+    try:
+        write_frames(args.out, out)
+    except OSError as exc:
+        raise UserError(f"cannot write {args.out}: {exc.strerror or exc}") from None
     print(f"wrote {len(out)} frames to {args.out} ({getattr(estimator, 'model_id', args.method)})")
     return 0
 
