@@ -86,3 +86,13 @@ def test_detector_step_rejects_a_frame_whose_camera_is_impossible():
     bad = CameraFrame(bad.robot, 1, 1, {**bad.camera, "fx": -5.0}, bad.depth_mm)
     with pytest.raises(ValueError, match="focal"):
         DetectorStep(make_backend("depth"))(bad, 0)
+
+
+def test_camera_pose_override_reaches_the_detector_and_its_payload():
+    from services.detector.backends import make_backend
+    from services.detector.step_payload import DetectorStep
+
+    truth = FrameTruth(boxes={"a": (100.0, 50.0, 180.0, 400.0)})
+    out = DetectorStep(make_backend("truth"), camera_pose={"height_m": 0.9, "pitch_rad": 0.0})(frame(1, truth=truth), 0)
+    assert out.camera["height_m"] == 0.9 and out.camera["pitch_rad"] == 0.0
+    assert out.camera["fx"] == DEFAULT_CAMERA.fx

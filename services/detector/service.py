@@ -19,11 +19,13 @@ from services.detector.step_payload import DetectorStep
 log = logging.getLogger("growl.detector")
 
 
-def run_detector(keys: Keys, settings: ZenohSettings, backend_name: str, options: dict[str, Any]) -> int:
+def run_detector(keys: Keys, settings: ZenohSettings, backend_name: str, options: dict[str, Any],
+                 camera_pose: dict[str, float] | None = None) -> int:
     backend = make_backend(backend_name, **options)
-    config = {"backend": backend_name, **{f"option.{k}": v for k, v in options.items()}}
+    config = {"backend": backend_name, **{f"option.{k}": v for k, v in options.items()},
+              **{f"camera.{k}": v for k, v in (camera_pose or {}).items()}}
     with ServiceRuntime("detector", keys, settings, config, logger=log) as rt:
-        step = DetectorStep(backend, rt.incarnation)
+        step = DetectorStep(backend, rt.incarnation, camera_pose=dict(camera_pose or {}))
         rt.subscribe(keys.camera_frame, capacity=1)
         pub = rt.publisher(keys.detections, detections.SCHEMA, "DATA_HIGH")
         described = {k: v for k, v in backend.describe().items() if isinstance(v, (str, int, float, bool))}

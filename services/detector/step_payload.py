@@ -6,7 +6,7 @@ Wraps the perception step ``services.detector.step.detect_people``; no Zenoh her
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 from common.camera import CameraModel
@@ -32,18 +32,20 @@ class DetectorStep:
     backend: DetectorBackend
     incarnation: str = ""
     clock: Callable[[], int] = time.time_ns
+    camera_pose: dict[str, float] = field(default_factory=dict)  # overrides of height_m / pitch_rad
 
     def __post_init__(self) -> None:
         self.model_id, self.sha256 = backend_identity(self.backend)
         self.needs_rgb = self.backend.name in RGB_BACKENDS
 
     def __call__(self, frame: CameraFrame, received_ns: int) -> Detections:
-        camera = CameraModel.from_dict(frame.camera)
+        camera_map = {**frame.camera, **self.camera_pose}
+        camera = CameraModel.from_dict(camera_map)
         truth = dict(frame.truth.boxes) if frame.truth is not None else None
         found = detect_people(self.backend, frame.rgb, frame.depth_mm, camera, truth_boxes=truth)
         stage = Stage("detector", self.model_id, self.sha256, self.incarnation, received_ns, self.clock())
         return Detections(
-            robot=frame.robot, seq=frame.seq, stamp_ns=frame.stamp_ns, camera=dict(frame.camera),
+            robot=frame.robot, seq=frame.seq, stamp_ns=frame.stamp_ns, camera=camera_map,
             detections=tuple(BoxDetection(tuple(float(v) for v in d.box), float(d.score),
                                           None if d.position is None else (float(d.position[0]), float(d.position[1])))
                              for d in found),

@@ -21,7 +21,7 @@ log = logging.getLogger("growl.orientation")
 
 
 def run_orientation(keys: Keys, settings: ZenohSettings, model: str | None, mode: str, buffer_size: int = 8,
-                    threads: int = 1) -> int:
+                    threads: int = 1, camera_pose: dict[str, float] | None = None) -> int:
     import torch
 
     torch.set_num_threads(threads)
@@ -30,9 +30,10 @@ def run_orientation(keys: Keys, settings: ZenohSettings, model: str | None, mode
     estimator = OrientationEstimator.load(model)
     # warm up (first torch call allocates and picks kernels: ~5x slower) before declaring ready
     estimator.predict(np.full((480, 640), 2500, np.uint16), [(200.0, 60.0, 280.0, 420.0)])
-    config = {"model_path": model or "", "mode": mode, "depth_buffer": buffer_size, "torch_threads": threads}
+    config = {"model_path": model or "", "mode": mode, "depth_buffer": buffer_size, "torch_threads": threads,
+              **{f"camera.{k}": v for k, v in (camera_pose or {}).items()}}
     with ServiceRuntime("orientation", keys, settings, config, logger=log) as rt:
-        step = OrientationStep(estimator, mode, rt.incarnation)
+        step = OrientationStep(estimator, mode, rt.incarnation, camera_pose=dict(camera_pose or {}))
         joiner = Joiner(buffer_size)
         rt.subscribe(keys.camera_frame, capacity=4)
         rt.subscribe(keys.detections, capacity=1)

@@ -9,7 +9,7 @@ frames by sequence number.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from common.camera import CameraModel
@@ -27,6 +27,7 @@ class OrientationStep:
     mode: str = "metric"
     incarnation: str = ""
     clock: Callable[[], int] = time.time_ns
+    camera_pose: dict[str, float] = field(default_factory=dict)  # overrides of height_m / pitch_rad
 
     def __post_init__(self) -> None:
         self.model_id = str(getattr(self.estimator, "model_id", type(self.estimator).__name__))
@@ -37,7 +38,7 @@ class OrientationStep:
 
         if depth.seq != dets.seq:
             raise ValueError(f"depth frame seq {depth.seq} does not match detections seq {dets.seq}")
-        camera = CameraModel.from_dict(depth.camera)
+        camera = CameraModel.from_dict({**depth.camera, **self.camera_pose})
         found = [Detection(d.box, d.score, d.position) for d in dets.detections]
         placed = orient_and_place(depth.depth_mm, found, camera, self.estimator, mode=self.mode) if found else []
         score_of = {tuple(d.box): d.score for d in dets.detections}

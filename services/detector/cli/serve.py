@@ -12,7 +12,7 @@ import os
 
 from common.cli import UserError
 from common.runtime.service import setup_logging
-from common.runtime.service_args import add_service_arguments, keys_from_args
+from common.runtime.service_args import add_camera_pose_arguments, add_service_arguments, camera_pose_from_args, keys_from_args
 from common.runtime.zenoh_config import settings_from_args
 
 
@@ -25,6 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="model file for backends that load one, e.g. onnx (env GROWL_DETECTOR_MODEL)")
     parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                         help="backend option, value parsed as JSON when it can be (repeatable)")
+    add_camera_pose_arguments(parser)
     add_service_arguments(parser)
 
 
@@ -48,4 +49,4 @@ def run(args: argparse.Namespace) -> int:
     options = parse_options(args.option)
     if args.model:
         options["model"] = args.model
-    return run_detector(keys_from_args(args), settings_from_args(args), args.backend, options)
+    return run_detector(keys_from_args(args), settings_from_args(args), args.backend, options, camera_pose_from_args(args))

@@ -10,7 +10,7 @@ import argparse
 import os
 
 from common.runtime.service import setup_logging
-from common.runtime.service_args import add_service_arguments, keys_from_args
+from common.runtime.service_args import add_camera_pose_arguments, add_service_arguments, camera_pose_from_args, keys_from_args
 from common.runtime.zenoh_config import settings_from_args
 
 
@@ -22,6 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--depth-buffer", type=int, default=8, help="depth frames kept for joining (default %(default)s)")
     parser.add_argument("--threads", type=int, default=int(os.environ.get("GROWL_TORCH_THREADS", "1")),
                         help="torch CPU threads (env GROWL_TORCH_THREADS; default %(default)s)")
+    add_camera_pose_arguments(parser)
     add_service_arguments(parser)
 
 
@@ -29,4 +30,5 @@ def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
     from services.orientation.service import run_orientation
 
-    return run_orientation(keys_from_args(args), settings_from_args(args), args.model, args.mode, args.depth_buffer, args.threads)
+    return run_orientation(keys_from_args(args), settings_from_args(args), args.model, args.mode, args.depth_buffer, args.threads,
+                           camera_pose_from_args(args))

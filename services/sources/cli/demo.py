@@ -13,7 +13,7 @@ import threading
 import time
 
 from common.runtime.service import setup_logging
-from common.runtime.service_args import add_service_arguments, keys_from_args
+from common.runtime.service_args import add_camera_pose_arguments, add_service_arguments, camera_pose_from_args, keys_from_args
 from common.runtime.zenoh_config import open_session, settings_from_args
 
 log = logging.getLogger("growl.demo")
@@ -30,6 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--render-scale", type=float, default=1.0, help="ray-cast resolution factor, <1 is faster (default %(default)s)")
     parser.add_argument("--no-walkers", action="store_true", help="scenes without walking people")
     parser.add_argument("--wait-subscriber", type=float, default=10.0, help="seconds to wait for a subscriber before sending (default %(default)s)")
+    add_camera_pose_arguments(parser)
     add_service_arguments(parser)
 
 
@@ -42,9 +43,12 @@ def run(args: argparse.Namespace) -> int:
     from services.sources.demo_camera import DemoScenario, camera_frame_message
     from services.sources.pacing import Pacer, wait_for_subscriber
 
+    import dataclasses
+
+    camera = dataclasses.replace(DEFAULT_CAMERA, **camera_pose_from_args(args))
     keys = keys_from_args(args)
     layout = {"n_walkers": (0, 0)} if args.no_walkers else {}
-    scenario = DemoScenario(args.seed, args.rate, args.hold, DEFAULT_CAMERA, args.render_scale, layout)
+    scenario = DemoScenario(args.seed, args.rate, args.hold, camera, args.render_scale, layout)
     stop = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
@@ -60,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
         for frame in scenario.frames():
             if stop.is_set() or (end is not None and time.monotonic() >= end) or (args.frames is not None and seq >= args.frames):
                 break
-            msg = camera_frame_message(frame, keys.robot, seq, time.time_ns(), DEFAULT_CAMERA)
+            msg = camera_frame_message(frame, keys.robot, seq, time.time_ns(), camera)
             pub.put(camera_frame.encode(msg, rgb_format=args.rgb_format, depth_format=args.depth_format))
             seq += 1
             if not pacer.wait():
