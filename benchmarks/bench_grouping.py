@@ -2,7 +2,7 @@
 
     python -m benchmarks.bench_grouping [--sizes 6 18 50 100 200] [--frames 15]
 
-Scenes are random F-formation-like layouts (``random_scene``): groups of 2–5 people on a circle of
+Scenes are random F-formation-like layouts (``benchmarks.random_layouts.random_scene``): groups of 2–5 people on a circle of
 radius 0.6–1.0 m around an o-space centre, facing it with ±20° noise, plus singletons; centres are
 spread over a square that grows with n so that density stays SALSA-like. Learned methods are fitted
 first (REFORM on SALSA poster session: first 60 % train, next 20 % validation — once per
@@ -19,7 +19,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUME
     os.environ[_var] = "1"  # one core: must be set before numpy is imported
 
 import argparse
-import math
 import statistics
 import sys
 import time
@@ -27,39 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-from common.scene import Frame, Person
+from benchmarks.random_layouts import random_scene
 from common.scene_io import read_frames
 from services.grouper.methods import make_method
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "datasets"
 SIZES = (6, 18, 50, 100, 200)
-
-
-def random_scene(rng: np.random.Generator, n: int, name: str = "bench") -> Frame:
-    """n people: about 70 % in F-formations of 2–5, the rest alone; density ~0.25 people / m²."""
-    side = math.sqrt(n / 0.25)
-    people, groups, k = [], [], 0
-    while k < n:
-        size = 1 if rng.random() < 0.3 else int(rng.integers(2, 6))
-        size = min(size, n - k)
-        cx, cy = rng.uniform(0, side, 2)
-        radius = rng.uniform(0.6, 1.0)
-        start = rng.uniform(-math.pi, math.pi)
-        members = []
-        for m in range(size):
-            if size == 1:
-                x, y, theta = cx, cy, rng.uniform(-math.pi, math.pi)
-            else:
-                a = start + 2 * math.pi * m / size + rng.normal(0, 0.2)
-                x, y = cx + radius * math.cos(a), cy + radius * math.sin(a)
-                theta = math.atan2(cy - y, cx - x) + rng.normal(0, math.radians(20))
-            pid = f"p{k}"
-            people.append(Person(pid, float(x), float(y), float(math.remainder(theta, 2 * math.pi))))
-            members.append(pid)
-            k += 1
-        if size >= 2:
-            groups.append(tuple(members))
-    return Frame(name, tuple(people), tuple(groups))
 
 
 def _methods():

@@ -116,3 +116,13 @@ def test_handles_empty_and_single_person_frames():
     est = make_method("gcff")
     assert est.predict(Frame("e", ())) == ()
     assert est.predict(Frame("s", (_person("a", 0, 0, 0),))) == ()
+
+
+def test_scales_to_a_crowd_of_200():
+    """200 people in random F-formations: GCFF still finds most groups (correctness at scale, not timing)."""
+    from benchmarks.random_layouts import random_scene
+
+    frames = [random_scene(np.random.default_rng(seed), 200) for seed in range(2)]
+    est = make_method("gcff", preset="cocktail_party")
+    score = score_frames([f.groups for f in frames], [est.predict(f) for f in frames], TWO_THIRDS)
+    assert score.f1 > 0.8
