@@ -147,6 +147,7 @@ def test_groups_round_trip():
     (["groups", 0, "confidence"], 1.5, r"must be in \[0, 1\]"),
     (["pair_probabilities", "ids"], ["a", "b"], "does not match 2 ids"),
     (["model", "sha256"], KeyError, "missing field 'sha256'"),
+    (["pair_probabilities", "matrix", "data"], b"\x00\x00\xc0\x7f" * 9, r"finite and in \[0, 1\]"),
 ])
 def test_groups_decoder_checks_consistency(path, value, match):
     with pytest.raises(MessageError, match=match):

@@ -118,6 +118,10 @@ def decode(data: bytes) -> Groups:
         pair_matrix = codec.decode_array(codec.field(pm, "matrix", pw), f"{pw}.matrix", dtypes=["<f4"], ndim=2)
         if pair_matrix.shape != (len(pair_ids), len(pair_ids)):
             raise MessageError(f"{pw}.matrix: shape {pair_matrix.shape} does not match {len(pair_ids)} ids")
+        with np.errstate(invalid="ignore"):
+            in_range = bool(np.all((pair_matrix >= 0.0) & (pair_matrix <= 1.0)))  # False for NaN too
+        if not in_range:
+            raise MessageError(f"{pw}.matrix: probabilities must be finite and in [0, 1]")
     mm = codec.as_map(codec.field(obj, "model", w), f"{w}.model")
     model = GroupModel(*(codec.as_str(codec.field(mm, k, f"{w}.model"), f"{w}.model.{k}") for k in ("method", "model_id", "sha256")))
     return Groups(
