@@ -152,7 +152,7 @@ def decode_array(value: Any, where: str, dtypes: Iterable[str] | None = None, nd
     data = field(m, "data", where)
     if not isinstance(data, (bytes, bytearray)):
         raise MessageError(f"{where}.data: must be bytes, got {type(data).__name__}")
-    expected = int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize
+    expected = math.prod(shape) * np.dtype(dtype).itemsize  # Python ints: no overflow on hostile shapes
     if len(data) != expected:
         raise MessageError(f"{where}.data: {len(data)} bytes but dtype {dtype} and shape {shape} need {expected}")
     return np.frombuffer(data, dtype=np.dtype(dtype)).reshape(shape)
