@@ -96,3 +96,37 @@ def test_camera_pose_override_reaches_the_detector_and_its_payload():
     out = DetectorStep(make_backend("truth"), camera_pose={"height_m": 0.9, "pitch_rad": 0.0})(frame(1, truth=truth), 0)
     assert out.camera["height_m"] == 0.9 and out.camera["pitch_rad"] == 0.0
     assert out.camera["fx"] == DEFAULT_CAMERA.fx
+
+
+class FacingCamera:
+    """Test double for the orientation network: everyone faces the camera (ray-relative 0)."""
+
+    model_id = "facing-camera"
+    sha256 = ""
+
+    def predict(self, depth_mm, boxes):
+        return np.zeros(len(boxes))
+
+
+def test_orientation_step_places_detections_on_the_floor():
+    from common.synthetic import synthetic_scene
+    from services.detector.backends import make_backend
+    from services.detector.step_payload import DetectorStep
+    from services.orientation.step_payload import OrientationStep
+
+    sf = synthetic_scene(3)
+    cam = CameraFrame("r1", 5, 77, DEFAULT_CAMERA.to_dict(), sf.depth_mm, None, "test",
+                      FrameTruth(boxes=dict(sf.boxes)))
+    dets = DetectorStep(make_backend("truth"))(cam, 0)
+    out = OrientationStep(FacingCamera(), incarnation="2@h:1", clock=lambda: 999)(dets, cam, received_ns=500)
+    assert out.seq == 5 and out.stamp_ns == 77 and len(out.people) == len(sf.boxes)
+    assert [s.service for s in out.trace] == ["detector", "orientation"] and out.trace[-1].received_ns == 500
+    truth = {a.id: a for a in sf.visible_actors}
+    for person in out.people:
+        actor = next(truth[k] for k, b in sf.boxes.items() if tuple(b) == person.box)
+        assert abs(person.x - actor.x) < 0.5 and abs(person.y - actor.y) < 0.5  # placed near the true position
+        # facing the camera = facing back along the ray towards the robot
+        assert np.cos(person.theta - np.arctan2(-person.y, -person.x)) > 0.99
+        assert person.score == 1.0 or person.score is not None
+    with pytest.raises(ValueError, match="does not match"):
+        OrientationStep(FacingCamera())(dets, frame(6), 0)
