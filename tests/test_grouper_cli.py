@@ -169,3 +169,17 @@ def test_evaluate_repeats_seeded_methods(scene, capsys):
     assert [r["seed"] for r in result["runs"]] == [0, 1] and result["summary"]["runs"] == 2
     code, _, err = _cli(["evaluate", "--method", "proximity", "--data", str(scene), "--protocol", "temporal", "--seeds", "0"], capsys)
     assert code == 2 and "--seeds must be >= 1" in err
+
+
+def test_real_command_line_exit_codes(scene, tmp_path):
+    """Through ``python -m`` as a user runs it: status 0 with a table, status 2 with one line and no traceback."""
+    import subprocess
+    import sys
+
+    ok = subprocess.run([sys.executable, "-m", "services.grouper", "evaluate", "--method", "one-group", "--data", str(scene),
+                         "--protocol", "temporal", "--quiet"], capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0 and "T=2/3" in ok.stdout
+    bad = subprocess.run([sys.executable, "-m", "services.grouper", "predict", "--method", "gcff", "--set", "stride_cm=wide",
+                          "--data", str(scene), "--out", str(tmp_path / "o.jsonl")], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2
+    assert bad.stderr.strip() == "python -m services.grouper predict: error: parameter 'stride_cm' expects float, got 'wide'"
