@@ -93,9 +93,9 @@ def train_network(train_crops: np.ndarray, train_labels: np.ndarray, val_crops: 
             loss.backward()
             opt.step()
             sched.step()
-            total += float(loss) * len(idx)
+            total += float(loss.detach()) * len(idx)
             if show_progress and (step % 10 == 0 or step == steps_per_epoch - 1):
-                progress_bar(f"epoch {epoch}/{recipe.epochs}", step + 1, steps_per_epoch, f"loss {float(loss):.4f}")
+                progress_bar(f"epoch {epoch}/{recipe.epochs}", step + 1, steps_per_epoch, f"loss {float(loss.detach()):.4f}")
         val = orientation_scores(predict_angles(model, val_crops), val_labels)
         entry = {"epoch": epoch, "train_loss": round(total / len(train_crops), 5), **{f"val_{k}": v for k, v in val.items()},
                  "seconds": round(time.perf_counter() - t0, 1)}
