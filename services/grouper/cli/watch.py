@@ -1,6 +1,6 @@
 """``python -m services.grouper watch [--picture PATH] [--duration S]``: follow a running system.
 
-Prints the groups whenever they change and, with ``--picture``, keeps writing a picture of the
+Prints the groups whenever they change (group sizes or places; see ``group_signature``) and, with ``--picture``, keeps writing a picture of the
 latest result (camera frame with boxes and facing arrows beside the top-down groups). When the
 camera frames carry ground truth (the demo source), it also prints the running Setti F1 at T=2/3.
 """
@@ -25,6 +25,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=None, help="stop after S seconds")
     parser.add_argument("--quiet", action="store_true", help="do not print every change, only the summary")
     add_service_arguments(parser, default_mode="client")
+
+
+def group_signature(g) -> tuple:
+    """What "the groups changed" means here: the sizes and rough places (0.5 m cells) of the groups.
+    Per-frame person ids (p0, p1, ...) are not tracks, so comparing member ids would flicker."""
+    return tuple(sorted((len(e.members), round(e.center[0] / 0.5), round(e.center[1] / 0.5)) for e in g.groups))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -79,8 +85,9 @@ def run(args: argparse.Namespace) -> int:
                     truths.append(truth.groups)
                     found.append(mine)
                     score = f"  [frame F1 {score_frame(truth.groups, mine).f1:.2f}, running F1 {score_frames(truths, found).f1:.2f}]"
-                if g.member_groups() != last_members and not args.quiet:
-                    last_members = g.member_groups()
+                signature = group_signature(g)
+                if signature != last_members and not args.quiet:
+                    last_members = signature
                     print(format_groups(g) + score, flush=True)
                 if args.picture and time.monotonic() >= next_picture:
                     next_picture = time.monotonic() + args.every
