@@ -202,6 +202,9 @@ def pipeline_section() -> str:
         lines.append(f"| {r['rate_hz']} | {r['backend']} | {r['groups_per_s']} | {r['latency_ms']['p50']} / {r['latency_ms']['p95']} | "
                      f"{r['latency_growth_ms']} | {d.get('detector')}/{d.get('orientation')}/{d.get('grouper')} | {r['setti_f1_T2/3']} |")
     r = runs[0]
+    lines += ["", "Models: " + ", ".join(f"{k} `{v}`" for k, v in sorted(r["models"].items())) + "."]
+    if r.get("note"):
+        lines += ["", r["note"]]
     lines += ["", f"Per hop at {r['rate_hz']} fps (p50 / p95 ms):", "", "| hop | p50 | p95 |", "|---|---|---|"]
     lines += [f"| {k} | {v} | {r['hops_ms_p95'][k]} |" for k, v in r["hops_ms_p50"].items()]
     lines += ["", f"CPU and peak memory per process at {r['rate_hz']} fps:", "", "| process | CPU (cores) | peak RSS (MB) |", "|---|---|---|"]
@@ -216,6 +219,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--warmup", type=float, default=3.0, help="seconds before measuring (default %(default)s)")
     parser.add_argument("--backend", default="depth", help="detector backend (default %(default)s)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--note", default="", help="a remark saved with the runs (e.g. what else loaded the machine)")
     parser.add_argument("--save", action="store_true", help=f"write the runs to {RESULT_FILE.relative_to(RESULT_FILE.parents[2])}")
     args = parser.parse_args(argv)
     runs = []
@@ -223,6 +227,7 @@ def main(argv: list[str] | None = None) -> int:
         for rate in args.rate:
             r = run(rate, args.duration, args.backend, args.warmup, args.seed, Path(tmp) / f"rate{rate:g}")
             r["command"] = "python -m benchmarks.bench_pipeline " + " ".join(sys.argv[1:] if argv is None else argv)
+            r["note"] = args.note
             print_report(r)
             runs.append(r)
     if args.save:
