@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import statistics
 import sys
 import tempfile
@@ -226,7 +227,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="bench-pipeline-") as tmp:
         for rate in args.rate:
             r = run(rate, args.duration, args.backend, args.warmup, args.seed, Path(tmp) / f"rate{rate:g}")
-            r["command"] = "python -m benchmarks.bench_pipeline " + " ".join(sys.argv[1:] if argv is None else argv)
+            r["command"] = "python -m benchmarks.bench_pipeline " + shlex.join(sys.argv[1:] if argv is None else argv)
             r["note"] = args.note
             print_report(r)
             runs.append(r)
