@@ -93,3 +93,16 @@ def test_ray_relative_label_of_a_person_facing_the_camera():
     # body turned to face the camera along the ray: ray-relative 0
     a = SceneActor("p0", x=3.0, y=3.0, theta=math.atan2(-3.0, -3.0))
     assert abs(ray_relative_from_world(a.theta, math.atan2(a.y, a.x))) < 1e-9
+
+
+def test_labels_are_consistent():
+    f = synthetic_scene(9)
+    labels = f.labels()
+    assert set(labels) == set(f.boxes)
+    for pid, lab in labels.items():
+        a = next(a for a in f.actors if a.id == pid)
+        assert lab["box"] == f.boxes[pid] and lab["group"] == a.group
+        # the body centre projects inside the box
+        u, v = f.camera.project(np.array([lab["centre"]]))[0]
+        x0, y0, x1, y1 = lab["box"]
+        assert x0 - 5 <= u <= x1 + 5 and y0 - 5 <= v <= y1 + 5

@@ -16,7 +16,7 @@ from typing import Sequence
 
 import numpy as np
 
-from common.camera import DEFAULT_CAMERA, CameraModel
+from common.camera import DEFAULT_CAMERA, CameraModel, ray_relative_from_world
 from common.scene import Frame, Person, normalise_groups
 from common.synthetic.body import person_ellipsoids
 from common.synthetic.layout import Props, SceneActor
@@ -51,6 +51,22 @@ class SyntheticFrame:
     @property
     def visible_actors(self) -> list[SceneActor]:
         return [a for a in self.actors if a.id in self.boxes]
+
+    def labels(self) -> dict[str, dict]:
+        """Per visible actor: box, floor position and body centre (robot frame, metres), body
+        orientation (robot frame and ray-relative, radians), group index, visible pixels."""
+        out = {}
+        for a in self.visible_actors:
+            out[a.id] = {
+                "box": self.boxes[a.id],
+                "position": (a.x, a.y, 0.0),
+                "centre": (a.x, a.y, 0.55 * a.height_m),
+                "theta": a.theta,
+                "theta_ray_relative": float(ray_relative_from_world(a.theta, math.atan2(a.y, a.x))),
+                "group": a.group,
+                "visible_px": self.visible_px[a.id],
+            }
+        return out
 
     def scene_frame(self, name: str = "synthetic", visible_only: bool = True) -> Frame:
         """The ground truth as a ``common.scene.Frame`` (robot-frame positions and body

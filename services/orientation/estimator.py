@@ -85,9 +85,11 @@ class OrientationEstimator:
         with torch.inference_mode():
             for s in range(0, len(crops_mm), 256):
                 x = torch.from_numpy(net_input(crops_mm[s:s + 256]))
-                b = self.model(x)
-                if tta:
-                    b = b + self.model(torch.flip(x, dims=[3])) * torch.tensor([1.0, -1.0])
+                if tta:  # crops and their mirror images in one batch; mirror back: phi -> -phi
+                    both = self.model(torch.cat([x, torch.flip(x, dims=[3])]))
+                    b = both[: len(x)] + both[len(x):] * torch.tensor([1.0, -1.0])
+                else:
+                    b = self.model(x)
                 out.append(angle(b).numpy().astype(np.float64))
         return np.concatenate(out) if out else np.zeros(0)
 
