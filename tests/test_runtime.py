@@ -88,3 +88,18 @@ def test_service_runtime_answers_info_and_counts_rejections():
     assert info.counters["received"] == 1 and info.counters["rejected"] == 1
     assert "not msgpack" in info.last_rejection and info.config == {"backend": "x"}
     assert info.versions["eclipse-zenoh"] == "1.10.2"
+
+
+def test_latest_valid_skips_newer_garbage_and_counts_older_as_dropped():
+    from common.messages import people
+    from common.messages.people import People
+    from common.runtime.inbox import Item
+    from common.runtime.service import ServiceRuntime
+
+    rt = ServiceRuntime("grouper", Keys("t", "r"), ZenohSettings())
+    valid = [people.encode(People("r", seq, 0, ())) for seq in (1, 2)]
+    items = [Item("k", valid[0], 1), Item("k", valid[1], 2), Item("k", b"junk", 3), Item("k", b"", 4)]
+    item, msg = rt.latest_valid(items, people.decode)
+    assert msg.seq == 2 and item.received_ns == 2
+    assert rt.counters["rejected"] == 2 and rt.counters["dropped"] == 1
+    assert rt.latest_valid([Item("k", b"junk", 5)], people.decode) is None and rt.counters["rejected"] == 3

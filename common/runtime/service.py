@@ -150,6 +150,23 @@ class ServiceRuntime:
         self.last_rejection = f"{item.key}: {error}"
         self.rate_log.warning("rejected", f"{self.name}: rejected a payload on {item.key} ({len(item.data)} bytes): {error}")
 
+    def latest_valid(self, items: list[Item], decode: Callable[[bytes], Any]) -> tuple[Item, Any] | None:
+        """The newest item that decodes, with its message. Newer malformed ones are rejected; older
+        valid ones are counted as dropped (latest only). Queues hold a few items rather than one so
+        a burst of garbage cannot push out the last valid input."""
+        from common.messages import MessageError
+
+        for index in range(len(items) - 1, -1, -1):
+            try:
+                msg = decode(items[index].data)
+            except MessageError as exc:
+                self.reject(items[index], exc)
+                continue
+            if index:
+                self.count("dropped", index)
+            return items[index], msg
+        return None
+
     def unmatched(self, reason: str) -> None:
         """An input that could not be used (no partner); ``reason`` explains it."""
         self.count("unmatched")

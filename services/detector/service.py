@@ -10,13 +10,14 @@ import logging
 from typing import Any
 
 from common.keys import Keys
-from common.messages import MessageError, camera_frame, detections
+from common.messages import camera_frame, detections
 from common.runtime.service import ServiceRuntime
 from common.runtime.zenoh_config import ZenohSettings
 from services.detector.backends import make_backend
 from services.detector.step_payload import DetectorStep
 
 log = logging.getLogger("growl.detector")
+LATEST_OF = 3  # frames queued; only the newest valid one is processed
 
 
 def run_detector(keys: Keys, settings: ZenohSettings, backend_name: str, options: dict[str, Any],
@@ -26,19 +27,24 @@ def run_detector(keys: Keys, settings: ZenohSettings, backend_name: str, options
               **{f"camera.{k}": v for k, v in (camera_pose or {}).items()}}
     with ServiceRuntime("detector", keys, settings, config, logger=log) as rt:
         step = DetectorStep(backend, rt.incarnation, camera_pose=dict(camera_pose or {}))
-        rt.subscribe(keys.camera_frame, capacity=1)
+        rt.subscribe(keys.camera_frame, capacity=LATEST_OF)
         pub = rt.publisher(keys.detections, detections.SCHEMA, "DATA_HIGH")
         described = {k: v for k, v in backend.describe().items() if isinstance(v, (str, int, float, bool))}
         rt.ready({"id": step.model_id, "sha256": step.sha256, **described, "backend": backend.name})
         while rt.running:
-            for item in rt.inbox.wait(0.5):
-                try:
-                    frame = camera_frame.decode(item.data, with_rgb=step.needs_rgb)
-                    out = step(frame, item.received_ns)
-                except (MessageError, ValueError) as exc:  # malformed payload or a frame the camera model rejects
-                    rt.reject(item, exc)
-                    continue
-                rt.count("processed")
-                pub.put(detections.encode(out))
-                rt.published()
+            items = rt.inbox.wait(0.5)
+            if not items:
+                continue
+            newest = rt.latest_valid(items, lambda data: camera_frame.decode(data, with_rgb=step.needs_rgb))
+            if newest is None:
+                continue
+            item, frame = newest
+            try:
+                out = step(frame, item.received_ns)
+            except ValueError as exc:  # a frame the camera model or the backend rejects
+                rt.reject(item, exc)
+                continue
+            rt.count("processed")
+            pub.put(detections.encode(out))
+            rt.published()
     return 0

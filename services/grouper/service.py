@@ -13,7 +13,7 @@ import logging
 from typing import Any
 
 from common.keys import Keys
-from common.messages import ENCODINGS, MessageError, groups, people
+from common.messages import ENCODINGS, groups, people
 from common.runtime.service import ServiceRuntime
 from common.runtime.zenoh_config import ZenohSettings
 from common.scene import Frame, Person
@@ -49,7 +49,7 @@ def run_grouper(keys: Keys, settings: ZenohSettings, method: str, params: dict[s
               **{f"param.{k}": v for k, v in params.items()}}
     with ServiceRuntime("grouper", keys, settings, config, logger=log) as rt:
         step = GrouperStep(method, estimator, rt.incarnation)
-        rt.subscribe(keys.people, capacity=1)
+        rt.subscribe(keys.people, capacity=3)  # only the newest valid one is processed
         pub = rt.publisher(keys.groups, groups.SCHEMA, "INTERACTIVE_HIGH")
 
         def answer(query: Any) -> None:
@@ -69,23 +69,24 @@ def run_grouper(keys: Keys, settings: ZenohSettings, method: str, params: dict[s
         rt.ready({"id": step.model.model_id, "sha256": step.model.sha256, "method": method})
         last_groups = None
         while rt.running:
-            for item in rt.inbox.wait(0.5):
-                try:
-                    msg = people.decode(item.data)
-                except MessageError as exc:
-                    rt.reject(item, exc)
-                    continue
-                try:
-                    out = step(msg, item.received_ns)
-                except Exception as exc:  # a method failing on one odd frame must not stop the service
-                    rt.reject(item, RuntimeError(f"{method} failed on seq {msg.seq}: {exc}"))
-                    continue
-                rt.count("processed")
-                data = groups.encode(out)
-                pub.put(data)
-                history.add(data)
-                rt.published()
-                if out.member_groups() != last_groups:
-                    last_groups = out.member_groups()
-                    log.debug("seq %d: groups %s", out.seq, last_groups)
+            items = rt.inbox.wait(0.5)
+            if not items:
+                continue
+            newest = rt.latest_valid(items, people.decode)
+            if newest is None:
+                continue
+            item, msg = newest
+            try:
+                out = step(msg, item.received_ns)
+            except Exception as exc:  # a method failing on one odd frame must not stop the service
+                rt.reject(item, RuntimeError(f"{method} failed on seq {msg.seq}: {exc}"))
+                continue
+            rt.count("processed")
+            data = groups.encode(out)
+            pub.put(data)
+            history.add(data)
+            rt.published()
+            if out.member_groups() != last_groups:
+                last_groups = out.member_groups()
+                log.debug("seq %d: groups %s", out.seq, last_groups)
     return 0

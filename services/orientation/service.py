@@ -36,26 +36,30 @@ def run_orientation(keys: Keys, settings: ZenohSettings, model: str | None, mode
         step = OrientationStep(estimator, mode, rt.incarnation, camera_pose=dict(camera_pose or {}))
         joiner = Joiner(buffer_size)
         rt.subscribe(keys.camera_frame, capacity=4)
-        rt.subscribe(keys.detections, capacity=1)
+        rt.subscribe(keys.detections, capacity=3)  # only the newest valid one is processed
         pub = rt.publisher(keys.people, people.SCHEMA, "DATA_HIGH")
         rt.ready({"id": step.model_id, "sha256": step.sha256, "mode": mode})
         while rt.running:
-            for item in rt.inbox.wait(0.5):
+            items = rt.inbox.wait(0.5)
+            results = []
+            for item in (i for i in items if i.key == keys.camera_frame):  # every depth frame may be needed
                 try:
-                    if item.key == keys.camera_frame:
-                        result = joiner.add_depth(camera_frame.decode(item.data, with_rgb=False), item.received_ns)
-                    else:
-                        result = joiner.add_detections(detections.decode(item.data), item.received_ns)
+                    results.append(joiner.add_depth(camera_frame.decode(item.data, with_rgb=False), item.received_ns))
                 except MessageError as exc:
                     rt.reject(item, exc)
-                    continue
+            newest = rt.latest_valid([i for i in items if i.key == keys.detections], detections.decode)
+            if newest is not None:
+                results.append(joiner.add_detections(newest[1], newest[0].received_ns))
+            for result in results:
                 for reason in result.unmatched:
                     rt.unmatched(reason)
                 for dets, received_ns, depth in result.ready:
                     try:
                         out = step(dets, depth, received_ns)
                     except ValueError as exc:  # e.g. boxes outside the depth image
-                        rt.reject(item, exc)
+                        rt.count("rejected")
+                        rt.last_rejection = f"{keys.detections}: seq {dets.seq}: {exc}"
+                        rt.rate_log.warning("step", f"orientation: detections seq {dets.seq} rejected: {exc}")
                         continue
                     rt.count("processed")
                     pub.put(people.encode(out))
