@@ -20,7 +20,33 @@ from services.orientation.preprocess import CROP_SIZE, crop_depth, net_input
 
 DEFAULT_MODEL_DIR = Path(__file__).resolve().parents[2] / "models" / "orientation"
 WEIGHTS_NAME = "biternion.pt"
+ONNX_NAME = "biternion.onnx"
 MANIFEST_NAME = "manifest.json"
+RUNTIMES = ("torch", "cv2")
+
+
+def export_onnx(model: BiternionNet, path: str | Path) -> None:
+    """Write ``model`` as ONNX (opset 17, dynamic batch) for the torch-free ``cv2`` runtime.
+    Needs the ``onnx`` package (test extra) at export time only."""
+    model = model.eval()
+    torch.onnx.export(model, (torch.zeros(1, 2, *CROP_SIZE),), str(path), input_names=["depth"], output_names=["biternion"],
+                      dynamic_axes={"depth": {0: "n"}, "biternion": {0: "n"}}, opset_version=17, dynamo=False)
+
+
+class _Cv2Net:
+    """The ONNX export run by ``cv2.dnn`` (no torch needed at run time): numpy in, numpy out."""
+
+    def __init__(self, path: Path) -> None:
+        import cv2
+
+        try:
+            self.net = cv2.dnn.readNetFromONNX(str(path))
+        except cv2.error as exc:
+            raise ValueError(f"{path}: cv2.dnn cannot read it ({str(exc).strip().splitlines()[-1]})") from None
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        self.net.setInput(np.ascontiguousarray(x, dtype=np.float32))
+        return np.asarray(self.net.forward(), dtype=np.float64).reshape(len(x), 2)
 
 
 class OrientationEstimator:
@@ -33,17 +59,24 @@ class OrientationEstimator:
             on synthetic validation data, recorded in the manifest).
     """
 
-    def __init__(self, model: BiternionNet, sha256: str, flip_tta: bool = False, manifest: dict | None = None) -> None:
+    def __init__(self, model: BiternionNet, sha256: str, flip_tta: bool = False, manifest: dict | None = None,
+                 cv2_net: "_Cv2Net | None" = None) -> None:
         self.model = model.eval()
+        self.cv2_net = cv2_net
+        self.runtime = "cv2" if cv2_net is not None else "torch"
         self.sha256 = sha256
         self.model_id = f"biternion-cnn@{sha256[:12]}"
         self.flip_tta = bool(flip_tta)
         self.manifest = manifest or {}
 
     @classmethod
-    def load(cls, path: str | None = None, manifest: dict[str, Any] | None = None) -> "OrientationEstimator":
+    def load(cls, path: str | None = None, manifest: dict[str, Any] | None = None, runtime: str = "torch") -> "OrientationEstimator":
         """Load weights from ``path`` (a folder with a manifest, or a weights file); ``None`` =
-        the bundled default. ``FileNotFoundError``/``ValueError`` say what is missing or broken."""
+        the bundled default. ``runtime="cv2"`` runs the ONNX export beside the weights through
+        ``cv2.dnn`` instead of torch. ``FileNotFoundError``/``ValueError`` say what is missing or
+        broken."""
+        if runtime not in RUNTIMES:
+            raise ValueError(f"orientation runtime must be one of {RUNTIMES}, got {runtime!r}")
         p = DEFAULT_MODEL_DIR if path is None else Path(path)
         if p.is_dir():
             mpath = p / MANIFEST_NAME
@@ -73,7 +106,13 @@ class OrientationEstimator:
         except Exception as exc:  # corrupt or foreign file: one clear line
             raise ValueError(f"{weights}: not a biternion-cnn state dict ({exc})") from None
         flip = bool(manifest.get("inference", {}).get("flip_tta", False))
-        return cls(model, sha, flip, manifest)
+        cv2_net = None
+        if runtime == "cv2":
+            onnx_path = weights.parent / str(manifest.get("onnx") or ONNX_NAME)
+            if not onnx_path.is_file():
+                raise FileNotFoundError(f"runtime 'cv2' needs the ONNX export {onnx_path}")
+            cv2_net = _Cv2Net(onnx_path)
+        return cls(model, sha, flip, manifest, cv2_net)
 
     def predict_crops(self, crops_mm: np.ndarray, flip_tta: bool | None = None) -> np.ndarray:
         """Ray-relative angles (n,) radians for uint16 crops (n, 126, 48) in mm."""
@@ -81,6 +120,17 @@ class OrientationEstimator:
         if crops_mm.ndim != 3 or crops_mm.shape[1:] != CROP_SIZE:
             raise ValueError(f"crops must have shape (n, {CROP_SIZE[0]}, {CROP_SIZE[1]}), got {crops_mm.shape}")
         tta = self.flip_tta if flip_tta is None else flip_tta
+        if self.cv2_net is not None:
+            out = []
+            for s in range(0, len(crops_mm), 256):
+                x = net_input(crops_mm[s:s + 256])
+                if tta:
+                    both = self.cv2_net(np.concatenate([x, x[..., ::-1]]))
+                    b = both[: len(x)] + both[len(x):] * np.array([1.0, -1.0])
+                else:
+                    b = self.cv2_net(x)
+                out.append(np.arctan2(b[:, 1], b[:, 0]))
+            return np.concatenate(out) if out else np.zeros(0)
         out = []
         with torch.inference_mode():
             for s in range(0, len(crops_mm), 256):
