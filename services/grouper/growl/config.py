@@ -33,8 +33,6 @@ class GrowlConfig:
         weight_decay: Adam weight decay.
         jitter: augmentation strength (1.0: scale +-10 %, orientation noise sigma 0.1 rad).
         min_steps: at least this many optimiser steps (more epochs on small training sets).
-        drop_people: augmentation that removes up to this fraction of a training scene's people, so
-            groups shrink and some members are left alone (singletons, rare in a poster session).
     """
 
     encoding: str = "raw"
@@ -53,7 +51,6 @@ class GrowlConfig:
     weight_decay: float = 0.0
     jitter: float = 1.0
     min_steps: int = 0
-    drop_people: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -83,6 +80,7 @@ BEST = GrowlConfig(
     lr=0.005,
     batch_size=16,
     select_checkpoint=True,
+    min_steps=1500,
 )
 
 # name -> (row label, configuration): the paper's ablations and each ``best`` improvement switched off.

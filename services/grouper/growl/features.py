@@ -172,11 +172,3 @@ def augment(pos: np.ndarray, theta: np.ndarray, rng: np.random.Generator, streng
     t = t + strength * rng.normal(0.0, 0.1, size=t.shape)
     return p, t
 
-
-def drop_people(n: int, rng: np.random.Generator, max_fraction: float) -> np.ndarray:
-    """Indices of the people kept when a random fraction (up to ``max_fraction``) of ``n`` leave the
-    scene; at least two stay. The others' relations are unchanged: removing a person does not end the
-    conversation of the rest, and a member left alone becomes a singleton."""
-    fraction = rng.uniform(0.0, max_fraction)
-    n_keep = max(2, n - int(round(fraction * n)))
-    return np.sort(rng.choice(n, size=n_keep, replace=False))

@@ -136,9 +136,6 @@ def train(
             scenes, labels = [], []
             for i in idx:
                 pos, theta, same = data[i]
-                if config.drop_people > 0 and len(pos) > 2:
-                    keep = features.drop_people(len(pos), rng, config.drop_people)
-                    pos, theta, same = pos[keep], theta[keep], same[np.ix_(keep, keep)]
                 if config.augment:
                     pos, theta = features.augment(pos, theta, rng, config.jitter)
                 scenes.append((pos, theta))

@@ -1,0 +1,87 @@
+"""GROWL learns from real frames, and ``train`` writes a loadable model with a truthful manifest."""
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import torch
+
+from common.group_metric import TWO_THIRDS, score_frames
+from common.scene_io import read_frames, write_frames
+from services.grouper.growl import checkpoint
+from services.grouper.growl.config import BEST
+from services.grouper.growl.estimator import GROWL
+from services.grouper.growl.training import pair_loss, train
+from services.grouper.growl.inference import predict_groups
+from services.grouper.methods import make_method
+from tests.conftest import dataset
+
+torch.set_num_threads(1)
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_training_on_a_small_real_subset_beats_one_group_on_later_frames():
+    frames = read_frames(dataset("cocktail_party"))
+    fit, val, test = frames[:120], frames[120:160], frames[200:]
+    config = replace(BEST, epochs=12)
+    result = train(config, fit, val, seed=0)
+    pred = predict_groups(result.net, config, result.threshold, test)
+    truths = [f.groups for f in test]
+    one_group = [(tuple(f.ids),) for f in test]
+    for t in (TWO_THIRDS, 1.0):
+        ours = score_frames(truths, pred, t).f1
+        trivial = score_frames(truths, one_group, t).f1
+        assert ours > trivial + 0.03, (t, ours, trivial)
+
+
+def test_pair_loss_variants():
+    logits = torch.tensor([[[0.0, 2.0, -2.0], [2.0, 0.0, -1.0], [-2.0, -1.0, 0.0]]])
+    labels = torch.tensor([[[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]])
+    valid = ~torch.eye(3, dtype=torch.bool).unsqueeze(0)
+    pos_only = pair_loss(logits, labels, valid, "positives")
+    assert torch.isclose(pos_only, torch.nn.functional.softplus(torch.tensor(-2.0)))
+    bce = pair_loss(logits, labels, valid, "bce")
+    balanced = pair_loss(logits, labels, valid, "balanced")
+    assert bce > 0 and balanced > 0 and not torch.isclose(bce, balanced)
+
+
+def test_estimator_fit_predict_on_frames(tmp_path):
+    frames = read_frames(dataset("cocktail_party"))[:40]
+    est = GROWL(epochs=2).fit(frames[:30], frames[30:])
+    assert est.model_id.startswith("growl-best") and len(est.sha256) == 64
+    for f in frames[30:33]:
+        for g in est.predict(f):
+            assert len(g) >= 2 and set(g) <= set(f.ids)
+        p = est.pair_probabilities(f)
+        assert p.shape == (len(f), len(f)) and (p == p.T).all()
+
+
+def test_cli_train_writes_model_and_manifest(tmp_path):
+    frames = read_frames(dataset("cocktail_party"))[:30]
+    data = tmp_path / "small.jsonl"
+    write_frames(data, frames)
+    out = tmp_path / "m.pt"
+    proc = subprocess.run(
+        [sys.executable, "-m", "services.grouper", "train", "--config", "best", "--data", str(data),
+         "--out", str(out), "--epochs", "2", "--quiet"],
+        cwd=REPO, capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    manifest = json.loads(out.with_suffix(".json").read_text())
+    assert manifest["sha256"] == checkpoint.sha256_file(out)
+    assert manifest["configuration"] == "best" and manifest["epoch_kept"] <= 2
+    assert manifest["data"][0]["frames_train"] == 24 and manifest["data"][0]["frames_validation"] == 6
+    assert set(manifest["validation"]["per_file"][str(data)]) == {"f1_t23", "f1_t1", "frames"}
+    est = make_method("growl", model=str(out))
+    est.predict(frames[0])
+    assert est.sha256 == manifest["sha256"]
+
+
+def test_cli_train_rejects_bad_arguments(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "services.grouper", "train", "--data", "no_such_dataset", "--out", str(tmp_path / "m.pt")],
+        cwd=REPO, capture_output=True, text=True, timeout=60,
+    )
+    assert proc.returncode == 2 and "no_such_dataset" in proc.stderr
