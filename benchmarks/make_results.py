@@ -22,6 +22,7 @@ RESULTS = Path(__file__).resolve().parents[1] / "docs" / "RESULTS.md"
 
 SECTIONS: dict[str, str] = {
     "grouping": "benchmarks.results_grouping:grouping_section",
+    "growl": "benchmarks.results_growl:growl_section",
     "grouping-speed": "benchmarks.bench_grouping:speed_section",
     "pipeline": "benchmarks.bench_pipeline:pipeline_section",
 }

@@ -22,6 +22,8 @@ GROUPING_METHODS: list[tuple[str, str, dict[str, Any], int | None]] = [
     ("REFORM", "reform", {}, None),
     ("proximity", "proximity", {}, None),
     ("one-group", "one-group", {}, None),
+    ("GROWL paper", "growl-paper", {}, None),
+    ("GROWL best", "growl", {}, None),
 ]
 
 # (test data, protocol, training data for 'cross', orientation)
