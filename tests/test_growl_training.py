@@ -85,3 +85,21 @@ def test_cli_train_rejects_bad_arguments(tmp_path):
         cwd=REPO, capture_output=True, text=True, timeout=60,
     )
     assert proc.returncode == 2 and "no_such_dataset" in proc.stderr
+
+
+def test_search_reads_epoch_budgets_off_one_run_and_uses_training_frames_only():
+    from services.grouper.growl.config import PAPER
+    from services.grouper.growl.search import contiguous_folds, grid_search
+
+    frames = read_frames(dataset("cocktail_party"))[:36]
+    folds = contiguous_folds(frames, 3)
+    assert [len(v) for _, v in folds] == [12, 12, 12]
+    assert all(not set(f.frame for f in t) & set(f.frame for f in v) for t, v in folds)
+    found = grid_search(PAPER, frames, widths=(2, 4), epochs=(1, 2), folds=2)
+    assert set(found.table) == {(2, 1), (2, 2), (4, 1), (4, 2)}
+    assert found.table[(found.hidden, found.epochs)] == max(found.table.values())
+    # the epoch-1 score equals a separate 1-epoch run (a shorter run is a prefix of a longer one)
+    fit, val = contiguous_folds(frames, 2)[0]
+    one = train(replace(PAPER, hidden=2), fit, val, seed=0, epochs=1)
+    two = train(replace(PAPER, hidden=2), fit, val, seed=0, epochs=2, eval_epochs=(1,))
+    assert two.history[0]["f1_t23"] == one.validation["f1_t23"]

@@ -2,10 +2,12 @@
 
     python -m services.grouper train --config best --data salsa_ps salsa_cpp cocktail_party coffeebreak \\
         --out models/growl/default.pt [--seed 0] [--epochs N] [--orientation head|body]
+        [--search [--search-widths 2 5 10 15 20] [--search-epochs 10 15 ... 250] [--search-folds 3]]
 
 ``--data`` takes frame files (JSON lines) or names of datasets under ``../shared/datasets``. Each file is
 split in time: its first 80 % of frames train, its last 20 % are validation, the only frames used to
-choose the checkpoint and the link threshold. The manifest (``OUT`` with ``.json``) records the data,
+choose the checkpoint and the link threshold. ``--search`` first picks the embedding width and epochs
+over the paper's grid by contiguous cross-validation on the training part alone (``growl.search``). The manifest (``OUT`` with ``.json``) records the data,
 protocol, configuration, hyperparameters, validation scores per file, git commit and sha256.
 """
 
@@ -27,6 +29,7 @@ from common.scene_io import read_frames
 from services.grouper.growl import checkpoint
 from services.grouper.growl.config import CONFIGS, get_config
 from services.grouper.growl.inference import predict_groups
+from services.grouper.growl.search import PAPER_EPOCHS, PAPER_WIDTHS, grid_search
 from services.grouper.growl.training import train
 from services.grouper.protocols import temporal_holdout
 
@@ -43,6 +46,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--validation-fraction", type=float, default=0.2, help="last fraction of each file (default 0.2)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--search", action="store_true", help="choose width and epochs by cross-validation first")
+    parser.add_argument("--search-widths", type=int, nargs="+", default=list(PAPER_WIDTHS), metavar="H")
+    parser.add_argument("--search-epochs", type=int, nargs="+", default=list(PAPER_EPOCHS), metavar="E")
+    parser.add_argument("--search-folds", type=int, default=3, metavar="K")
 
 
 def resolve_data(arg: str) -> Path:
@@ -86,7 +93,24 @@ def run(args: argparse.Namespace) -> int:
         train_frames += fit
         val_frames += val
         print(f"{arg}: {len(fit)} training + {len(val)} validation frames", file=sys.stderr)
-    result = train(config, train_frames, val_frames, seed=args.seed, progress=not args.quiet, epochs=args.epochs)
+    search_record = None
+    epochs = args.epochs
+    if args.search:
+        if args.epochs is not None:
+            raise UserError("--search chooses the epochs itself: drop --epochs")
+        found = grid_search(
+            config, train_frames, args.search_widths, args.search_epochs, args.search_folds, args.seed,
+            log=None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True)),
+        )
+        config, epochs = found.config(config), found.epochs
+        search_record = {
+            "widths": args.search_widths, "epochs": args.search_epochs, "folds": args.search_folds,
+            "chosen": {"hidden": found.hidden, "epochs": found.epochs, "cv_score": round(found.score, 4)},
+            "table": [{"hidden": h, "epochs": e, "cv_score": round(v, 4)} for (h, e), v in sorted(found.table.items())],
+            "criterion": "mean over contiguous folds of the training part of (F1@2/3 + F1@1) / 2",
+        }
+        print(f"search: hidden {found.hidden}, epochs {found.epochs} (cv {found.score:.3f})", file=sys.stderr)
+    result = train(config, train_frames, val_frames, seed=args.seed, progress=not args.quiet, epochs=epochs)
     per_file = {}
     for arg, path, _, val in parts:
         pred = predict_groups(result.net, config, result.threshold, val)
@@ -106,11 +130,12 @@ def run(args: argparse.Namespace) -> int:
         "format": checkpoint.FORMAT,
         "configuration": args.config,
         "config": config.to_dict(),
-        "hyperparameters": {"epochs": args.epochs or config.epochs, "seed": args.seed, "lr": config.lr,
+        "hyperparameters": {"epochs": epochs or config.epochs, "seed": args.seed, "lr": config.lr,
                             "batch_size": config.batch_size, "hidden": config.hidden},
         "threshold": result.threshold,
         "threshold_source": "validation" if config.threshold is None else "configuration",
         "epoch_kept": result.epoch,
+        "search": search_record,
         "orientation": args.orientation,
         "data": [
             {"name": arg, "path": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),

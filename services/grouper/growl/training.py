@@ -101,12 +101,15 @@ def train(
     seed: int = 0,
     progress: bool = False,
     epochs: int | None = None,
+    eval_epochs: Sequence[int] = (),
 ) -> TrainResult:
     """Train a network for ``config`` on ``train_frames``.
 
     ``validation`` frames are the only frames used to choose the threshold (``config.threshold is
     None``) and the checkpoint (``config.select_checkpoint``); without them the last epoch and 0.5
-    (or the configured threshold) are kept.
+    (or the configured threshold) are kept. ``eval_epochs`` adds validation scores to ``history`` at
+    those epochs (a hyperparameter search reads every epoch budget off one run: a shorter run is
+    exactly a prefix of a longer one with the same seed).
     """
     if not train_frames:
         raise ValueError("GROWL training needs at least one training frame")
@@ -150,7 +153,7 @@ def train(
             batches += 1
         row = {"epoch": epoch, "loss": total / max(batches, 1)}
         last = epoch == epochs
-        if validation and (config.select_checkpoint or last):
+        if validation and (config.select_checkpoint or last or epoch in eval_epochs):
             thr, val = validation_scores(net, config, validation, thresholds)
             row.update(val)
             row["threshold"] = thr
