@@ -51,7 +51,7 @@ def measure(repeats: int = 20, backends: tuple[str, ...] = ("depth", "truth", "h
     est = OrientationEstimator.load()
     f = frames[0]
     boxes = list(f.boxes.values())
-    crops = np.stack([crop_depth(f.depth_mm, b) for b in boxes])
+    crops = np.stack([crop_depth(f.depth_mm, b, mode=est.crop_mode) for b in boxes])
     one = crops[:1]
     out["orientation_model"] = est.model_id
     out["orientation_flip_tta"] = est.flip_tta

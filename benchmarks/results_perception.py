@@ -41,13 +41,13 @@ def _orientation() -> list[str]:
     est = OrientationEstimator.load()
     rows = ["| data | MAE (deg) | median (deg) | flips > 90 deg | n |", "| --- | --- | --- | --- | --- |"]
     cmds = []
-    x, y = make_synthetic_crops(SYNTH_CROPS, SYNTH_SEED)
+    x, y = make_synthetic_crops(SYNTH_CROPS, SYNTH_SEED, mode=est.crop_mode)
     s = orientation_scores(est.predict_crops(x), y)
     rows.append(f"| fresh synthetic crops (seed {SYNTH_SEED}) | {s['mae_deg']} | {s['median_deg']} | {s['flips']} | {s['n']} |")
     cmds.append(f"python -m services.orientation evaluate --synthetic {SYNTH_CROPS} --seed {SYNTH_SEED} --json")
     nicr = FIXTURES / "nicr_orientation_examples"
     for use_mask, label in ((False, "real NICR Kinect crops, own depth mask (as at run time)"), (True, "real NICR crops, data set's person mask")):
-        x, y, _ = load_crop_folder(nicr, use_mask=use_mask)
+        x, y, _ = load_crop_folder(nicr, use_mask=use_mask, mode=est.crop_mode)
         s = orientation_scores(est.predict_crops(x), y)
         rows.append(f"| {label} | {s['mae_deg']} | {s['median_deg']} | {s['flips']} | {s['n']} |")
         cmds.append(f"python -m services.orientation evaluate --crops {NICR_ARG}{' --use-mask' if use_mask else ''} --json")

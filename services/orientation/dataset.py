@@ -7,7 +7,7 @@ pose and accessories; clutter (25 % another person beside or behind, 30 % furnit
 the legs, 20 % an object at the side, usually a wall 0.5-4 m behind). The person's box (its
 unoccluded pixels) is jittered in centre (sd 4 % of the width, 3 % of the height) and scale
 (x0.95-1.15 wide, x0.97-1.1 tall) like a detector's, then the scene is ray-cast on exactly the
-crop grid (``preprocess.crop_grid``) and passed through the depth sensor model. The label is the
+crop grid (``preprocess.sample_grid``, in the model's crop mode) and passed through the depth sensor model. The label is the
 ray-relative orientation (NICR convention, ``common.camera``).
 """
 
@@ -27,7 +27,7 @@ from common.synthetic.layout import Box, Props, SceneActor, Wall, sample_appeara
 from common.synthetic.raycast import RayCaster
 from common.synthetic.render import cast_scene
 from common.synthetic.sensor import apply_depth_sensor
-from services.orientation.preprocess import CROP_SIZE, crop_grid
+from services.orientation.preprocess import CROP_SIZE, crop_depth, sample_grid
 
 
 def _person_box(actor: SceneActor, camera: CameraModel) -> tuple[float, float, float, float] | None:
@@ -57,7 +57,7 @@ def _rot_box(rng, centre, half, colour=None) -> Box:
     return Box(tuple(float(v) for v in centre), tuple(float(v) for v in half), float(rng.uniform(-math.pi, math.pi)), c)
 
 
-def sample_training_crop(rng: np.random.Generator, size: tuple[int, int] = CROP_SIZE) -> tuple[np.ndarray, float]:
+def sample_training_crop(rng: np.random.Generator, size: tuple[int, int] = CROP_SIZE, mode: str = "stretch") -> tuple[np.ndarray, float]:
     """One synthetic depth crop (H, W) uint16 mm and its ray-relative orientation (radians)."""
     while True:
         camera = CameraModel(525.0, 525.0, 319.5, 239.5, 640, 480, float(rng.uniform(0.8, 1.6)), float(rng.uniform(-0.05, 0.25)))
@@ -103,27 +103,30 @@ def sample_training_crop(rng: np.random.Generator, size: tuple[int, int] = CROP_
         y0, y1 = max(0.0, cy - bh / 2), min(480.0, cy + bh / 2)
         if x1 - x0 < 8 or y1 - y0 < 24:
             continue
-        us, vs = crop_grid((x0, y0, x1, y1), 640, 480, size)
+        us, vs = sample_grid((x0, y0, x1, y1), size, mode)
         caster, _, _ = cast_scene(actors, Props(tuple(boxes), tuple(walls)), camera, us.astype(np.float64), vs.astype(np.float64))
         depth = apply_depth_sensor(caster.hits.depth, rng, blobs=(0, 3), blob_max_frac=0.05)
+        outside = ((vs < 0) | (vs >= 480))[:, None] | ((us < 0) | (us >= 640))[None, :]
+        depth[outside] = 0  # beyond the image: no reading, as at run time
         phi = float(ray_relative_from_world(theta, bear))
         return depth, phi
 
 
-def _chunk(args: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
-    seed, start, count = args
+def _chunk(args: tuple) -> tuple[np.ndarray, np.ndarray]:
+    seed, start, count, mode = args
     rng = np.random.default_rng([seed, start])
     crops = np.zeros((count,) + CROP_SIZE, np.uint16)
     labels = np.zeros(count, np.float32)
     for i in range(count):
-        crops[i], labels[i] = sample_training_crop(rng)
+        crops[i], labels[i] = sample_training_crop(rng, mode=mode)
     return crops, labels
 
 
-def make_synthetic_crops(n: int, seed: int, workers: int = 1, chunk: int = 500, progress=None) -> tuple[np.ndarray, np.ndarray]:
+def make_synthetic_crops(n: int, seed: int, workers: int = 1, chunk: int = 500, progress=None,
+                         mode: str = "stretch") -> tuple[np.ndarray, np.ndarray]:
     """``n`` crops (n, H, W) uint16 and labels (n,) float32 radians; deterministic for (n, seed,
     chunk) whatever the number of worker processes."""
-    jobs = [(seed, s, min(chunk, n - s)) for s in range(0, n, chunk)]
+    jobs = [(seed, s, min(chunk, n - s), mode) for s in range(0, n, chunk)]
     parts: list[tuple[np.ndarray, np.ndarray]] = []
     if workers <= 1:
         for job in jobs:
@@ -141,7 +144,8 @@ def make_synthetic_crops(n: int, seed: int, workers: int = 1, chunk: int = 500, 
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
-def load_crop_folder(folder: str | Path, size: tuple[int, int] = CROP_SIZE, use_mask: bool = False) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def load_crop_folder(folder: str | Path, size: tuple[int, int] = CROP_SIZE, use_mask: bool = False,
+                     mode: str = "stretch") -> tuple[np.ndarray, np.ndarray, list[str]]:
     """A folder laid out like the NICR examples (``json/<name>.json`` with ``Degree``,
     ``small_patches/<name>_Depth.pgm`` uint16 mm, optional ``<name>_Mask.png``) -> crops
     (n, H, W) uint16 resampled on the crop grid, labels (n,) radians, names.
@@ -170,7 +174,6 @@ def load_crop_folder(folder: str | Path, size: tuple[int, int] = CROP_SIZE, use_
             if mask is None or mask.shape != depth.shape:
                 raise ValueError(f"{patch_dir / (name + '_Mask.png')}: missing or wrong size")
             depth = np.where(mask > 0, depth, 0).astype(np.uint16)
-        us, vs = crop_grid((0, 0, depth.shape[1], depth.shape[0]), depth.shape[1], depth.shape[0], size)
-        crops.append(depth[vs[:, None], us[None, :]])
+        crops.append(crop_depth(depth, (0, 0, depth.shape[1], depth.shape[0]), size, mode))
         labels.append(math.radians(degree))
     return np.stack(crops), np.array(labels, np.float32), names

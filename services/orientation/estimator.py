@@ -57,6 +57,7 @@ class OrientationEstimator:
         sha256: of the weights file.
         flip_tta: average the prediction with that of the mirrored crop (chosen at training time
             on synthetic validation data, recorded in the manifest).
+        crop_mode: how boxes are resampled to crops ("stretch" or "aspect", from the manifest).
     """
 
     def __init__(self, model: BiternionNet, sha256: str, flip_tta: bool = False, manifest: dict | None = None,
@@ -64,6 +65,7 @@ class OrientationEstimator:
         self.model = model.eval()
         self.cv2_net = cv2_net
         self.runtime = "cv2" if cv2_net is not None else "torch"
+        self.crop_mode = str((manifest or {}).get("data", {}).get("crop_mode", "stretch"))
         self.sha256 = sha256
         self.model_id = f"biternion-cnn@{sha256[:12]}"
         self.flip_tta = bool(flip_tta)
@@ -149,5 +151,5 @@ class OrientationEstimator:
             raise ValueError("depth_mm must be a 2-D uint16 array (millimetres)")
         if len(boxes) == 0:
             return np.zeros(0)
-        crops = np.stack([crop_depth(depth_mm, box) for box in boxes])
+        crops = np.stack([crop_depth(depth_mm, box, mode=self.crop_mode) for box in boxes])
         return self.predict_crops(crops)

@@ -1,5 +1,9 @@
 """Depth crops for the orientation network: sampling a box on a fixed grid, and the net input.
 
+Crop modes: ``stretch`` resamples the box itself (each axis scaled on its own; the first bundled
+model), ``aspect`` first grows the box to the crop's aspect ratio (both axes scaled alike). The
+model's manifest records which one it was trained with.
+
 One definition serves training (synthetic crops are ray-cast on exactly this grid) and inference
 (real frames are sampled on it), so both see the same nearest-neighbour resampling.
 
@@ -22,22 +26,58 @@ BAND_M = 0.5
 CLIP = 1.5
 
 
-def crop_grid(box: Sequence[float], image_width: int, image_height: int,
-              size: tuple[int, int] = CROP_SIZE) -> tuple[np.ndarray, np.ndarray]:
-    """Integer pixel columns (W,) and rows (H,) sampling ``box`` (x0, y0, x1, y1) at ``size``."""
+CROP_MODES = ("stretch", "aspect")
+
+
+def fit_aspect(box: Sequence[float], size: tuple[int, int] = CROP_SIZE) -> tuple[float, float, float, float]:
+    """``box`` grown about its centre (wider or taller) to the crop's aspect ratio W/H, so that
+    resampling scales both axes alike and a body's width (wide from the front, narrow in profile)
+    survives the crop."""
+    x0, y0, x1, y1 = (float(v) for v in box)
+    h, w = size
+    target = w / h
+    bw, bh = x1 - x0, y1 - y0
+    cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    if bw < target * bh:
+        bw = target * bh
+    else:
+        bh = bw / target
+    return (cx - bw / 2, cy - bh / 2, cx + bw / 2, cy + bh / 2)
+
+
+def sample_grid(box: Sequence[float], size: tuple[int, int] = CROP_SIZE, mode: str = "stretch") -> tuple[np.ndarray, np.ndarray]:
+    """Integer pixel columns (W,) and rows (H,) sampling ``box`` (x0, y0, x1, y1) at ``size``
+    (``mode="aspect"``: after ``fit_aspect``); they may fall outside the image."""
+    if mode not in CROP_MODES:
+        raise ValueError(f"crop mode must be one of {CROP_MODES}, got {mode!r}")
     x0, y0, x1, y1 = (float(v) for v in box)
     if not (x1 > x0 and y1 > y0):
         raise ValueError(f"crop box must have positive size, got {tuple(box)}")
+    if mode == "aspect":
+        x0, y0, x1, y1 = fit_aspect((x0, y0, x1, y1), size)
     h, w = size
     us = np.floor(x0 + (np.arange(w) + 0.5) * (x1 - x0) / w).astype(np.int64)
     vs = np.floor(y0 + (np.arange(h) + 0.5) * (y1 - y0) / h).astype(np.int64)
+    return us, vs
+
+
+def crop_grid(box: Sequence[float], image_width: int, image_height: int,
+              size: tuple[int, int] = CROP_SIZE) -> tuple[np.ndarray, np.ndarray]:
+    """``sample_grid`` in stretch mode, clipped to the image."""
+    us, vs = sample_grid(box, size)
     return np.clip(us, 0, image_width - 1), np.clip(vs, 0, image_height - 1)
 
 
-def crop_depth(depth_mm: np.ndarray, box: Sequence[float], size: tuple[int, int] = CROP_SIZE) -> np.ndarray:
-    """The (H, W) uint16 nearest-neighbour crop of ``depth_mm`` inside ``box``."""
-    us, vs = crop_grid(box, depth_mm.shape[1], depth_mm.shape[0], size)
-    return depth_mm[vs[:, None], us[None, :]]
+def crop_depth(depth_mm: np.ndarray, box: Sequence[float], size: tuple[int, int] = CROP_SIZE, mode: str = "stretch") -> np.ndarray:
+    """The (H, W) uint16 nearest-neighbour crop of ``depth_mm`` inside ``box``; samples outside
+    the image read 0 (no depth), as the sensor would give."""
+    us, vs = sample_grid(box, size, mode)
+    hh, ww = depth_mm.shape
+    crop = depth_mm[np.clip(vs, 0, hh - 1)[:, None], np.clip(us, 0, ww - 1)[None, :]]
+    outside = ((vs < 0) | (vs >= hh))[:, None] | ((us < 0) | (us >= ww))[None, :]
+    if outside.any():
+        crop = np.where(outside, 0, crop).astype(depth_mm.dtype)
+    return crop
 
 
 def reference_depth(z: np.ndarray) -> np.ndarray:

@@ -29,13 +29,13 @@ def run(args: argparse.Namespace) -> int:
     if args.crops:
         from services.orientation.dataset import load_crop_folder
 
-        crops, labels, _ = load_crop_folder(args.crops, use_mask=args.use_mask)
+        crops, labels, _ = load_crop_folder(args.crops, use_mask=args.use_mask, mode=est.crop_mode)
     else:
         if args.synthetic < 1:
             raise UserError("--synthetic must be >= 1")
         from services.orientation.dataset import make_synthetic_crops
 
-        crops, labels = make_synthetic_crops(args.synthetic, args.seed)
+        crops, labels = make_synthetic_crops(args.synthetic, args.seed, mode=est.crop_mode)
     tta = None if args.flip_tta == "auto" else args.flip_tta == "on"
     t0 = time.perf_counter()
     pred = est.predict_crops(crops, flip_tta=tta)

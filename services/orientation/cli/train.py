@@ -34,6 +34,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=str(DEFAULT_MODEL_DIR), help="output folder for weights + manifest")
     p.add_argument("--cache", default=None, help="optional .npz to reuse/save the rendered crops")
     p.add_argument("--nicr", default=str(NICR_DEFAULT), help="NICR-layout crop folder to report on (not used for selection)")
+    p.add_argument("--crop-mode", choices=["stretch", "aspect"], default="aspect",
+                   help="resample boxes as they are (stretch) or grown to the crop's aspect ratio first (aspect, default)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -42,17 +44,18 @@ def _data(args) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
 
     if args.cache and Path(args.cache).is_file():
         d = np.load(args.cache)
-        if len(d["train_x"]) == args.train and len(d["val_x"]) == args.val and int(d["seed"]) == args.seed:
+        same = len(d["train_x"]) == args.train and len(d["val_x"]) == args.val and int(d["seed"]) == args.seed
+        if same and str(d.get("crop_mode", "stretch")) == args.crop_mode:
             return d["train_x"], d["train_y"], d["val_x"], d["val_y"], float(d["seconds"])
         print(f"cache {args.cache} does not match --train/--val/--seed; re-rendering", file=sys.stderr)
     t0 = time.perf_counter()
     show = None if args.quiet else (lambda i, n: progress_bar("rendering train crops", i, n))
-    tx, ty = make_synthetic_crops(args.train, args.seed, workers=args.workers, progress=show)
+    tx, ty = make_synthetic_crops(args.train, args.seed, workers=args.workers, progress=show, mode=args.crop_mode)
     show = None if args.quiet else (lambda i, n: progress_bar("rendering val crops", i, n))
-    vx, vy = make_synthetic_crops(args.val, args.seed + 1, workers=args.workers, progress=show)
+    vx, vy = make_synthetic_crops(args.val, args.seed + 1, workers=args.workers, progress=show, mode=args.crop_mode)
     seconds = time.perf_counter() - t0
     if args.cache:
-        np.savez(args.cache, train_x=tx, train_y=ty, val_x=vx, val_y=vy, seed=args.seed, seconds=seconds)
+        np.savez(args.cache, train_x=tx, train_y=ty, val_x=vx, val_y=vy, seed=args.seed, seconds=seconds, crop_mode=args.crop_mode)
     return tx, ty, vx, vy, seconds
 
 
@@ -74,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
 
     from services.orientation.estimator import OrientationEstimator
 
-    est = OrientationEstimator.load(str(weights), manifest={"recipe": {"width": recipe.width, "hidden": recipe.hidden}})
+    est = OrientationEstimator.load(str(weights), manifest={"recipe": {"width": recipe.width, "hidden": recipe.hidden},
+                                                            "data": {"crop_mode": args.crop_mode}})
     scores = {"synthetic_val": orientation_scores(est.predict_crops(vx, flip_tta=False), vy),
               "synthetic_val_flip_tta": orientation_scores(est.predict_crops(vx, flip_tta=True), vy)}
     # test-time flipping is chosen on synthetic validation only
@@ -83,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     if nicr.is_dir():
         from services.orientation.dataset import load_crop_folder
 
-        nx, ny, _ = load_crop_folder(nicr)
+        nx, ny, _ = load_crop_folder(nicr, mode=args.crop_mode)
         scores["nicr_real"] = orientation_scores(est.predict_crops(nx, flip_tta=use_tta), ny)
     onnx_info = None
     try:
@@ -107,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
         "bytes": weights.stat().st_size,
         "made_by": "python -m services.orientation " + " ".join(sys.argv[2:] if sys.argv[1:2] == ["train"] else sys.argv[1:]),
         "data": {"generator": "services.orientation.dataset.make_synthetic_crops", "train": len(tx), "val": len(vx),
-                 "train_seed": args.seed, "val_seed": args.seed + 1, "crop_size": list(tx.shape[1:]), "render_seconds": round(data_s, 1)},
+                 "train_seed": args.seed, "val_seed": args.seed + 1, "crop_size": list(tx.shape[1:]), "crop_mode": args.crop_mode, "render_seconds": round(data_s, 1)},
         "recipe": {**recipe.__dict__, "loss": "von Mises on biternions", "optimiser": "AdamW + OneCycle",
                    "augmentation": "horizontal flip (phi -> -phi)", "selection": "best synthetic-val MAE epoch",
                    "best_epoch": result.best_epoch, "train_seconds": round(result.seconds, 1), "threads": args.threads},
