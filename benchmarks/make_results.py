@@ -25,6 +25,7 @@ SECTIONS: dict[str, str] = {
     "growl": "benchmarks.results_growl:growl_section",
     "grouping-speed": "benchmarks.bench_grouping:speed_section",
     "pipeline": "benchmarks.bench_pipeline:pipeline_section",
+    "perception": "benchmarks.results_perception:perception_section",
 }
 
 HEADER = """# Results
