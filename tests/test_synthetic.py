@@ -106,3 +106,12 @@ def test_labels_are_consistent():
         u, v = f.camera.project(np.array([lab["centre"]]))[0]
         x0, y0, x1, y1 = lab["box"]
         assert x0 - 5 <= u <= x1 + 5 and y0 - 5 <= v <= y1 + 5
+
+
+def test_unknown_scene_option_is_named():
+    import pytest
+
+    with pytest.raises(ValueError, match="colour"):
+        synthetic_scene(1, colour="red")
+    few = synthetic_scene(1, n_groups=(0, 0), n_singletons=(1, 1), n_walkers=(0, 0), furniture=(0, 0), walls=False)
+    assert len(few.actors) == 1 and few.groups == [] and not few.props.walls

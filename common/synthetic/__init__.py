@@ -8,6 +8,7 @@ noise and holes), ``render`` (frames and labels), ``crops`` (orientation-trainin
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import numpy as np
@@ -26,6 +27,11 @@ def synthetic_scene(seed: int, camera: CameraModel = DEFAULT_CAMERA, **options: 
     options always give the same frame."""
     render_opts = {k: options.pop(k) for k in _RENDER_OPTIONS if k in options}
     prop_opts = {k: options.pop(k) for k in _PROP_OPTIONS if k in options}
+    known = set(inspect.signature(sample_layout).parameters) - {"rng", "camera"}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise ValueError(f"synthetic_scene: unknown option(s) {', '.join(unknown)} "
+                         f"(layout: {', '.join(sorted(known))}; props: {', '.join(_PROP_OPTIONS)}; render: {', '.join(_RENDER_OPTIONS)})")
     rng = np.random.default_rng(seed)
     actors = sample_layout(rng, camera=camera, **options)
     props = sample_props(rng, actors, camera=camera, **prop_opts)
