@@ -1,0 +1,230 @@
+"""End to end on Zenoh: router, detector, orientation and grouper services and the demo camera, each
+a separate process on a free loopback port, with a random namespace and robot id.
+
+Readiness is waited for on liveliness tokens, never by sleeping. One module-scoped pipeline serves
+every test (each start costs seconds of CPU on the 2-core CI machine); the tests run in file order:
+groups arrive and match the synthetic truth, malformed payloads stop nothing, a third-person people
+payload is grouped, bad queries get reply_err, and last, one service is restarted with another backend.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import msgpack
+import pytest
+
+from common.group_metric import score_frames
+from common.health import service_infos
+from common.keys import ALL_GROUPS
+from common.messages import MessageError, camera_frame, groups, people
+from common.runtime.inbox import Inbox
+from common.runtime.local_pipeline import LocalPipeline, ServiceFailed
+from common.scene_io import read_frames
+from common.truth_match import relabel
+from services.sources.replay import people_from_frame
+from tests.conftest import dataset
+
+SERVICES = ("detector", "orientation", "grouper")
+
+
+class Pipeline(LocalPipeline):
+    """The running system plus what the test's subscriber collected."""
+
+    def __init__(self, tmp: Path) -> None:
+        super().__init__(tmp, prefix="it")
+        self.groups: list = []  # decoded groups payloads, in arrival order
+        self.truth: dict[int, object] = {}  # seq -> FrameTruth seen on the camera key
+        self.lock = threading.Lock()
+
+
+def _collect(p: Pipeline, stop: threading.Event) -> None:
+    """Drain the test's inbox: groups payloads, and the truth of each camera frame by seq."""
+    while not stop.is_set():
+        for item in p.inbox.wait(0.2):
+            try:
+                decoded = (groups.decode if item.key == p.keys.groups else camera_frame.decode)(item.data)
+            except MessageError:  # the malformed-payload test puts garbage on the camera key too
+                continue
+            if item.key == p.keys.groups:
+                with p.lock:
+                    p.groups.append(decoded)
+            else:
+                with p.lock:
+                    p.truth[decoded.seq] = decoded.truth
+
+
+@pytest.fixture(scope="module")
+def pipeline(tmp_path_factory):
+    p = Pipeline(tmp_path_factory.mktemp("pipeline"))
+    stop = threading.Event()
+    collector = None
+    try:
+        p.start_router()
+        p.start("detector", "-m", "services.detector", "--backend", "depth")
+        p.start("orientation", "-m", "services.orientation")
+        p.start("grouper", "-m", "services.grouper", "--method", "growl")
+        wait_services(p, set(SERVICES), 90)
+        p.inbox = Inbox()
+        p.subs = [p.session.declare_subscriber(p.keys.groups, p.inbox.add(p.keys.groups, 64)),
+                  p.session.declare_subscriber(p.keys.camera_frame, p.inbox.add(p.keys.camera_frame, 64))]
+        collector = threading.Thread(target=_collect, args=(p, stop), daemon=True)
+        collector.start()
+        p.start("demo", "-m", "services.sources", "demo", "--rate", "10", "--hold", "0.5", "--seed", "7", "--duration", "120")
+        yield p
+    finally:
+        stop.set()
+        if collector is not None:
+            collector.join(5)
+        for sub in getattr(p, "subs", []):
+            sub.undeclare()
+        p.stop_all()
+
+
+def wait_services(p: Pipeline, names: set[str], timeout_s: float) -> None:
+    try:
+        p.wait_services(names, timeout_s)
+    except ServiceFailed as exc:
+        pytest.fail(str(exc))
+
+
+def wait_for(predicate, timeout_s: float, what: str, p: Pipeline):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.05)
+    logs = "\n".join(f"--- {n}\n{p.log_text(n)[-1500:]}" for n in p.logs)
+    pytest.fail(f"timed out after {timeout_s} s waiting for {what}\n{logs}")
+
+
+def robot_groups(p: Pipeline, after: int = 0) -> list:
+    with p.lock:
+        return [g for g in p.groups[after:] if g.frame_id == "robot"]
+
+
+def test_groups_arrive_on_the_key_and_through_a_query(pipeline):
+    p = pipeline
+    wait_for(lambda: len(robot_groups(p)) >= 20, 60, "20 groups payloads", p)
+    got = robot_groups(p)
+    seqs = [g.seq for g in got]
+    assert seqs == sorted(seqs), "groups payloads out of order"
+    last = got[-1]
+    assert [s.service for s in last.trace] == ["detector", "orientation", "grouper"]
+    assert last.model.method == "growl" and len(last.model.sha256) == 64
+    assert last.pair_probabilities is not None and last.pair_probabilities.shape == (len(last.people),) * 2
+    replies = list(p.session.get(ALL_GROUPS, timeout=3.0))
+    mine = [groups.decode(r.ok.payload.to_bytes()) for r in replies if r.ok is not None and str(r.ok.key_expr) == p.keys.groups]
+    assert len(mine) == 1 and mine[0].seq >= last.seq
+
+
+# Scored window, fixed before looking at results: skip the first 10 frames (links still forming),
+# then 100 frames = 20 scenes of 5 frames (groups of 2-4, singletons, walkers in changing layouts).
+SCORED = range(10, 110)
+
+
+def test_groups_match_the_synthetic_truth(pipeline):
+    p = pipeline
+    wait_for(lambda: any(g.seq >= SCORED[-1] for g in robot_groups(p)), 60, f"the groups of frame {SCORED[-1]}", p)
+    with p.lock:
+        pairs = [(g, p.truth[g.seq]) for g in p.groups if g.frame_id == "robot" and g.seq in SCORED and g.seq in p.truth]
+    assert len(pairs) >= 90, f"only {len(pairs)} of {len(SCORED)} frames were grouped and seen"
+    truths = [t.groups for _, t in pairs]
+    found = [relabel(g.member_groups(), {x.id: x.box for x in g.people}, t.boxes) for g, t in pairs]
+    score = score_frames(truths, found)
+    assert score.f1 >= 0.8, f"Setti F1@2/3 {score.f1:.3f} (P {score.precision:.3f}, R {score.recall:.3f}) over {score.frames} frames"
+
+
+def test_malformed_payloads_stop_nothing(pipeline):
+    p = pipeline
+    before = {name: info.counters["rejected"] for name, info in service_infos(p.session, p.keys).items()}
+    valid = camera_frame.encode(camera_frame.decode(_any_camera_payload(p)), depth_format="png")
+    garbage = [b"", b"\xc1\xc1", b"not msgpack at all", msgpack.packb({"schema": "growl.people", "v": 99}),
+               msgpack.packb([1, 2, 3]), valid[: len(valid) // 2]]
+    for key in (p.keys.camera_frame, p.keys.detections, p.keys.people):
+        for data in garbage:
+            p.session.put(key, data)
+    seen = len(p.groups)
+    wait_for(lambda: len(robot_groups(p, seen)) >= 10, 30, "groups after the malformed payloads", p)
+    for name in SERVICES:
+        assert p.procs[name].poll() is None, f"{name} died:\n{p.log_text(name)[-2000:]}"
+    after = service_infos(p.session, p.keys)
+    for name in SERVICES:
+        assert after[name].counters["rejected"] > before.get(name, 0), f"{name} counted no rejection: {after[name].counters}"
+        assert after[name].last_rejection
+    assert "rejected a payload" in p.log_text("grouper")
+
+
+def _any_camera_payload(p: Pipeline) -> bytes:
+    """One real camera payload, captured from the demo stream."""
+    box: list[bytes] = []
+    sub = p.session.declare_subscriber(p.keys.camera_frame, lambda s: box.append(s.payload.to_bytes()))
+    try:
+        wait_for(lambda: box, 10, "a camera frame", p)
+    finally:
+        sub.undeclare()
+    return box[0]
+
+
+def test_third_person_people_from_an_external_tracker_are_grouped(pipeline):
+    p = pipeline
+    frame = read_frames(dataset("salsa_ps"))[100]
+    msg = people_from_frame(frame, p.keys.robot, 424242, "salsa_ps")
+    pub = p.session.declare_publisher(p.keys.people)
+    try:
+        for _ in range(3):  # latest-only input: the orientation stream may overwrite one
+            pub.put(people.encode(msg))
+            time.sleep(0.1)
+        def found():
+            with p.lock:
+                return [g for g in p.groups if g.frame_id == "salsa_ps" and g.seq == 424242]
+        g = wait_for(found, 15, "the groups of the replayed frame", p)[0]
+    finally:
+        pub.undeclare()
+    assert {x.id for x in g.people} == set(frame.ids)
+    assert score_frames([frame.groups], [g.member_groups()]).f1 >= 0.5
+
+
+def test_bad_query_parameters_get_reply_err(pipeline):
+    p = pipeline
+    for selector, reason in ((f"{p.keys.groups}?last=abc", "integer"), (f"{p.keys.groups}?frame=3", "unknown query parameter")):
+        replies = list(p.session.get(selector, timeout=3.0))
+        assert len(replies) == 1 and replies[0].err is not None, selector
+        assert reason in replies[0].err.payload.to_string()
+    import zenoh
+
+    history = [r for r in p.session.get(f"{p.keys.groups}?last=5", timeout=3.0, consolidation=zenoh.ConsolidationMode.NONE) if r.ok]
+    published = [groups.decode(r.ok.payload.to_bytes()).trace[-1].published_ns for r in history]
+    assert len(published) == 5 and published == sorted(published), "history is not oldest first"
+
+
+def test_restarting_one_service_with_another_backend_is_visible(pipeline):
+    p = pipeline
+    infos = service_infos(p.session, p.keys)
+    assert infos["detector"].model["id"] == "depth"
+    others = {name: infos[name].incarnation for name in ("orientation", "grouper")}
+    assert p.stop("detector") == 0
+    wait_for(lambda: "detector" not in {str(r.ok.key_expr).rsplit("/", 1)[-1]
+                                        for r in p.session.liveliness().get(p.keys.alive_all, timeout=1.0) if r.ok},
+             10, "the detector's token to go", p)
+    p.start("detector", "-m", "services.detector", "--backend", "truth")
+    wait_services(p, {"detector"}, 60)
+    infos = service_infos(p.session, p.keys)
+    assert infos["detector"].model["id"] == "truth"
+    assert {name: infos[name].incarnation for name in others} == others, "another service restarted"
+    seen = len(p.groups)
+    def truth_payloads():
+        return [g for g in robot_groups(p, seen) if g.trace and g.trace[0].model_id == "truth"]
+    wait_for(lambda: len(truth_payloads()) >= 5, 30, "groups computed from the truth backend", p)
+    assert all(proc.poll() is None for name, proc in p.procs.items() if name != "demo")
+
+
+def test_sigterm_stops_each_service_cleanly(pipeline):
+    p = pipeline
+    for name in SERVICES:
+        assert p.stop(name) == 0, f"{name} did not exit cleanly:\n{p.log_text(name)}"
+    left = [r for r in p.session.liveliness().get(p.keys.alive_all, timeout=1.0) if r.ok]
+    assert left == [], f"tokens left: {[str(r.ok.key_expr) for r in left]}"
