@@ -195,7 +195,9 @@ def pipeline_section() -> str:
     lines = ["## Pipeline (Zenoh, end to end)", "",
              "Router + detector + orientation + grouper as separate processes on one 2-core machine shared with other",
              "jobs; 640x480 synthetic RGB-D frames (JPEG colour, raw depth) published by the benchmark. Measured by",
-             f"`{runs[0]['command']}`; medians of the run (p50) and 95th percentiles.", "",
+             f"`{runs[0]['command']}`; medians of the run (p50) and 95th percentiles. F1 here is over the 12",
+             "distinct pre-rendered frames the benchmark cycles through (a speed run, not an accuracy run; the",
+             "integration test scores 100 distinct frames).", "",
              "| rate (fps) | backend | groups/s | latency p50 / p95 (ms) | latency growth (ms) | dropped (det/ori/grp) | F1@2/3 |",
              "|---|---|---|---|---|---|---|"]
     for r in runs:
