@@ -83,8 +83,8 @@ def run_grouper(keys: Keys, settings: ZenohSettings, method: str, params: dict[s
                 continue
             rt.count("processed")
             data = groups.encode(out)
+            history.add(data)  # before the put: whoever got the sample can already query it
             pub.put(data)
-            history.add(data)
             rt.published()
             if out.member_groups() != last_groups:
                 last_groups = out.member_groups()
