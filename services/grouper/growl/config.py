@@ -74,7 +74,7 @@ BEST = GrowlConfig(
     threshold=None,
     grouping="average",
     augment=True,
-    radius=None,
+    radius=3.0,
     hidden=32,
     epochs=40,
     lr=0.005,
@@ -97,6 +97,7 @@ ABLATIONS: dict[str, tuple[str, GrowlConfig]] = {
     "best-thr05": ("best - validation threshold (0.5)", replace(BEST, threshold=0.5)),
     "best-components": ("best - average linkage (components)", replace(BEST, grouping="components")),
     "best-noaugment": ("best - augmentation", replace(BEST, augment=False)),
+    "best-fullgraph": ("best - 3 m radius graph (fully connected)", replace(BEST, radius=None)),
 }
 
 CONFIGS: dict[str, GrowlConfig] = {name: cfg for name, (_, cfg) in ABLATIONS.items()}

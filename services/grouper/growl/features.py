@@ -17,7 +17,8 @@ Pair features (``pair_dim``), used by the invariant encoder's messages and, when
 ``[d, cos b_ij, sin b_ij, cos b_ji, sin b_ji, cos(theta_j - theta_i), sin(theta_j - theta_i), effort,
 f_0.5, f_1.0]`` where ``b_ij = bearing(i -> j) - theta_i``, effort is REFORM's rotation effort
 ``(|b_ij| + |b_ji|) / pi`` in [0, 2] and ``f_r`` is the distance between the two people's focal points
-``p + r (cos theta, sin theta)`` (GCFF's o-space votes) r metres ahead of them.
+``p + r (cos theta, sin theta)`` (GCFF's o-space votes) r metres ahead of them. Distances are capped at
+``DISTANCE_CAP``.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from common.scene import Frame
 NODE_ENCODINGS = ("raw", "raw-noori", "invariant")
 FOCAL_RADII = (0.5, 1.0)  # metres ahead of each person (GCFF's stride range)
 PAIR_DIM = 8 + len(FOCAL_RADII)
+DISTANCE_CAP = 6.0  # metres
 
 
 def node_dim(encoding: str) -> int:
@@ -80,24 +82,40 @@ def frame_arrays(frame: Frame) -> tuple[np.ndarray, np.ndarray]:
 
 
 def pair_features(pos: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """Egocentric ordered-pair features, ``(n, n, PAIR_DIM)`` float32 (diagonal zero)."""
+    """Egocentric ordered-pair features, ``(n, n, PAIR_DIM)`` float32 (diagonal zero).
+
+    Distances are capped at ``DISTANCE_CAP`` metres: beyond a few metres nobody converses, and an
+    uncapped input would ask the network to extrapolate to the far pairs of a large hall.
+    """
     n = len(pos)
-    delta = pos[None, :, :] - pos[:, None, :]  # (n, n, 2): i -> j
-    dist = np.sqrt((delta**2).sum(-1))
-    bearing = np.arctan2(delta[..., 1], delta[..., 0])  # absolute bearing i -> j
-    b_ij = bearing - theta[:, None]  # j as seen from i
-    b_ji = (bearing.T - theta[None, :])  # (i, j) entry: bearing(j -> i) - theta_j
-    rel = theta[None, :] - theta[:, None]  # theta_j - theta_i
-    wrap = lambda a: (a + math.pi) % (2 * math.pi) - math.pi  # noqa: E731
-    effort = (np.abs(wrap(b_ij)) + np.abs(wrap(b_ji))) / math.pi
-    columns = [dist, np.cos(b_ij), np.sin(b_ij), np.cos(b_ji), np.sin(b_ji), np.cos(rel), np.sin(rel), effort]
-    heading = np.stack([np.cos(theta), np.sin(theta)], axis=-1)  # (n, 2)
-    for r in FOCAL_RADII:
-        focal = pos + r * heading  # where each person's attention lands (GCFF's o-space candidate)
-        columns.append(np.sqrt(((focal[None, :, :] - focal[:, None, :]) ** 2).sum(-1)))
-    out = np.stack(columns, axis=-1)
+    pos = np.asarray(pos, dtype=np.float32)
+    theta = np.asarray(theta, dtype=np.float32)
+    c, s = np.cos(theta), np.sin(theta)
+    dx = pos[None, :, 0] - pos[:, None, 0]  # (n, n): i -> j
+    dy = pos[None, :, 1] - pos[:, None, 1]
+    dist = np.sqrt(dx * dx + dy * dy)
+    inv = 1.0 / np.maximum(dist, np.float32(1e-6))
+    # j as seen from i: the unit vector i -> j in i's frame; i as seen from j: j -> i in j's frame
+    cos_ij = (dx * c[:, None] + dy * s[:, None]) * inv
+    sin_ij = (dy * c[:, None] - dx * s[:, None]) * inv
+    cos_ji = -(dx * c[None, :] + dy * s[None, :]) * inv
+    sin_ji = -(dy * c[None, :] - dx * s[None, :]) * inv
+    cos_rel = c[:, None] * c[None, :] + s[:, None] * s[None, :]  # cos(theta_j - theta_i)
+    sin_rel = c[:, None] * s[None, :] - s[:, None] * c[None, :]
+    # |wrap(a)| = arccos(cos a): REFORM's effort without explicit wrapping
+    effort = (np.arccos(np.clip(cos_ij, -1.0, 1.0)) + np.arccos(np.clip(cos_ji, -1.0, 1.0))) / np.float32(math.pi)
+    out = np.empty((n, n, PAIR_DIM), dtype=np.float32)
+    out[..., 0] = np.minimum(dist, DISTANCE_CAP)
+    out[..., 1], out[..., 2], out[..., 3], out[..., 4] = cos_ij, sin_ij, cos_ji, sin_ji
+    out[..., 5], out[..., 6] = cos_rel, sin_rel
+    out[..., 7] = effort
+    heading = np.stack([c, s], axis=-1)  # (n, 2)
+    for k, r in enumerate(FOCAL_RADII):
+        focal = pos + np.float32(r) * heading  # where each person's attention lands (GCFF's o-space candidate)
+        fd = focal[None, :, :] - focal[:, None, :]
+        out[..., 8 + k] = np.minimum(np.sqrt((fd**2).sum(-1)), DISTANCE_CAP)
     out[np.arange(n), np.arange(n)] = 0.0
-    return out.astype(np.float32)
+    return out
 
 
 def node_features(pos: np.ndarray, theta: np.ndarray, encoding: str) -> np.ndarray:

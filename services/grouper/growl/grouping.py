@@ -20,21 +20,26 @@ GROUPINGS = ("components", "average")
 
 
 def connected_components(adjacent: np.ndarray) -> np.ndarray:
-    """Component label per node of a symmetric bool ``(n, n)`` adjacency, labels 0..k-1 in order."""
+    """Component label per node of a symmetric bool ``(n, n)`` adjacency, labels 0..k-1 in order of
+    each component's first node (union-find over the edge list)."""
     n = len(adjacent)
-    labels = np.full(n, -1, dtype=np.int64)
-    current = 0
-    for start in range(n):
-        if labels[start] >= 0:
-            continue
-        stack = [start]
-        labels[start] = current
-        while stack:
-            i = stack.pop()
-            for j in np.flatnonzero(adjacent[i] & (labels < 0)):
-                labels[j] = current
-                stack.append(j)
-        current += 1
+    parent = list(range(n))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    ii, jj = np.nonzero(np.triu(adjacent, 1))
+    for i, j in zip(ii.tolist(), jj.tolist()):
+        ri, rj = root(i), root(j)
+        if ri != rj:
+            parent[max(ri, rj)] = min(ri, rj)
+    labels = np.empty(n, dtype=np.int64)
+    seen: dict[int, int] = {}
+    for i in range(n):
+        labels[i] = seen.setdefault(root(i), len(seen))
     return labels
 
 
@@ -56,29 +61,54 @@ def average_linkage(prob: np.ndarray, threshold: float) -> np.ndarray:
 
 
 def _agglomerate(prob: np.ndarray, threshold: float) -> np.ndarray:
-    """Average linkage on one component; returns, per node, the index of its cluster's first node."""
+    """Average linkage on one component; returns, per node, the index of its cluster's first node.
+
+    Keeps the mean-probability matrix between live clusters and, per row, its best partner, so a
+    merge costs O(m) plus re-scanning the few rows whose best partner was one of the merged clusters.
+    """
     m = len(prob)
     sums = prob.astype(np.float64).copy()  # sum of pair probabilities between clusters
     np.fill_diagonal(sums, 0.0)
     sizes = np.ones(m)
-    alive = np.ones(m, dtype=bool)
+    avg = sums.copy()
+    np.fill_diagonal(avg, -np.inf)
+    best = avg.argmax(axis=1)
+    best_val = avg[np.arange(m), best]
     owner = np.arange(m)
     while True:
-        avg = sums / np.outer(sizes, sizes)
-        avg[~alive, :] = -1.0
-        avg[:, ~alive] = -1.0
-        np.fill_diagonal(avg, -1.0)
-        flat = int(np.argmax(avg))
-        a, b = divmod(flat, m)
-        if avg[a, b] <= threshold:
+        a = int(best_val.argmax())
+        if best_val[a] <= threshold:
             break
+        b = int(best[a])
         a, b = min(a, b), max(a, b)
         sums[a, :] += sums[b, :]
-        sums[:, a] += sums[:, b]
+        sums[:, a] = sums[a, :]
         sums[a, a] = 0.0
         sizes[a] += sizes[b]
-        alive[b] = False
         owner[owner == b] = a
+        # b is gone
+        avg[b, :] = -np.inf
+        avg[:, b] = -np.inf
+        best_val[b] = -np.inf
+        # a's new means
+        row = sums[a, :] / (sizes[a] * sizes)
+        alive = np.isfinite(avg[:, a]) | np.isfinite(avg[a, :])
+        row[~alive] = -np.inf
+        row[a] = -np.inf
+        avg[a, :] = row
+        avg[:, a] = row
+        best[a] = int(row.argmax())
+        best_val[a] = row[best[a]]
+        # other rows: re-scan those whose best partner was merged, else compare with the new column
+        stale = np.flatnonzero(((best == a) | (best == b)) & np.isfinite(best_val))
+        stale = stale[stale != a]
+        for i in stale:
+            best[i] = int(avg[i].argmax())
+            best_val[i] = avg[i, best[i]]
+        better = np.isfinite(best_val) & (row > best_val)
+        better[a] = False
+        best[better] = a
+        best_val[better] = row[better]
     return owner
 
 

@@ -27,7 +27,7 @@ def build_net(config: GrowlConfig) -> GROWLNet:
     )
 
 
-@torch.no_grad()
+@torch.inference_mode()
 def directed_probabilities(
     net: GROWLNet, config: GrowlConfig, scenes: Sequence[tuple[np.ndarray, np.ndarray]], batch_size: int = 64
 ) -> list[np.ndarray]:

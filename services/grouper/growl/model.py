@@ -52,7 +52,10 @@ class SAGEMean(nn.Module):
             if pairs is None:
                 raise ValueError("this SAGEMean layer is edge-conditioned and needs pair features")
             psi = torch.relu(self.edge_linear(pairs))  # (B, N, N, edge_hidden)
-            edge_mean = (adjacency.unsqueeze(-1) * psi).sum(2) / degree  # (B, N, edge_hidden)
+            b, n = adjacency.shape[:2]
+            # sum_j A_ij psi_ij as one batched product per (frame, i): no (B, N, N, edge_hidden) temporary
+            edge_sum = torch.bmm(adjacency.reshape(b * n, 1, n), psi.reshape(b * n, n, -1)).reshape(b, n, -1)
+            edge_mean = edge_sum / degree  # (B, N, edge_hidden)
             neigh = torch.cat([neigh, edge_mean], dim=-1)
         return self.self_linear(h) + self.neigh_linear(neigh)
 
