@@ -169,7 +169,7 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
         "rejected": {n: i.counters["rejected"] for n, i in infos.items()},
         "source_encode_ms_p50": round(pct(encode_ms, 50), 2),
         "setti_f1_T2/3": round(score.f1, 3),
-        "models": {n: i.model.get("id") for n, i in infos.items()},
+        "models": {n: i.model.get("id") + (f" sha256 {i.model['sha256'][:12]}" if i.model.get("sha256") else "") for n, i in infos.items()},
     }
 
 
