@@ -23,7 +23,9 @@ done
 export GROWL_RUN_DIR=${GROWL_RUN_DIR:-/tmp/growl-demo-${USER:-user}}
 export GROWL_DEMO_RATE=$RATE
 export GROWL_CONNECT=${GROWL_CONNECT:-tcp/127.0.0.1:${GROWL_PORT:-7447}}
-PY=${GROWL_PYTHON:-$([ -x .venv/bin/python ] && echo .venv/bin/python || echo python3)}
+# first run on a fresh machine: creates .venv and installs the project (deploy/ensure_venv.sh)
+PY=${GROWL_PYTHON:-$(deploy/ensure_venv.sh)}
+export GROWL_PYTHON=$PY
 trap 'deploy/stop.sh >/dev/null' EXIT
 trap 'exit 130' INT TERM
 deploy/start.sh
