@@ -4,7 +4,7 @@
 
 Prints medians (ms). Rendering and detection run over the frames of synthetic scenes with seeds
 1000..; orientation inference is timed per crop at batch 1 and batched (a frame's people at once).
-torch runs with at most 2 threads (the CI machines have 2 cores).
+torch runs with one thread by default (``--threads``).
 """
 
 from __future__ import annotations
@@ -28,14 +28,16 @@ def _median_ms(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def measure(repeats: int = 20, backends: tuple[str, ...] = ("depth", "truth", "hog")) -> dict:
+def measure(repeats: int = 20, backends: tuple[str, ...] = ("depth", "truth", "hog"), threads: int = 1) -> dict:
     from common.synthetic import synthetic_scene
     from services.detector.backends import make_backend
     from services.orientation.estimator import OrientationEstimator
     from services.orientation.placement import place
     from services.orientation.preprocess import crop_depth
 
-    torch.set_num_threads(min(2, torch.get_num_threads()))
+    # one thread: a frame's few crops gain nothing from more, and on shared cores extra OpenMP
+    # threads only wait for each other
+    torch.set_num_threads(threads)
     out: dict = {"repeats": repeats, "torch_threads": torch.get_num_threads()}
     seeds = iter(range(1000, 1000 + 10 * repeats))
     out["render_640x480_ms"] = _median_ms(lambda: synthetic_scene(next(seeds)), repeats)
@@ -60,6 +62,13 @@ def measure(repeats: int = 20, backends: tuple[str, ...] = ("depth", "truth", "h
     out["orientation_ms_per_crop_batched"] = _median_ms(lambda: est.predict_crops(crops), repeats * 2) / len(crops)
     out["orientation_batch_size"] = len(crops)
     out["orientation_predict_frame_ms"] = _median_ms(lambda: est.predict(f.depth_mm, boxes), repeats * 2)
+    try:
+        fast = OrientationEstimator.load(runtime="cv2")
+    except (FileNotFoundError, ValueError):
+        fast = None
+    if fast is not None:
+        out["orientation_cv2_ms_per_crop_batch1"] = _median_ms(lambda: fast.predict_crops(one), repeats * 5)
+        out["orientation_cv2_ms_per_crop_batch1_no_tta"] = _median_ms(lambda: fast.predict_crops(one, flip_tta=False), repeats * 5)
     phis = np.zeros(len(boxes))
     from services.detector.backends import Detection
     dets = [Detection(b, 1.0) for b in boxes]
@@ -70,9 +79,10 @@ def measure(repeats: int = 20, backends: tuple[str, ...] = ("depth", "truth", "h
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description="perception speed benchmark (medians, ms)")
     p.add_argument("--repeats", type=int, default=20)
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    result = measure(args.repeats)
+    result = measure(args.repeats, threads=args.threads)
     if args.json:
         print(json.dumps(result))
     else:

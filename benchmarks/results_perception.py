@@ -68,8 +68,10 @@ def _speed() -> list[str]:
             ("orientation_ms_per_crop_batch1", "orientation, one crop (as deployed, incl. TTA if on)"),
             ("orientation_ms_per_crop_batch1_no_tta", "orientation, one crop, no TTA"),
             ("orientation_ms_per_crop_batched", f"orientation, per crop in a batch of {m['orientation_batch_size']}"),
+            ("orientation_cv2_ms_per_crop_batch1", "orientation via cv2.dnn (ONNX), one crop, incl. TTA if on"),
+            ("orientation_cv2_ms_per_crop_batch1_no_tta", "orientation via cv2.dnn (ONNX), one crop, no TTA"),
             ("placement_ms_per_frame", "placement, per frame")]
-    rows = ["| what | median ms |", "| --- | --- |"] + [f"| {label} | {m[k]:.2f} |" for k, label in keys]
+    rows = ["| what | median ms |", "| --- | --- |"] + [f"| {label} | {m[k]:.2f} |" for k, label in keys if k in m]
     return [f"torch threads: {m['torch_threads']}.", ""] + rows + ["", "Command: `python -m benchmarks.bench_perception --json`"]
 
 

@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
         "weights": WEIGHTS_NAME,
         "sha256": sha,
         "bytes": weights.stat().st_size,
-        "made_by": "python -m services.orientation " + " ".join(sys.argv[2:] if sys.argv[1:2] == ["train"] else sys.argv[1:]),
+        "made_by": "python -m services.orientation train " + " ".join(sys.argv[2:] if sys.argv[1:2] == ["train"] else sys.argv[1:]),
         "data": {"generator": "services.orientation.dataset.make_synthetic_crops", "train": len(tx), "val": len(vx),
                  "train_seed": args.seed, "val_seed": args.seed + 1, "crop_size": list(tx.shape[1:]), "crop_mode": args.crop_mode, "render_seconds": round(data_s, 1)},
         "recipe": {**recipe.__dict__, "loss": "von Mises on biternions", "optimiser": "AdamW + OneCycle",
