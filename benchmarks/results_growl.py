@@ -4,7 +4,10 @@ ablations, speed and figures.
     python -m benchmarks.make_results --section growl      # after the grouping section (reads its table)
 
 Environment knobs (defaults in brackets): GROWL_SEEDS [5] training seeds on the honest protocols,
-GROWL_PAPER_REPEATS [5] random splits of the paper protocol (the paper used 30).
+GROWL_SEED_SETTINGS [all] which grouping-table settings get the seed study (comma-separated data
+names), GROWL_PAPER_REPEATS [5] random splits of the paper protocol (the paper used 30),
+GROWL_ABLATION_DATA [salsa_ps,salsa_cpp] which ablation settings run. The shared 2-core machine
+could not run everything at once; the section says which subset it holds.
 """
 
 from __future__ import annotations
@@ -33,7 +36,11 @@ PAPER_REPEATS = int(os.environ.get("GROWL_PAPER_REPEATS", "5"))
 # The published repository's own CSV (REFERENCES.md §1.8): 5 runs, salsa_ps random 40 % test, leaky
 # test-time graph, lenient scorer, mean of per-frame F1. The paper's PDF table was not in our sources.
 PUBLISHED_PS_RUNS = (0.987, 0.927, 0.010, 0.992, 0.982)
-ABLATION_SETTINGS = (("salsa_ps", "temporal", None), ("salsa_cpp", "cross", "salsa_ps"))
+ABLATION_SETTINGS = tuple(
+    s for s in (("salsa_ps", "temporal", None), ("salsa_cpp", "cross", "salsa_ps"))
+    if s[0] in os.environ.get("GROWL_ABLATION_DATA", "salsa_ps,salsa_cpp").split(",")
+)
+SEED_SETTINGS = os.environ.get("GROWL_SEED_SETTINGS", "")
 TRANSFER_TARGETS = ("cocktail_party", "coffeebreak")
 TRANSFER_METHODS = (("GROWL best", "growl", {}), ("GCFF", "gcff", {}), ("REFORM", "reform", {}), ("proximity", "proximity", {}))
 
@@ -60,6 +67,8 @@ def seed_table(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
     baselines = parse_results_table(RESULTS.read_text(encoding="utf-8")) if RESULTS.is_file() else {}
     rows, cmds = [], []
     for data, protocol, train, _ in SETTINGS:
+        if SEED_SETTINGS and data not in SEED_SETTINGS.split(","):
+            continue
         t0 = time.perf_counter()
         res = evaluate("growl", frames(data), protocol, {}, frames(train) if train else None, SEEDS)
         per_seed: dict[int, list[tuple[float, float]]] = {}
@@ -191,14 +200,19 @@ def growl_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -
         [
             "## GROWL",
             "",
-            "GROWL here is leakage-free: the encoder's graph is the fully connected graph of the frame's people,",
-            "built from observables the same way in training and at test (the published code aggregates over",
-            "the test frame's ground-truth groups, REFERENCES.md §1.6). `paper` = the paper's text: raw (x, y, θ),",
-            "embedding 20, 100 epochs, Adam, BCE with negative injection, threshold 0.5, connected components.",
-            "`best` = egocentric pair geometry in the messages (rotation/translation invariant), pair features",
-            "(distance, bearings, effort angle, focal-point distances) in a symmetric decoder, class-balanced loss,",
-            "threshold and checkpoint chosen on validation frames, average-linkage grouping, scene augmentation",
-            "(see services/grouper/growl/config.py). Setti F1 throughout; protocols as in the grouping section.",
+            "GROWL here is leakage-free: the encoder's graph is built from positions only (fully connected for",
+            "`paper`, people within 3 m for `best`), the same way in training and at test (the published code",
+            "aggregates over the test frame's ground-truth groups, REFERENCES.md §1.6). `paper` = the paper's",
+            "text: raw (x, y, θ), embedding 20, 100 epochs, Adam, BCE with negative injection, threshold 0.5,",
+            "connected components. `best` = egocentric pair geometry in the messages (rotation/translation",
+            "invariant), pair features (distance, bearings, effort angle, focal-point distances; distances capped",
+            "at 6 m) in a symmetric decoder, class-balanced loss, threshold and checkpoint chosen on validation",
+            "frames, average-linkage grouping, scene augmentation, 3 m radius graph (services/grouper/growl/config.py).",
+            "Setti F1 throughout; protocols as in the grouping section.",
+            "",
+            f"Generated with GROWL_SEEDS={SEEDS} GROWL_SEED_SETTINGS={SEED_SETTINGS or 'all'} "
+            f"GROWL_PAPER_REPEATS={PAPER_REPEATS} GROWL_ABLATION_DATA={','.join(s[0] for s in ABLATION_SETTINGS)} "
+            "(benchmarks/results_growl.py; the shared 2-core machine did not allow the full study in time).",
             "",
             f"### `best` over {SEEDS} training seeds, against the strongest baseline of the grouping table",
             "",
