@@ -26,6 +26,7 @@ SECTIONS: dict[str, str] = {
     "grouping-speed": "benchmarks.bench_grouping:speed_section",
     "pipeline": "benchmarks.bench_pipeline:pipeline_section",
     "perception": "benchmarks.results_perception:perception_section",
+    "demo-accuracy": "benchmarks.bench_demo_accuracy:demo_accuracy_section",
 }
 
 HEADER = """# Results

@@ -163,10 +163,10 @@ def test_the_services_group_exactly_as_the_offline_chain(pipeline):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "target not met yet: Setti F1@2/3 of the depth-detector pipeline on the demo scenario measured 0.797 "
-    "(seed 7; 0.711 / 0.843 / 0.717 on seeds 0 / 1 / 2); with true orientations 0.919, so the "
-    "orientation network's front/back flips (about 9 % of people) are what is missing. strict: "
-    "passing this turns CI red until the marker is removed"))
+    "target not met yet: Setti F1@2/3 of the depth-detector pipeline on the demo scenario is 0.797 on this "
+    "test's seed 7 and 0.767 on average over seeds 7, 0, 1, 2 (0.844 with true orientations): the orientation "
+    "network's front/back flips (4-10 % of people) cost most of it; `python -m benchmarks.bench_demo_accuracy "
+    "--oracle none theta`. strict: once it passes, CI turns red until this marker is removed"))
 def test_groups_match_the_synthetic_truth(pipeline):
     pairs = _scored_pairs(pipeline)
     truths = [frame.truth.groups for _, frame in pairs]

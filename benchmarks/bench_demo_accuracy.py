@@ -1,0 +1,125 @@
+"""Accuracy of the whole perception + grouping chain on the demo camera's scenario, offline.
+
+The same pure step functions the services run (depth detector -> orientation network + placement ->
+grouper), on the frames the demo source publishes (``DemoScenario``), scored with Setti's F1 against
+the scenario's true groups over the integration test's window (frames 10..109, scenes held 0.5 s at
+10 fps). ``--oracle`` swaps in the true orientation and/or position of each matched person, to show
+which stage the error comes from. The integration test checks that the services over Zenoh give
+exactly what this chain gives.
+
+    python -m benchmarks.bench_demo_accuracy --seeds 7 0 1 2 [--oracle none theta pos] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+
+import numpy as np
+import torch
+
+from common.camera import DEFAULT_CAMERA
+from common.group_metric import score_frames
+from common.scene import Frame, Person
+from common.truth_match import match_boxes, relabel
+from services.detector.backends import make_backend
+from services.detector.step import detect_people
+from services.grouper.methods import make_method
+from services.orientation.estimator import OrientationEstimator
+from services.orientation.step import orient_and_place
+from services.sources.demo_camera import DemoScenario
+
+ORACLES = ("none", "theta", "pos")
+WINDOW = range(10, 110)
+
+
+def run_seed(seed: int, oracle: str, backend, estimator, grouper) -> dict:
+    truths, found, errors = [], [], []
+    frames = DemoScenario(seed=seed, rate_hz=10.0, hold_s=0.5).frames()
+    for i, fr in enumerate(itertools.islice(frames, WINDOW.stop)):
+        if i not in WINDOW:
+            continue
+        placed = orient_and_place(fr.depth_mm, detect_people(backend, fr.rgb, fr.depth_mm, DEFAULT_CAMERA),
+                                  DEFAULT_CAMERA, estimator)
+        ids = [f"p{k}" for k in range(len(placed))]
+        boxes = {ids[k]: p.box for k, p in enumerate(placed)}
+        matched = match_boxes(boxes, fr.truth.boxes, 0.5)
+        truth_people = {d["id"]: d for d in fr.truth.people}
+        people = []
+        for k, p in enumerate(placed):
+            x, y, theta = p.x, p.y, p.theta
+            t = truth_people.get(matched.get(ids[k]))
+            if t is not None:
+                errors.append(abs((theta - t["theta"] + np.pi) % (2 * np.pi) - np.pi))
+                if oracle == "theta":
+                    theta = t["theta"]
+                elif oracle == "pos":
+                    x, y = t["x"], t["y"]
+            people.append(Person(ids[k], x, y, theta))
+        groups = grouper.predict(Frame(f"demo{seed}_{i}", tuple(people)))
+        truths.append(fr.truth.groups)
+        found.append(relabel(groups, boxes, fr.truth.boxes))
+    score = score_frames(truths, found)
+    deg = np.degrees(np.asarray(errors)) if errors else np.zeros(0)
+    return {"seed": seed, "oracle": oracle, "f1": round(score.f1, 3), "precision": round(score.precision, 3),
+            "recall": round(score.recall, 3), "frames": score.frames,
+            "orientation_mae_deg": round(float(deg.mean()), 1) if len(deg) else None,
+            "orientation_flip_rate": round(float((deg > 90).mean()), 3) if len(deg) else None}
+
+
+def demo_accuracy_section() -> str:
+    """The docs/RESULTS.md section: seeds 7, 0, 1, 2, with and without true orientations."""
+    torch.set_num_threads(1)
+    backend, estimator, grouper = make_backend("depth"), OrientationEstimator.load(), make_method("growl")
+    seeds = [7, 0, 1, 2]
+    rows = [run_seed(s, o, backend, estimator, grouper) for o in ("none", "theta") for s in seeds]
+    lines = [
+        "## End to end on the demo scenario (offline chain = what the services compute)",
+        "",
+        "Depth detector -> bundled orientation network + placement -> bundled GROWL model, on the frames the",
+        f"demo camera publishes (`DemoScenario`, scenes held 0.5 s at 10 fps), frames {WINDOW.start}..{WINDOW.stop - 1}",
+        "(the integration test's window; seed 7 is the integration test's). 'true orientation' swaps in",
+        "each matched person's true facing direction. Setti F1 at T=2/3. Target of the distributed-system",
+        "issue: >= 0.8 — **not met** (orientation front/back flips and, on some seeds, detection/placement).",
+        "",
+        "| orientation | seed | F1 @2/3 | P | R | orientation MAE (deg) | flips > 90 deg |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in rows:
+        label = "network" if r["oracle"] == "none" else "true"
+        lines.append(f"| {label} | {r['seed']} | {r['f1']:.3f} | {r['precision']:.3f} | {r['recall']:.3f} | "
+                     f"{r['orientation_mae_deg']} | {r['orientation_flip_rate']} |")
+    for o, label in (("none", "network"), ("theta", "true")):
+        f1s = [r["f1"] for r in rows if r["oracle"] == o]
+        lines.append(f"\nMean F1 with {label} orientation: {np.mean(f1s):.3f}.")
+    lines += ["", "    python -m benchmarks.bench_demo_accuracy --seeds 7 0 1 2 --oracle none theta", ""]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[7, 0, 1, 2])
+    ap.add_argument("--oracle", nargs="+", choices=ORACLES, default=["none"])
+    ap.add_argument("--method", default="growl")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    backend, estimator, grouper = make_backend("depth"), OrientationEstimator.load(), make_method(args.method)
+    rows = [run_seed(s, o, backend, estimator, grouper) for o in args.oracle for s in args.seeds]
+    if args.json:
+        print(json.dumps(rows, indent=1))
+        return
+    print(f"demo scenario, frames {WINDOW.start}..{WINDOW.stop - 1}, depth detector, method {args.method}")
+    print("| oracle | seed | F1 @2/3 | P | R | orientation MAE (deg) | flips > 90 deg |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for r in rows:
+        print(f"| {r['oracle']} | {r['seed']} | {r['f1']:.3f} | {r['precision']:.3f} | {r['recall']:.3f} | "
+              f"{r['orientation_mae_deg']} | {r['orientation_flip_rate']} |")
+    for o in args.oracle:
+        f1s = [r["f1"] for r in rows if r["oracle"] == o]
+        print(f"oracle {o}: mean F1 {np.mean(f1s):.3f} over seeds {args.seeds}")
+
+
+if __name__ == "__main__":
+    main()
