@@ -1,7 +1,10 @@
-"""Publishing helpers shared by the sources: a fixed-rate clock and waiting for a subscriber."""
+"""Publishing helpers shared by the sources: a fixed-rate clock, a stop event wired to the signals,
+and a source publisher that waits for its first subscriber."""
 
 from __future__ import annotations
 
+import logging
+import signal
 import threading
 import time
 from typing import Any
@@ -35,3 +38,26 @@ def wait_for_subscriber(publisher: Any, timeout_s: float, stop: threading.Event)
             return True
         time.sleep(0.02)
     return False
+
+
+def stop_on_signals() -> threading.Event:
+    """An event set by SIGTERM or SIGINT, so a source ends its loop and closes its session cleanly."""
+    stop = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.set())
+    return stop
+
+
+def declare_source_publisher(session: Any, key: str, schema: str, wait_s: float, stop: threading.Event,
+                             log: logging.Logger) -> Any:
+    """A publisher for ``schema`` payloads on ``key`` that drops under congestion (a source must never
+    block on a slow consumer); waits up to ``wait_s`` for a subscriber so the first frames are not lost."""
+    import zenoh
+
+    from common.messages import ENCODINGS
+
+    pub = session.declare_publisher(key, encoding=zenoh.Encoding(ENCODINGS[schema]),
+                                    congestion_control=zenoh.CongestionControl.DROP)
+    if not wait_for_subscriber(pub, wait_s, stop):
+        log.warning("no subscriber on %s after %.0f s; sending anyway", key, wait_s)
+    return pub

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
-import threading
 import time
 
 from common.runtime.service import setup_logging
@@ -36,12 +34,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
-    import zenoh
-
     from common.camera import DEFAULT_CAMERA
-    from common.messages import ENCODINGS, camera_frame
+    from common.messages import camera_frame
     from services.sources.demo_camera import DemoScenario, camera_frame_message
-    from services.sources.pacing import Pacer, wait_for_subscriber
+    from services.sources.pacing import Pacer, declare_source_publisher, stop_on_signals
 
     import dataclasses
 
@@ -49,14 +45,9 @@ def run(args: argparse.Namespace) -> int:
     keys = keys_from_args(args)
     layout = {"n_walkers": (0, 0)} if args.no_walkers else {}
     scenario = DemoScenario(args.seed, args.rate, args.hold, camera, args.render_scale, layout)
-    stop = threading.Event()
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, lambda *_: stop.set())
+    stop = stop_on_signals()
     with open_session(settings_from_args(args)) as session:
-        pub = session.declare_publisher(keys.camera_frame, encoding=zenoh.Encoding(ENCODINGS[camera_frame.SCHEMA]),
-                                        congestion_control=zenoh.CongestionControl.DROP)
-        if not wait_for_subscriber(pub, args.wait_subscriber, stop):
-            log.warning("no subscriber on %s after %.0f s; sending anyway", keys.camera_frame, args.wait_subscriber)
+        pub = declare_source_publisher(session, keys.camera_frame, camera_frame.SCHEMA, args.wait_subscriber, stop, log)
         log.info("demo camera on %s at %.1f fps, scenes of %.1f s, seed %d", keys.camera_frame, args.rate, args.hold, args.seed)
         pacer = Pacer(args.rate, stop)
         end = None if args.duration is None else time.monotonic() + args.duration

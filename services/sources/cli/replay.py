@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
-import threading
 
 from common.runtime.service import setup_logging
 from common.runtime.service_args import add_service_arguments, keys_from_args
@@ -29,7 +27,7 @@ def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
     from common.messages import people
     from common.scene_io import read_frames
-    from services.sources.pacing import Pacer, wait_for_subscriber
+    from services.sources.pacing import Pacer, declare_source_publisher, stop_on_signals
     from services.sources.replay import dataset_path, people_from_frame
 
     path = dataset_path(args.dataset)
@@ -38,18 +36,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"{path}: no frames from index {args.start}")
     keys = keys_from_args(args)
     name = path.parent.name
-    stop = threading.Event()
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, lambda *_: stop.set())
+    stop = stop_on_signals()
     with open_session(settings_from_args(args)) as session:
-        import zenoh
-
-        from common.messages import ENCODINGS
-
-        pub = session.declare_publisher(keys.people, encoding=zenoh.Encoding(ENCODINGS[people.SCHEMA]),
-                                        congestion_control=zenoh.CongestionControl.DROP)
-        if not wait_for_subscriber(pub, args.wait_subscriber, stop):
-            log.warning("no subscriber on %s after %.0f s; sending anyway", keys.people, args.wait_subscriber)
+        pub = declare_source_publisher(session, keys.people, people.SCHEMA, args.wait_subscriber, stop, log)
         pacer = Pacer(args.rate, stop)
         sent = 0
         log.info("replaying %d frames of %s on %s at %.1f fps", len(frames), path, keys.people, args.rate)
