@@ -88,33 +88,49 @@ def pair_features(pos: np.ndarray, theta: np.ndarray) -> np.ndarray:
     uncapped input would ask the network to extrapolate to the far pairs of a large hall.
     """
     n = len(pos)
+    out = _pair_columns(pos, theta, (slice(None), None), (None, slice(None)), (n, n))
+    out[np.arange(n), np.arange(n)] = 0.0
+    return out
+
+
+def pair_features_at(pos: np.ndarray, theta: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """The rows ``pair_features(pos, theta)[i, j]`` for index lists ``i``, ``j`` (``(P,)``, i != j),
+    ``(P, PAIR_DIM)`` float32, without computing the other pairs (same arithmetic, same values)."""
+    return _pair_columns(pos, theta, np.asarray(i), np.asarray(j), (len(i),))
+
+
+def _pair_columns(pos: np.ndarray, theta: np.ndarray, gi, gj, shape: tuple[int, ...]) -> np.ndarray:
+    """The pair-feature kernel shared by the dense and the index-list form: ``x[gi]`` is i's value
+    and ``x[gj]`` j's, broadcast to ``shape`` (``(n, n)`` via ``[:, None]``/``[None, :]``, or ``(P,)``
+    via index lists). One code path, so both forms give identical numbers."""
     pos = np.asarray(pos, dtype=np.float32)
     theta = np.asarray(theta, dtype=np.float32)
+    x, y = pos[:, 0], pos[:, 1]
     c, s = np.cos(theta), np.sin(theta)
-    dx = pos[None, :, 0] - pos[:, None, 0]  # (n, n): i -> j
-    dy = pos[None, :, 1] - pos[:, None, 1]
+    ci, si, cj, sj = c[gi], s[gi], c[gj], s[gj]
+    dx = x[gj] - x[gi]  # i -> j
+    dy = y[gj] - y[gi]
     dist = np.sqrt(dx * dx + dy * dy)
     inv = 1.0 / np.maximum(dist, np.float32(1e-6))
     # j as seen from i: the unit vector i -> j in i's frame; i as seen from j: j -> i in j's frame
-    cos_ij = (dx * c[:, None] + dy * s[:, None]) * inv
-    sin_ij = (dy * c[:, None] - dx * s[:, None]) * inv
-    cos_ji = -(dx * c[None, :] + dy * s[None, :]) * inv
-    sin_ji = -(dy * c[None, :] - dx * s[None, :]) * inv
-    cos_rel = c[:, None] * c[None, :] + s[:, None] * s[None, :]  # cos(theta_j - theta_i)
-    sin_rel = c[:, None] * s[None, :] - s[:, None] * c[None, :]
+    cos_ij = (dx * ci + dy * si) * inv
+    sin_ij = (dy * ci - dx * si) * inv
+    cos_ji = -(dx * cj + dy * sj) * inv
+    sin_ji = -(dy * cj - dx * sj) * inv
+    cos_rel = ci * cj + si * sj  # cos(theta_j - theta_i)
+    sin_rel = ci * sj - si * cj
     # |wrap(a)| = arccos(cos a): REFORM's effort without explicit wrapping
     effort = (np.arccos(np.clip(cos_ij, -1.0, 1.0)) + np.arccos(np.clip(cos_ji, -1.0, 1.0))) / np.float32(math.pi)
-    out = np.empty((n, n, PAIR_DIM), dtype=np.float32)
+    out = np.empty(shape + (PAIR_DIM,), dtype=np.float32)
     out[..., 0] = np.minimum(dist, DISTANCE_CAP)
     out[..., 1], out[..., 2], out[..., 3], out[..., 4] = cos_ij, sin_ij, cos_ji, sin_ji
     out[..., 5], out[..., 6] = cos_rel, sin_rel
     out[..., 7] = effort
-    heading = np.stack([c, s], axis=-1)  # (n, 2)
     for k, r in enumerate(FOCAL_RADII):
-        focal = pos + np.float32(r) * heading  # where each person's attention lands (GCFF's o-space candidate)
-        fd = focal[None, :, :] - focal[:, None, :]
-        out[..., 8 + k] = np.minimum(np.sqrt((fd**2).sum(-1)), DISTANCE_CAP)
-    out[np.arange(n), np.arange(n)] = 0.0
+        # where each person's attention lands (GCFF's o-space candidate), r metres ahead
+        fx, fy = x + np.float32(r) * c, y + np.float32(r) * s
+        fdx, fdy = fx[gj] - fx[gi], fy[gj] - fy[gi]
+        out[..., 8 + k] = np.minimum(np.sqrt(fdx * fdx + fdy * fdy), DISTANCE_CAP)
     return out
 
 
@@ -167,6 +183,82 @@ def encode(
         torch.from_numpy(mask),
         torch.from_numpy(adjacency),
         None if lab is None else torch.from_numpy(lab),
+    )
+
+
+@dataclass
+class SparseBatch:
+    """Frames stacked into one disjoint graph with explicit pair lists (inference on large crowds).
+
+    Only *candidate* ordered pairs (i, j), i != j, whose distance is at most the cut-off are listed;
+    frame ``k``'s people are rows ``node_offsets[k]:node_offsets[k + 1]`` and its pairs
+    ``pair_offsets[k]:pair_offsets[k + 1]``, first every (i, j) with i < j, then the same pairs
+    swapped, so ``reverse`` pairs them up.
+
+    Attributes:
+        nodes: node inputs of all frames, ``(V, F)`` float32.
+        pairs: candidate pair features, ``(P, PAIR_DIM)`` float32.
+        pair_index: global node indices ``(2, P)`` int64, row 0 = i, row 1 = j.
+        reverse: index of (j, i) for each pair, ``(P,)`` int64.
+        edges: the candidates that are message-passing edges (within the radius), ``(E,)`` int64
+            indices into the pair list; i (row 0) receives from j.
+        node_offsets, pair_offsets: ``(B + 1,)`` numpy int64.
+    """
+
+    nodes: torch.Tensor
+    pairs: torch.Tensor
+    pair_index: torch.Tensor
+    reverse: torch.Tensor
+    edges: torch.Tensor
+    node_offsets: np.ndarray
+    pair_offsets: np.ndarray
+
+
+def candidate_pairs(pos: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
+    """Unordered pairs ``i < j`` at most ``cutoff`` metres apart, as two ``(P,)`` int64 arrays in
+    row-major order."""
+    pos = np.asarray(pos, dtype=np.float32)
+    dx = pos[None, :, 0] - pos[:, None, 0]
+    dy = pos[None, :, 1] - pos[:, None, 1]
+    near = np.triu(dx * dx + dy * dy <= np.float32(cutoff) ** 2, 1)
+    i, j = np.nonzero(near)
+    return i.astype(np.int64), j.astype(np.int64)
+
+
+def encode_sparse(
+    scenes: Sequence[tuple[np.ndarray, np.ndarray]], encoding: str, radius: float, cutoff: float
+) -> SparseBatch:
+    """``scenes`` as one ``SparseBatch``: candidate pairs within ``cutoff`` metres, message edges
+    within ``radius`` (the same ``pairs[..., 0] <= radius`` rule as ``encode``, so the encoder sees
+    exactly the dense batch's graph). Needs ``radius <= cutoff`` and ``radius < DISTANCE_CAP``."""
+    if not (radius <= cutoff and radius < DISTANCE_CAP):
+        raise ValueError(f"sparse encoding needs radius <= cutoff and radius < {DISTANCE_CAP} (got {radius}, {cutoff})")
+    nodes, feats, gi, gj, rev = [], [], [], [], []
+    node_offsets, pair_offsets = [0], [0]
+    for pos, theta in scenes:
+        n = len(pos)
+        nodes.append(node_features(pos, theta, encoding))
+        i, j = candidate_pairs(pos, cutoff)
+        ii, jj = np.concatenate([i, j]), np.concatenate([j, i])
+        feats.append(pair_features_at(pos, theta, ii, jj))
+        base, h = node_offsets[-1], len(i)
+        gi.append(ii + base)
+        gj.append(jj + base)
+        start = pair_offsets[-1]
+        rev.append(start + np.concatenate([np.arange(h, 2 * h), np.arange(h)]))
+        node_offsets.append(base + n)
+        pair_offsets.append(start + 2 * h)
+    f = node_dim(encoding)
+    pairs = np.concatenate(feats) if feats else np.zeros((0, PAIR_DIM), np.float32)
+    edges = np.flatnonzero(pairs[:, 0] <= radius)
+    return SparseBatch(
+        torch.from_numpy(np.concatenate(nodes) if nodes else np.zeros((0, f), np.float32)),
+        torch.from_numpy(pairs),
+        torch.from_numpy(np.stack([np.concatenate(gi), np.concatenate(gj)]) if gi else np.zeros((2, 0), np.int64)),
+        torch.from_numpy(np.concatenate(rev) if rev else np.zeros(0, np.int64)),
+        torch.from_numpy(edges),
+        np.asarray(node_offsets, dtype=np.int64),
+        np.asarray(pair_offsets, dtype=np.int64),
     )
 
 

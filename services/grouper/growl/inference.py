@@ -27,13 +27,45 @@ def build_net(config: GrowlConfig) -> GROWLNet:
     )
 
 
+# Sparse inference: pairs farther apart than this are given probability 0 and never scored. It is
+# the feature distance cap: beyond it the network's distance inputs no longer change, and no
+# annotated group pair in the shared datasets is more than 4.9 m apart (SALSA's widest groups).
+PAIR_CUTOFF = features.DISTANCE_CAP
+
+
+def sparse_cutoff(config: GrowlConfig) -> float | None:
+    """The pair cut-off for sparse inference under ``config``, or ``None`` for the dense path.
+
+    Sparse only where the network sees pair distances (invariant encoding with decoder pair
+    features) and aggregates over a radius graph inside the cut-off; the raw-coordinate models have
+    no notion of distance, so nothing says their far pairs score low.
+    """
+    if config.encoding != "invariant" or not config.decoder_pairs or config.radius is None:
+        return None
+    if config.radius > PAIR_CUTOFF or config.radius >= features.DISTANCE_CAP:
+        return None
+    return PAIR_CUTOFF
+
+
 @torch.inference_mode()
 def directed_probabilities(
-    net: GROWLNet, config: GrowlConfig, scenes: Sequence[tuple[np.ndarray, np.ndarray]], batch_size: int = 64
+    net: GROWLNet,
+    config: GrowlConfig,
+    scenes: Sequence[tuple[np.ndarray, np.ndarray]],
+    batch_size: int = 64,
+    cutoff: float | None | str = "auto",
 ) -> list[np.ndarray]:
     """Per scene, the ``(n, n)`` probability that i and j share a group as scored in the order (i, j)
-    (diagonal 0). For a symmetric decoder the matrix is symmetric."""
+    (diagonal 0). For a symmetric decoder the matrix is symmetric.
+
+    ``cutoff="auto"`` scores only pairs within ``sparse_cutoff(config)`` metres (the rest get 0) when
+    the configuration allows it; ``None`` forces the dense pass, a number sets the cut-off.
+    """
     net.eval()
+    if cutoff == "auto":
+        cutoff = sparse_cutoff(config)
+    if cutoff is not None:
+        return _sparse_probabilities(net, config, scenes, float(cutoff), batch_size)
     out: list[np.ndarray] = []
     for start in range(0, len(scenes), batch_size):
         chunk = scenes[start : start + batch_size]
@@ -44,6 +76,26 @@ def directed_probabilities(
             n = len(pos)
             p = prob[k, :n, :n].astype(np.float64)
             np.fill_diagonal(p, 0.0)
+            out.append(p)
+    return out
+
+
+def _sparse_probabilities(
+    net: GROWLNet, config: GrowlConfig, scenes: Sequence[tuple[np.ndarray, np.ndarray]], cutoff: float, batch_size: int
+) -> list[np.ndarray]:
+    if config.radius is None:
+        raise ValueError("sparse GROWL inference needs a radius message graph")
+    out: list[np.ndarray] = []
+    for start in range(0, len(scenes), batch_size):
+        chunk = scenes[start : start + batch_size]
+        batch = features.encode_sparse(chunk, config.encoding, config.radius, cutoff)
+        logits = net.forward_pairs(batch.nodes, batch.pair_index, batch.pairs, batch.reverse, batch.edges)
+        prob = torch.sigmoid(logits).numpy().astype(np.float64)
+        index = batch.pair_index.numpy()
+        for k, (pos, _) in enumerate(chunk):
+            lo, hi, base = batch.pair_offsets[k], batch.pair_offsets[k + 1], batch.node_offsets[k]
+            p = np.zeros((len(pos), len(pos)))
+            p[index[0, lo:hi] - base, index[1, lo:hi] - base] = prob[lo:hi]
             out.append(p)
     return out
 

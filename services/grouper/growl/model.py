@@ -59,6 +59,29 @@ class SAGEMean(nn.Module):
             neigh = torch.cat([neigh, edge_mean], dim=-1)
         return self.self_linear(h) + self.neigh_linear(neigh)
 
+    def forward_edges(
+        self,
+        h: torch.Tensor,
+        receivers: torch.Tensor,
+        senders: torch.Tensor,
+        degree: torch.Tensor,
+        edge_pairs: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """The same layer on an edge list (inference on large, sparse graphs).
+
+        Shapes: h ``(V, F)``; receivers, senders ``(E,)`` int64 (i = receiver aggregates from
+        j = sender); degree ``(V, 1)``, each node's edge count clamped to >= 1; edge_pairs ``(E, E_dim)``
+        -> ``(V, H)``. Equal to ``forward`` on the dense adjacency of the same edges.
+        """
+        neigh = torch.zeros_like(h).index_add_(0, receivers, h[senders]) / degree
+        if self.edge_linear is not None:
+            if edge_pairs is None:
+                raise ValueError("this SAGEMean layer is edge-conditioned and needs pair features")
+            psi = torch.relu(self.edge_linear(edge_pairs))  # (E, edge_hidden)
+            edge_mean = psi.new_zeros(h.shape[0], psi.shape[1]).index_add_(0, receivers, psi) / degree
+            neigh = torch.cat([neigh, edge_mean], dim=-1)
+        return self.self_linear(h) + self.neigh_linear(neigh)
+
 
 class PairDecoder(nn.Module):
     """Two-layer MLP on a concatenated pair code -> same-group logit.
@@ -94,6 +117,26 @@ class PairDecoder(nn.Module):
             return s
         # s[j, i] is the same pair scored with the roles swapped (j's embedding first, j's view of it).
         return 0.5 * (s + s.transpose(1, 2))
+
+    def forward_pairs(
+        self, h: torch.Tensor, pair_index: torch.Tensor, pairs: torch.Tensor | None = None, reverse: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """Logits of listed ordered pairs only.
+
+        Shapes: h ``(V, H)``; pair_index ``(2, P)`` int64 (i, j); pairs ``(P, E)`` or ``None``;
+        reverse ``(P,)`` int64, the position of (j, i) in the list (needed when symmetric) -> ``(P,)``.
+        Equal to ``forward(...)[i, j]`` on the same frame.
+        """
+        a, b = self.first(h), self.second(h)
+        z = a[pair_index[0]] + b[pair_index[1]]  # (P, hidden)
+        if self.pair is not None:
+            z = z + self.pair(pairs)
+        s = self.out(torch.relu(z)).squeeze(-1)
+        if not self.symmetric:
+            return s
+        if reverse is None:
+            raise ValueError("a symmetric decoder needs the reverse pair index")
+        return 0.5 * (s + s[reverse])
 
 
 class GROWLNet(nn.Module):
@@ -136,3 +179,25 @@ class GROWLNet(nn.Module):
 
     def forward(self, nodes: torch.Tensor, adjacency: torch.Tensor, pairs: torch.Tensor | None) -> torch.Tensor:
         return self.decoder(self.embed(nodes, adjacency, pairs), pairs)
+
+    def forward_pairs(
+        self,
+        nodes: torch.Tensor,
+        pair_index: torch.Tensor,
+        pairs: torch.Tensor,
+        reverse: torch.Tensor,
+        edges: torch.Tensor,
+    ) -> torch.Tensor:
+        """Logits of listed pairs only, messages over listed edges: the sparse form of ``forward``.
+
+        Shapes: nodes ``(V, F)`` (frames stacked); pair_index ``(2, P)`` int64; pairs ``(P, E)``;
+        reverse ``(P,)`` int64 (position of (j, i)); edges ``(M,)`` int64, the pairs that are
+        message-passing edges (i receives from j) -> logits ``(P,)``. Equal to ``forward`` on the
+        dense batch whose adjacency holds exactly those edges, at the listed pairs.
+        """
+        receivers, senders = pair_index[0, edges], pair_index[1, edges]
+        edge_pairs = pairs[edges] if self.layer1.edge_linear is not None else None
+        degree = torch.bincount(receivers, minlength=nodes.shape[0]).clamp(min=1).to(nodes.dtype).unsqueeze(-1)
+        h = torch.relu(self.layer1.forward_edges(nodes, receivers, senders, degree, edge_pairs))
+        h = self.layer2.forward_edges(h, receivers, senders, degree, edge_pairs)
+        return self.decoder.forward_pairs(h, pair_index, pairs if self.decoder.pair is not None else None, reverse)
