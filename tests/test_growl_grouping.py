@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from services.grouper.growl.grouping import average_linkage, connected_components, group_labels
+from services.grouper.growl.grouping import _agglomerate, _agglomerate_small, average_linkage, connected_components, group_labels
 
 
 def _bridge() -> np.ndarray:
@@ -54,3 +54,52 @@ def test_connected_components_labels():
 def test_unknown_grouping_is_named():
     with pytest.raises(ValueError, match="unknown grouping 'nope'"):
         group_labels(np.zeros((2, 2)), 0.5, "nope")
+
+
+def _reference_components(adjacent: np.ndarray) -> list[list[int]]:
+    seen, parts = set(), []
+    for s in range(len(adjacent)):
+        if s in seen:
+            continue
+        stack, part = [s], []
+        seen.add(s)
+        while stack:
+            i = stack.pop()
+            part.append(i)
+            for j in np.flatnonzero(adjacent[i]).tolist():
+                if j not in seen:
+                    seen.add(j)
+                    stack.append(j)
+        parts.append(sorted(part))
+    return sorted(parts)
+
+
+def test_connected_components_match_a_graph_search_on_random_graphs():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        n = int(rng.integers(1, 40))
+        adj = rng.random((n, n)) < rng.uniform(0.01, 0.2)
+        adj = np.triu(adj, 1)
+        adj = adj | adj.T
+        labels = connected_components(adj)
+        assert _partition(labels) == _reference_components(adj)
+        firsts = [int(np.flatnonzero(labels == k)[0]) for k in range(labels.max() + 1)]
+        assert firsts == sorted(firsts)  # labels numbered in order of each component's first node
+
+
+def test_small_component_loop_merges_exactly_like_the_array_version():
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        m = int(rng.integers(2, 12))
+        p = rng.uniform(0, 1, (m, m)) ** 2
+        p = 0.5 * (p + p.T)
+        np.fill_diagonal(p, 0.0)
+        for t in (0.2, 0.4, 0.6):
+            assert _agglomerate_small(p.tolist(), t) == _agglomerate(p, t).tolist()
+
+
+def test_average_linkage_labels_are_first_members():
+    p = np.zeros((6, 6))
+    for i, j in ((1, 4), (2, 3), (3, 5), (2, 5)):
+        p[i, j] = p[j, i] = 0.9
+    assert average_linkage(p, 0.5).tolist() == [0, 1, 2, 2, 1, 2]

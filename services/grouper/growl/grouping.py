@@ -14,50 +14,96 @@ large crowds cheap.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 GROUPINGS = ("components", "average")
 
 
+# Components up to this size are clustered by a plain-Python loop: for the 3-6 people of a typical
+# group, a few list operations beat a few dozen small numpy calls per merge.
+SMALL_COMPONENT = 10
+
+
 def connected_components(adjacent: np.ndarray) -> np.ndarray:
-    """Component label per node of a symmetric bool ``(n, n)`` adjacency, labels 0..k-1 in order of
-    each component's first node (union-find over the edge list)."""
+    """Component label per node of a symmetric bool ``(n, n)`` adjacency (its upper triangle is
+    read), labels 0..k-1 in order of each component's first node.
+
+    Min-label propagation over the edge list with pointer jumping: every node ends with the
+    smallest node index of its component, in a few vectorised passes (no per-edge Python loop).
+    """
     n = len(adjacent)
-    parent = list(range(n))
-
-    def root(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
     ii, jj = np.nonzero(np.triu(adjacent, 1))
-    for i, j in zip(ii.tolist(), jj.tolist()):
-        ri, rj = root(i), root(j)
-        if ri != rj:
-            parent[max(ri, rj)] = min(ri, rj)
-    labels = np.empty(n, dtype=np.int64)
-    seen: dict[int, int] = {}
-    for i in range(n):
-        labels[i] = seen.setdefault(root(i), len(seen))
-    return labels
+    lab = np.arange(n, dtype=np.int64)
+    while len(ii):
+        low = np.minimum(lab[ii], lab[jj])
+        new = lab.copy()
+        np.minimum.at(new, ii, low)
+        np.minimum.at(new, jj, low)
+        new = new[new]  # jump: a node's label's label is in the same component and no larger
+        if np.array_equal(new, lab):
+            break
+        lab = new
+    _, labels = np.unique(lab, return_inverse=True)  # component minima in increasing order
+    return labels.astype(np.int64)
 
 
 def average_linkage(prob: np.ndarray, threshold: float) -> np.ndarray:
     """Cluster label per node: average-linkage agglomeration on ``prob`` (symmetric ``(n, n)``),
-    merging while the best mean pair probability is > ``threshold``."""
+    merging while the best mean pair probability is > ``threshold``. A cluster's label is the index
+    of its first node."""
     n = len(prob)
     labels = np.arange(n, dtype=np.int64)
     if n < 2:
         return labels
     comp = connected_components(prob > threshold)
-    for c in np.unique(comp):
-        idx = np.flatnonzero(comp == c)
-        if len(idx) < 2:
-            continue
-        sub = _agglomerate(prob[np.ix_(idx, idx)], threshold)
-        labels[idx] = idx[sub]
+    sizes = np.bincount(comp)
+    first = np.full(len(sizes), n, dtype=np.int64)
+    np.minimum.at(first, comp, labels)
+    pair = sizes[comp] == 2  # two people joined by a link above the threshold: always one cluster
+    labels[pair] = first[comp[pair]]
+    order = np.argsort(comp, kind="stable")  # each component's nodes, contiguous and in index order
+    ends = np.cumsum(sizes)
+    for c in np.flatnonzero(sizes >= 3).tolist():
+        idx = order[ends[c] - sizes[c] : ends[c]]
+        sub = prob[idx[:, None], idx]
+        local = _agglomerate_small(sub.tolist(), threshold) if len(idx) <= SMALL_COMPONENT else _agglomerate(sub, threshold)
+        labels[idx] = idx[local]
     return labels
+
+
+def _agglomerate_small(prob: list[list[float]], threshold: float) -> list[int]:
+    """``_agglomerate`` on a small component, in plain Python: the same merges, the same float
+    arithmetic (sums of probabilities divided by size products), rescanning every live pair."""
+    m = len(prob)
+    sums = [row[:] for row in prob]
+    for k in range(m):
+        sums[k][k] = 0.0
+    sizes = [1.0] * m
+    owner = list(range(m))
+    alive = list(range(m))
+    while len(alive) > 1:
+        best, a, b = -math.inf, -1, -1
+        for x in alive:  # first row with the highest mean, then its first column (as numpy argmax)
+            sx, rx = sizes[x], sums[x]
+            for y in alive:
+                if y != x:
+                    v = rx[y] / (sx * sizes[y])
+                    if v > best:
+                        best, a, b = v, x, y
+        if best <= threshold:
+            break
+        a, b = min(a, b), max(a, b)
+        ra, rb = sums[a], sums[b]
+        for z in range(m):
+            ra[z] += rb[z]
+            sums[z][a] = ra[z]
+        ra[a] = 0.0
+        sizes[a] += sizes[b]
+        owner = [a if o == b else o for o in owner]
+        alive.remove(b)
+    return owner
 
 
 def _agglomerate(prob: np.ndarray, threshold: float) -> np.ndarray:
