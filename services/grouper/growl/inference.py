@@ -61,7 +61,8 @@ def directed_probabilities(
     ``cutoff="auto"`` scores only pairs within ``sparse_cutoff(config)`` metres (the rest get 0) when
     the configuration allows it; ``None`` forces the dense pass, a number sets the cut-off.
     """
-    net.eval()
+    if net.training:  # (a recursive eval() per call costs ~0.1 ms, a tenth of the 18-person budget)
+        net.eval()
     if cutoff == "auto":
         cutoff = sparse_cutoff(config)
     if cutoff is not None:

@@ -73,12 +73,13 @@ class SAGEMean(nn.Module):
         j = sender); degree ``(V, 1)``, each node's edge count clamped to >= 1; edge_pairs ``(E, E_dim)``
         -> ``(V, H)``. Equal to ``forward`` on the dense adjacency of the same edges.
         """
-        neigh = torch.zeros_like(h).index_add_(0, receivers, h[senders]) / degree
+        # index_select and in-place ops: no advanced-indexing machinery, fewer large temporaries
+        neigh = torch.zeros_like(h).index_add_(0, receivers, torch.index_select(h, 0, senders)).div_(degree)
         if self.edge_linear is not None:
             if edge_pairs is None:
                 raise ValueError("this SAGEMean layer is edge-conditioned and needs pair features")
-            psi = torch.relu(self.edge_linear(edge_pairs))  # (E, edge_hidden)
-            edge_mean = psi.new_zeros(h.shape[0], psi.shape[1]).index_add_(0, receivers, psi) / degree
+            psi = self.edge_linear(edge_pairs).relu_()  # (E, edge_hidden)
+            edge_mean = psi.new_zeros(h.shape[0], psi.shape[1]).index_add_(0, receivers, psi).div_(degree)
             neigh = torch.cat([neigh, edge_mean], dim=-1)
         return self.self_linear(h) + self.neigh_linear(neigh)
 
@@ -128,15 +129,17 @@ class PairDecoder(nn.Module):
         Equal to ``forward(...)[i, j]`` on the same frame.
         """
         a, b = self.first(h), self.second(h)
-        z = a[pair_index[0]] + b[pair_index[1]]  # (P, hidden)
+        # (P, hidden) work is most of the cost: gather with index_select, accumulate in place
+        z = torch.index_select(a, 0, pair_index[0])
+        z.add_(torch.index_select(b, 0, pair_index[1]))
         if self.pair is not None:
-            z = z + self.pair(pairs)
-        s = self.out(torch.relu(z)).squeeze(-1)
+            z.addmm_(pairs, self.pair.weight.t())  # + W_e e_ij (the pair layer has no bias)
+        s = self.out(z.relu_()).squeeze(-1)
         if not self.symmetric:
             return s
         if reverse is None:
             raise ValueError("a symmetric decoder needs the reverse pair index")
-        return 0.5 * (s + s[reverse])
+        return 0.5 * (s + torch.index_select(s, 0, reverse))
 
 
 class GROWLNet(nn.Module):
@@ -195,8 +198,9 @@ class GROWLNet(nn.Module):
         message-passing edges (i receives from j) -> logits ``(P,)``. Equal to ``forward`` on the
         dense batch whose adjacency holds exactly those edges, at the listed pairs.
         """
-        receivers, senders = pair_index[0, edges], pair_index[1, edges]
-        edge_pairs = pairs[edges] if self.layer1.edge_linear is not None else None
+        receivers = torch.index_select(pair_index[0], 0, edges)
+        senders = torch.index_select(pair_index[1], 0, edges)
+        edge_pairs = torch.index_select(pairs, 0, edges) if self.layer1.edge_linear is not None else None
         degree = torch.bincount(receivers, minlength=nodes.shape[0]).clamp(min=1).to(nodes.dtype).unsqueeze(-1)
         h = torch.relu(self.layer1.forward_edges(nodes, receivers, senders, degree, edge_pairs))
         h = self.layer2.forward_edges(h, receivers, senders, degree, edge_pairs)
