@@ -20,7 +20,7 @@ from common.group_metric import TWO_THIRDS, score_frames
 from common.scene import Frame
 from services.grouper.estimator import GroupEstimator
 from services.grouper.methods import make_method
-from services.grouper.protocols import Split, make_splits
+from services.grouper.protocols import Split, make_splits, with_auxiliary_training
 
 THRESHOLDS = {"T=2/3": TWO_THIRDS, "T=1": 1.0}
 LEAKY_PROTOCOLS = {"paper": "random frame-level split of a 3-s sequence: temporally leaky, for paper comparison only"}
@@ -68,6 +68,8 @@ def evaluate(
     train_frames: Sequence[Frame] | None = None,
     seeds: int | None = None,
     progress: Callable[[str], None] | None = None,
+    auxiliary: Sequence[Frame] = (),
+    repeat: int = 1,
 ) -> dict[str, Any]:
     """Evaluate ``method`` under ``protocol``.
 
@@ -80,6 +82,9 @@ def evaluate(
         seeds: ``paper``: number of random splits (default 5). Other protocols: number of training
             seeds for methods with a ``seed`` parameter (default 1); ignored for deterministic methods.
         progress: called with a one-line message after each run.
+        auxiliary: frames of other datasets added to every split's training part (never to its
+            validation or test part), with the split's own training frames repeated ``repeat``
+            times; see ``protocols.with_auxiliary_training``.
     """
     params = dict(params or {})
     probe = make_method(method, **params)  # fail early on unknown method or parameter
@@ -88,6 +93,8 @@ def evaluate(
     if not frames:
         raise ValueError("no frames to evaluate")
     splits = make_splits(protocol, frames, train_frames, seeds=seeds or 5)
+    if auxiliary or repeat != 1:
+        splits = with_auxiliary_training(splits, auxiliary, repeat)
     runs_per_split: list[tuple[Split, dict[str, Any]]] = []
     has_seed = "seed" in probe.params
     n_seeds = 1 if protocol == "paper" or not has_seed else max(1, seeds or 1)
@@ -118,6 +125,8 @@ def evaluate(
         "note": LEAKY_PROTOCOLS.get(protocol, ""),
         "n_frames": len(frames),
         "n_train_frames": len(train_frames or []),
+        "n_auxiliary_frames": len(auxiliary),
+        "repeat": repeat,
         "runs": runs,
         "summary": summarise(runs),
     }

@@ -16,6 +16,8 @@ import random
 from dataclasses import dataclass
 from typing import Sequence
 
+import numpy as np
+
 from common.scene import Frame
 
 PROTOCOLS = ("paper", "temporal", "folds5", "cross")
@@ -123,3 +125,64 @@ def make_splits(
             raise ValueError("protocol 'cross' needs --train FILE (the frames to train on)")
         return cross_split(train_frames, frames)
     raise ValueError(f"unknown protocol '{protocol}' (known: {', '.join(PROTOCOLS)})")
+
+
+COPY_TOLERANCE_M = 0.2  # twins of a dataset agree to a few centimetres (310 of cocktail_party's 320 frames match its DANTE copy at 0.2 m)
+
+
+class CopyFinder:
+    """Finds whether a frame is a copy of one of ``frames``: every person of it stands within
+    ``tolerance`` metres of a person of one of them (which may have a few more people), whatever the
+    ids, angles or time stamps. Frames of fewer than 3 people are never called copies."""
+
+    def __init__(self, frames: Sequence[Frame], tolerance: float = COPY_TOLERANCE_M) -> None:
+        self.tolerance = tolerance
+        by_size: dict[int, list[np.ndarray]] = {}
+        for f in frames:
+            if len(f):
+                by_size.setdefault(len(f), []).append(f.positions())
+        self.by_size = {n: np.stack(ps) for n, ps in by_size.items()}  # n -> (m, n, 2)
+
+    def is_copy(self, frame: Frame) -> bool:
+        if len(frame) < 3:
+            return False
+        pos = frame.positions()  # (k, 2)
+        for n, cand in self.by_size.items():
+            if n < len(frame):
+                continue
+            d = np.linalg.norm(cand[:, None, :, :] - pos[None, :, None, :], axis=-1)  # (m, k, n)
+            if np.any(d.min(axis=2).max(axis=1) <= self.tolerance):
+                return True
+        return False
+
+
+def with_auxiliary_training(
+    splits: Sequence[Split], auxiliary: Sequence[Frame], repeat: int = 1
+) -> list[Split]:
+    """Each split with ``auxiliary`` frames (other datasets) added to its training part, and its own
+    training frames repeated ``repeat`` times so a small target set is not drowned by a large one.
+
+    Validation and test parts are unchanged: every choice is still made on the target's own
+    validation frames. ``ValueError`` if an auxiliary frame is a copy of a validation or test frame
+    (``CopyFinder``), so neither the evaluated dataset nor a twin of it can leak into its evaluation.
+    """
+    if repeat < 1:
+        raise ValueError(f"the target's training frames must be repeated at least once, got {repeat}")
+    auxiliary = list(auxiliary)
+    finder = CopyFinder(auxiliary)
+    checked: set[int] = set()
+    out = []
+    for split in splits:
+        for part, frames in (("validation", split.validation), ("test", split.test)):
+            for f in frames:
+                if id(f) in checked:
+                    continue
+                checked.add(id(f))
+                if finder.is_copy(f):
+                    raise ValueError(
+                        f"auxiliary training data contains a copy of {part} frame '{f.frame}' of split "
+                        f"{split.name} (everyone within {finder.tolerance} m): the evaluated dataset, or a "
+                        "twin of it, is among the auxiliary files"
+                    )
+        out.append(Split(split.name, list(split.train) * repeat + auxiliary, split.validation, split.test))
+    return out
