@@ -27,6 +27,7 @@ SECTIONS: dict[str, str] = {
     "pipeline": "benchmarks.bench_pipeline:pipeline_section",
     "perception": "benchmarks.results_perception:perception_section",
     "demo-accuracy": "benchmarks.bench_demo_accuracy:demo_accuracy_section",
+    "demo-losses": "benchmarks.bench_demo_losses:demo_losses_section",
 }
 
 HEADER = """# Results
