@@ -4,10 +4,12 @@
 
 Inference: the bundled default model (``make_method("growl")``) on the random F-formation layouts of
 ``bench_grouping.random_scene``; the median total ``predict`` time is split into the network (features
-+ forward pass) and the grouping step. Training: one paper-protocol run (``paper`` configuration, 60 %
-of salsa_ps, its 5-seed split 0), the ``best`` configuration on the same frames, and the shipped
-default model (``best`` on all four datasets), next to the fitting time of GCFF (its validation grid)
-and REFORM (its classifier selection) on the same paper-protocol frames. Medians; one core.
++ forward pass) and the grouping step; the CPU time of the one working thread for the same
+``predict`` call is printed beside it (it leaves out time spent waiting for a core on a shared
+machine). Training: one paper-protocol run (``paper`` configuration, 60 % of salsa_ps, its 5-seed
+split 0), the ``best`` configuration on the same frames, and the shipped default model (``best`` on
+all four datasets), next to the fitting time of GCFF (its validation grid) and REFORM (its classifier
+selection) on the same paper-protocol frames. Medians; one core.
 """
 
 from __future__ import annotations
@@ -42,17 +44,19 @@ def inference_rows(sizes=SIZES, frames: int = 15) -> list[str]:
     lines = [
         f"model `{est.model_id}` (sha256 {est.sha256[:12]}), threshold {est.threshold_used:.2f}",
         "",
-        "| people | predict total (ms) | network (ms) | grouping (ms) |",
-        "| --- | --- | --- | --- |",
+        "| people | predict total (ms) | network (ms) | grouping (ms) | predict CPU time (ms) |",
+        "| --- | --- | --- | --- | --- |",
     ]
     for n in sizes:
         scenes = [random_scene(rng, n, f"n{n}_{k}") for k in range(frames)]
         est.predict(scenes[0])  # warm-up
-        total, net, grp = [], [], []
+        total, net, grp, cpu = [], [], [], []
         for f in scenes:
+            c0 = time.thread_time()
             t0 = time.perf_counter()
             est.predict(f)
             t1 = time.perf_counter()
+            cpu.append(1000 * (time.thread_time() - c0))
             d = directed_probabilities(est._net, est.growl_config, [frame_arrays(f)])[0]
             t2 = time.perf_counter()
             groups_from_probabilities(f.ids, d, est.growl_config, est.threshold_used)
@@ -60,7 +64,10 @@ def inference_rows(sizes=SIZES, frames: int = 15) -> list[str]:
             total.append(1000 * (t1 - t0))
             net.append(1000 * (t2 - t1))
             grp.append(1000 * (t3 - t2))
-        lines.append(f"| {n} | {statistics.median(total):.2f} | {statistics.median(net):.2f} | {statistics.median(grp):.2f} |")
+        lines.append(
+            f"| {n} | {statistics.median(total):.2f} | {statistics.median(net):.2f} | {statistics.median(grp):.2f} "
+            f"| {statistics.median(cpu):.2f} |"
+        )
     return lines
 
 

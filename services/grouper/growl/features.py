@@ -2,7 +2,9 @@
 
 Nothing here reads ground-truth groups except ``FrameBatch.labels`` (the training target). The graph
 the encoder aggregates over is the fully connected graph of the frame's people (or a radius graph),
-computed from positions alone, the same way in training and at inference.
+computed from positions alone, the same way in training and at inference. ``encode`` pads frames
+into dense batches (training); ``encode_sparse`` lists only nearby pairs (inference on large crowds),
+with the same feature values.
 
 Two node encodings:
 

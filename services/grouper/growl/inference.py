@@ -1,4 +1,11 @@
-"""Running a trained GROWL network on frames: pair probabilities and groups."""
+"""Running a trained GROWL network on frames: pair probabilities and groups.
+
+Configurations whose network sees pair distances over a radius message graph (``best``) are run
+sparsely: only pairs within ``PAIR_CUTOFF`` metres are scored, the rest get probability 0. On every
+frame of the four shared datasets and on random crowds of 50-200 people this gives the same groups
+as the dense pass at every threshold of the validation grid (tests/test_growl_sparse.py checks a
+sample); the dense pass stays for training and for the raw-coordinate configurations.
+"""
 
 from __future__ import annotations
 

@@ -1,9 +1,10 @@
 """The GROWL network: two GraphSAGE-mean layers over the frame's people and a pair decoder.
 
-Dense and batched: a batch of ``B`` frames padded to ``N`` people, a ``(B, N, N)`` adjacency (built
-from observables, see ``features``) and optional ``(B, N, N, E)`` ordered-pair features. A frame has at
-most a few hundred people, so dense ``N x N`` tensors are small and faster than sparse scatter code;
-no graph library is needed.
+Dense and batched for training: a batch of ``B`` frames padded to ``N`` people, a ``(B, N, N)``
+adjacency (built from observables, see ``features``) and optional ``(B, N, N, E)`` ordered-pair
+features; no graph library is needed. Inference on large crowds uses the same weights in edge-list
+form (``forward_pairs``: messages over the radius graph's edges, logits only for listed candidate
+pairs), which scales with the number of nearby pairs instead of ``N^2``.
 """
 
 from __future__ import annotations
