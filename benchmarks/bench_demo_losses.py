@@ -15,6 +15,11 @@ counterfactuals that each remove one source of error:
   through its scene with its *true identity* (perfect association, which a real tracker does not
   have) and every estimate more than 90 deg from the track's circular mean over the *whole* scene
   (past and future frames, weighted by flip-TTA agreement) is turned by 180 deg;
+* ``pair-ema`` and ``partition-vote``: the grouper seeing the previous frames, again with true
+  identities (association across frames is free): GROWL's link probabilities averaged per pair of
+  people over time (exponential, weight ``EMA_ALPHA`` on the newest frame) before grouping; or the
+  partition that most of the last ``VOTE_FRAMES`` frames gave (restricted to the people present now,
+  counting only frames in which all of them were seen; ties keep the current one);
 * with ``--detector truth`` the same on the true boxes (perfect detection).
 
 Flip persistence: each flipped person-frame is classed by how many frames of its track (one true
@@ -49,6 +54,9 @@ from services.orientation.step import orient_and_place
 from services.sources.demo_camera import DemoScenario
 
 COUNTERFACTUALS = ("network", "unflip", "true-theta", "true-pos", "no-fp", "track-vote")
+TEMPORAL_GROUPERS = ("pair-ema", "partition-vote")
+EMA_ALPHA = 0.5
+VOTE_FRAMES = 5
 FLIP = np.pi / 2
 
 
@@ -193,11 +201,63 @@ def counterfactual(name: str, frames: Sequence[SeenFrame]) -> list[list[Seen]]:
     return [[e for e in map(edit, f.people) if e is not None] for f in frames]
 
 
-def score(frames: Sequence[SeenFrame], people: Sequence[Sequence[Seen]], grouper) -> dict:
+def identity(f: SeenFrame, k: int) -> tuple:
+    """The true identity of a frame's k-th person (false positives: their own per-frame identity)."""
+    s = f.people[k]
+    return (f.scene, s.truth_id) if s.truth_id is not None else (f.index, f"fp{k}")
+
+
+def temporal_groups(name: str, frames: Sequence[SeenFrame], grouper) -> list[tuple]:
+    """Each frame's groups (in per-frame ids ``p<k>``) from a grouper that remembers earlier frames."""
+    from services.grouper.growl.grouping import group_labels
+
+    out: list[tuple] = []
+    ema: dict[frozenset, float] = {}
+    history: list[tuple[frozenset, frozenset]] = []  # (partition in identities, identities seen)
+    for f in frames:
+        ids = [f"p{k}" for k in range(len(f.people))]
+        who = [identity(f, k) for k in range(len(f.people))]
+        frame = Frame(f"demo_{f.index}", tuple(Person(ids[k], s.x, s.y, s.theta) for k, s in enumerate(f.people)))
+        if name == "pair-ema":
+            if len(ids) < 2:
+                ema, groups = {}, ()
+            else:
+                link = grouper.link_probabilities(frame)
+                now = {}
+                for a in range(len(ids)):
+                    for b in range(a + 1, len(ids)):
+                        key = frozenset((who[a], who[b]))
+                        v = link[a, b] if key not in ema else (1 - EMA_ALPHA) * ema[key] + EMA_ALPHA * link[a, b]
+                        now[key] = link[a, b] = link[b, a] = v
+                ema = now
+                labels = group_labels(link, grouper.threshold_used, grouper.growl_config.grouping)
+                groups = tuple(g for g in (tuple(ids[k] for k in range(len(ids)) if labels[k] == c) for c in sorted(set(labels.tolist())))
+                               if len(g) >= 2)
+        elif name == "partition-vote":
+            current = grouper.predict(frame) if len(ids) >= 2 else ()
+            part = frozenset(frozenset(who[int(m[1:])] for m in g) for g in current)
+            history = [*history, (part, frozenset(who))][-VOTE_FRAMES:]
+            present = frozenset(who)
+            votes: dict[frozenset, int] = defaultdict(int)
+            for p, seen in history:
+                if present <= seen:
+                    votes[frozenset(g for g in (frozenset(m for m in grp if m in present) for grp in p) if len(g) >= 2)] += 1
+            best = max(votes.values())
+            choice = part if votes[part] == best else max(votes, key=votes.get)
+            name_of = {w: ids[k] for k, w in enumerate(who)}
+            groups = tuple(sorted(tuple(sorted((name_of[m] for m in g), key=lambda i: int(i[1:]))) for g in choice))
+        else:
+            raise ValueError(f"unknown temporal grouper {name!r} (known: {', '.join(TEMPORAL_GROUPERS)})")
+        out.append(groups)
+    return out
+
+
+def score(frames: Sequence[SeenFrame], people: Sequence[Sequence[Seen]], grouper, given_groups: Sequence | None = None) -> dict:
     truths, found, flips, n = [], [], 0, 0
-    for f, ps in zip(frames, people):
+    for j, (f, ps) in enumerate(zip(frames, people)):
         ids = [f"p{k}" for k in range(len(ps))]
-        groups = grouper.predict(Frame(f"demo_{f.index}", tuple(Person(ids[k], s.x, s.y, s.theta) for k, s in enumerate(ps))))
+        groups = given_groups[j] if given_groups is not None else \
+            grouper.predict(Frame(f"demo_{f.index}", tuple(Person(ids[k], s.x, s.y, s.theta) for k, s in enumerate(ps))))
         truths.append(f.truth_groups)
         found.append(relabel(groups, {ids[k]: s.box for k, s in enumerate(ps)}, f.truth_boxes))
         flips += sum(s.flipped for s in ps)
@@ -225,6 +285,8 @@ def measure(seeds: Sequence[int], detectors: Sequence[str]) -> dict:
         backend = make_backend(det)
         per_seed = {s: perceive_seed(s, backend, estimator) for s in seeds}
         rows = {c: [score(fr, counterfactual(c, fr), grouper) for fr in per_seed.values()] for c in COUNTERFACTUALS}
+        for t in TEMPORAL_GROUPERS:
+            rows[t] = [score(fr, [f.people for f in fr], grouper, temporal_groups(t, fr, grouper)) for fr in per_seed.values()]
         all_frames = [f for fr in per_seed.values() for f in fr]
         persistence = flip_persistence([[s.flipped for s in seq] for fr in per_seed.values() for seq in tracks(fr).values()])
         flipped = [s.tta_disagreement for f in all_frames for s in f.people if s.flipped]
@@ -268,7 +330,9 @@ def demo_losses_section() -> str:
         "docstring of `benchmarks/bench_demo_losses.py`). `track-vote` is the upper bound of a temporal",
         "orientation filter (true identities, whole-scene vote): flips mostly persist through a person's",
         "scene (the pose hardly changes between frames, so the network repeats its mistake), so a vote",
-        "cannot remove them.",
+        "cannot remove them. `pair-ema` / `partition-vote` (the grouper remembering earlier frames, true",
+        "identities too) gain 0.003-0.004 on average with the depth detector (0.003-0.011 with true boxes) and lose on",
+        "seed 7. The largest single loss is the depth detector's false positives (`no-fp`), then the flips (`unflip`).",
         "",
         *as_markdown(report),
         "",
