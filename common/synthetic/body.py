@@ -79,6 +79,7 @@ def person_ellipsoids(actor) -> Ellipsoids:
     """The ellipsoids of ``actor`` (a ``SceneActor``) in the robot frame."""
     H = actor.height_m
     w, d = actor.width_scale, actor.depth_scale
+    bulk, coat = float(actor.bulk), float(actor.coat)
     b = _Builder()
 
     hip_z = 0.52 * H
@@ -92,8 +93,8 @@ def person_ellipsoids(actor) -> Ellipsoids:
         shin_dir = np.array([math.sin(swing - bend), 0.0, -math.cos(swing - bend)])
         ankle = knee + shin * shin_dir
         ankle[2] = max(ankle[2], ankle_z)
-        b.limb(hip, knee, 0.075 * w, BOTTOM, 0.07 * w)
-        b.limb(knee, ankle, 0.052 * w, BOTTOM)
+        b.limb(hip, knee, 0.075 * w * bulk, BOTTOM, 0.07 * w * bulk)
+        b.limb(knee, ankle, 0.052 * w * bulk, BOTTOM)
         b.blob(ankle + np.array([0.06, 0.0, -0.015]), (0.12, 0.05, 0.04), SHOES)
 
     # Torso, leaning forward about the hips.
@@ -110,6 +111,9 @@ def person_ellipsoids(actor) -> Ellipsoids:
         b.blob(torso([0.05 * d, 0.0, 0.60 * H]), (0.11 * d, 0.14 * w, 0.08 * H), TOP, lean)
     if actor.skirt:
         b.blob(torso([0.0, 0.0, 0.44 * H]), (0.17 * d, 0.21 * w, 0.14 * H), BOTTOM)
+    if coat > 0:  # a jacket or coat: fuller chest and waist, a hem over the hips (longer coats: the thighs)
+        b.blob(torso([0.0, 0.0, 0.66 * H]), ((0.115 + 0.03 * coat) * d, (0.17 + 0.03 * coat) * w, 0.12 * H), TOP, lean)
+        b.blob(torso([0.0, 0.0, (0.54 - 0.08 * coat) * H]), ((0.11 + 0.03 * coat) * d, (0.17 + 0.04 * coat) * w, (0.07 + 0.08 * coat) * H), TOP, lean)
     if actor.backpack:
         b.blob(torso([-0.15 * d - 0.05, 0.0, 0.71 * H]), (0.08, 0.15, 0.16), ACCESSORY, lean)
 
@@ -124,9 +128,9 @@ def person_ellipsoids(actor) -> Ellipsoids:
         bend = actor.elbow_bend
         fore_dir = np.array([math.sin(swing + bend), side * math.sin(ab) * 0.5, -math.cos(swing + bend)])
         wrist = elbow + fore * fore_dir / np.linalg.norm(fore_dir)
-        b.blob(shoulder, (0.06, 0.06, 0.06), TOP)
-        b.limb(shoulder, elbow, 0.045 * w, TOP)
-        b.limb(elbow, wrist, 0.037 * w, TOP if actor.long_sleeves else SKIN)
+        b.blob(shoulder, (0.06 * bulk, 0.06 * bulk, 0.06 * bulk), TOP)
+        b.limb(shoulder, elbow, 0.045 * w * bulk, TOP)
+        b.limb(elbow, wrist, 0.037 * w * (bulk if actor.long_sleeves else 1.0), TOP if actor.long_sleeves else SKIN)
         hand = wrist + 0.04 * fore_dir / np.linalg.norm(fore_dir)
         b.blob(hand, (0.035, 0.025, 0.05), SKIN)
         if actor.bag and side == -1:

@@ -26,6 +26,10 @@ class SceneActor:
     Appearance: body height (m), width/depth scale factors, joint angles (radians: ``stride``
     thigh swing, ``arm_swing``, ``abduction``, ``elbow_bend``, ``lean`` of the torso, ``head_yaw``
     and ``head_pitch`` relative to the body), accessories, and RGB colours per material.
+    ``coat`` (0 = none, up to ~1) adds a loose jacket or coat: a fuller torso that hangs over the
+    hips and, the larger it is, down the thighs; ``bulk`` scales the thickness of arms and legs
+    (clothing). The defaults (0, 1) give the plain mannequin; ``sample_appearance`` leaves them
+    there, the orientation training crops randomise them.
     """
 
     id: str
@@ -51,6 +55,8 @@ class SceneActor:
     belly: bool = False
     hair: bool = True
     long_sleeves: bool = True
+    coat: float = 0.0
+    bulk: float = 1.0
     colours: tuple[Colour, ...] = ((205, 160, 130), (40, 80, 160), (50, 50, 60), (30, 30, 30), (60, 40, 20), (120, 30, 30))
 
 

@@ -4,6 +4,11 @@
 * millimetre quantisation, valid range 0.5 - 8 m (0 = no reading outside it);
 * holes: half of the pixels on depth discontinuities > 0.15 m, a few elliptical blobs of
   missing data, and ~1 % salt dropouts.
+
+Options that default to off (the orientation training crops randomise them, to cover sensors
+other than the structured-light Kinect, e.g. time-of-flight ones): a noise scale, dropouts of
+surfaces seen at grazing incidence (low returned signal: floors far away, silhouette rims) and
+mixed ("flying") pixels on discontinuities, whose depth lies between foreground and background.
 """
 
 from __future__ import annotations
@@ -26,13 +31,25 @@ def apply_depth_sensor(
     blobs: tuple[int, int] = (0, 3),
     blob_max_frac: float = 0.06,
     salt: float = 0.01,
+    noise_scale: float = 1.0,
+    shade: np.ndarray | None = None,
+    grazing_drop: float = 0.0,
+    mixed_edges: float = 0.0,
 ) -> np.ndarray:
-    """Ideal depth (H, W) float metres (inf = nothing) -> uint16 millimetres with noise and holes."""
+    """Ideal depth (H, W) float metres (inf = nothing) -> uint16 millimetres with noise and holes.
+
+    ``noise_scale`` multiplies the axial noise; ``grazing_drop`` (with ``shade``, the |cosine| of
+    the incidence angle per pixel, as ``RayHits.shade``) drops a pixel with probability
+    ``grazing_drop * (1 - shade)^2``; ``mixed_edges`` is the fraction of discontinuity pixels
+    that read a random blend of the nearest and farthest depth around them."""
     h, w = depth_m.shape
     z = depth_m.astype(np.float32)
     finite = np.isfinite(z)
     z = np.where(finite, z, 0.0).astype(np.float32)
-    noisy = z + rng.standard_normal((h, w), dtype=np.float32) * kinect_sigma_m(z).astype(np.float32)
+    sigma = kinect_sigma_m(z).astype(np.float32)
+    if noise_scale != 1.0:
+        sigma *= np.float32(noise_scale)
+    noisy = z + rng.standard_normal((h, w), dtype=np.float32) * sigma
     valid = finite & (z >= MIN_RANGE_M) & (z <= MAX_RANGE_M)
 
     # discontinuities: Kinect loses many pixels along silhouettes
@@ -46,6 +63,16 @@ def apply_depth_sensor(
     jump[:-1, :] |= dy
     drop = jump & (rng.random((h, w), dtype=np.float32) < edge_drop)
     drop |= rng.random((h, w), dtype=np.float32) < salt
+    if mixed_edges > 0:
+        near = _neighbourhood(zz, np.minimum)
+        far = _neighbourhood(zz, np.maximum)
+        mix = jump & (rng.random((h, w), dtype=np.float32) < mixed_edges)
+        blend = near + rng.random((h, w), dtype=np.float32) * (np.minimum(far, MAX_RANGE_M) - near)
+        noisy = np.where(mix, blend, noisy)
+        valid |= mix & (blend >= MIN_RANGE_M) & (blend <= MAX_RANGE_M)
+    if grazing_drop > 0 and shade is not None:
+        p_drop = grazing_drop * (1.0 - np.clip(shade.astype(np.float32), 0.0, 1.0)) ** 2
+        drop |= rng.random((h, w), dtype=np.float32) < p_drop
 
     n_blobs = int(rng.integers(blobs[0], blobs[1] + 1))
     if n_blobs:
@@ -66,3 +93,14 @@ def apply_depth_sensor(
     valid &= ~drop
     mm = np.where(valid, np.rint(noisy * 1000.0), 0.0)
     return np.clip(mm, 0, 65535).astype(np.uint16)
+
+
+def _neighbourhood(z: np.ndarray, reduce) -> np.ndarray:
+    """``reduce`` (np.minimum / np.maximum) of each pixel's 3x3 neighbourhood (edges replicated)."""
+    pad = np.pad(z, 1, mode="edge")
+    h, w = z.shape
+    out = z.copy()
+    for dy in (0, 1, 2):
+        for dx in (0, 1, 2):
+            out = reduce(out, pad[dy:dy + h, dx:dx + w])
+    return out

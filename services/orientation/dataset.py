@@ -9,6 +9,14 @@ unoccluded pixels) is jittered in centre (sd 4 % of the width, 3 % of the height
 (x0.95-1.15 wide, x0.97-1.1 tall) like a detector's, then the scene is ray-cast on exactly the
 crop grid (``preprocess.sample_grid``, in the model's crop mode) and passed through the depth sensor model. The label is the
 ray-relative orientation (NICR convention, ``common.camera``).
+
+Two styles. ``plain``: the mannequins and the Kinect-like sensor of the demo scenes
+(``common.synthetic``), as above. ``randomised`` (domain randomisation for real sensors): 30 % of
+the crops are plain, the others draw clothing (jackets and coats, thicker limbs), looser detector
+boxes, and sensor behaviour from wide ranges: axial noise x0.05-1.5 (time-of-flight sensors are
+far less noisy at range), fewer or more edge holes and salt dropouts, dropouts at grazing incidence
+(far floors, silhouette rims), mixed pixels on discontinuities, and sometimes a 3x3 median filter
+(sensor-side smoothing). The ranges are generic and include the plain settings.
 """
 
 from __future__ import annotations
@@ -57,8 +65,33 @@ def _rot_box(rng, centre, half, colour=None) -> Box:
     return Box(tuple(float(v) for v in centre), tuple(float(v) for v in half), float(rng.uniform(-math.pi, math.pi)), c)
 
 
-def sample_training_crop(rng: np.random.Generator, size: tuple[int, int] = CROP_SIZE, mode: str = "stretch") -> tuple[np.ndarray, float]:
+STYLES = ("plain", "randomised")
+
+
+def _randomise_clothing(rng: np.random.Generator, appearance: dict) -> dict:
+    """``sample_appearance`` output with a jacket or coat (half of the people) and bulkier limbs."""
+    appearance = dict(appearance)
+    if rng.random() < 0.5:
+        appearance["coat"] = float(rng.uniform(0.2, 1.0))
+    if rng.random() < 0.6:
+        appearance["bulk"] = float(rng.uniform(1.0, 1.5))
+    return appearance
+
+
+def _sensor_options(rng: np.random.Generator) -> dict:
+    """Randomised ``apply_depth_sensor`` options (see the module docstring)."""
+    return dict(noise_scale=float(np.exp(rng.uniform(np.log(0.05), np.log(1.5)))), edge_drop=float(rng.uniform(0.0, 0.7)),
+                salt=float(rng.uniform(0.0, 0.015)), blobs=(0, int(rng.integers(0, 4))), blob_max_frac=0.05,
+                grazing_drop=float(rng.uniform(0.0, 1.0)) if rng.random() < 0.7 else 0.0,
+                mixed_edges=float(rng.uniform(0.0, 0.6)) if rng.random() < 0.5 else 0.0)
+
+
+def sample_training_crop(rng: np.random.Generator, size: tuple[int, int] = CROP_SIZE, mode: str = "stretch",
+                         style: str = "plain") -> tuple[np.ndarray, float]:
     """One synthetic depth crop (H, W) uint16 mm and its ray-relative orientation (radians)."""
+    if style not in STYLES:
+        raise ValueError(f"crop style must be one of {STYLES}, got {style!r}")
+    randomised = style == "randomised" and rng.random() >= 0.3
     while True:
         camera = CameraModel(525.0, 525.0, 319.5, 239.5, 640, 480, float(rng.uniform(0.8, 1.6)), float(rng.uniform(-0.05, 0.25)))
         half_fov = math.atan(320 / 525) - 0.12
@@ -68,7 +101,8 @@ def sample_training_crop(rng: np.random.Generator, size: tuple[int, int] = CROP_
         ray = np.array([math.cos(bear), math.sin(bear)])
         side = np.array([-ray[1], ray[0]])
         theta = rng.uniform(-math.pi, math.pi)
-        target = SceneActor("t", x, y, theta, **sample_appearance(rng, walking=bool(rng.random() < 0.5)))
+        look = sample_appearance(rng, walking=bool(rng.random() < 0.5))
+        target = SceneActor("t", x, y, theta, **(_randomise_clothing(rng, look) if randomised else look))
         actors = [target]
         boxes: list[Box] = []
         walls: list[Wall] = []
@@ -77,8 +111,10 @@ def sample_training_crop(rng: np.random.Generator, size: tuple[int, int] = CROP_
                 off = side * rng.choice([-1, 1]) * rng.uniform(0.5, 0.9) + ray * rng.uniform(-0.3, 0.3)
             else:
                 off = ray * rng.uniform(0.6, 2.0) + side * rng.uniform(-0.5, 0.5)
-            actors.append(SceneActor("o", x + off[0], y + off[1], rng.uniform(-math.pi, math.pi),
-                                     **sample_appearance(rng, walking=bool(rng.random() < 0.3))))
+            other_theta = rng.uniform(-math.pi, math.pi)
+            look = sample_appearance(rng, walking=bool(rng.random() < 0.3))
+            actors.append(SceneActor("o", x + off[0], y + off[1], other_theta,
+                                     **(_randomise_clothing(rng, look) if randomised else look)))
         if rng.random() < 0.3:  # furniture in front of the legs
             c = np.array([x, y]) - ray * rng.uniform(0.4, 1.0) + side * rng.uniform(-0.3, 0.3)
             hz = rng.uniform(0.2, 0.45)
@@ -95,17 +131,24 @@ def sample_training_crop(rng: np.random.Generator, size: tuple[int, int] = CROP_
         if box is None:
             continue
         bw, bh = box[2] - box[0], box[3] - box[1]
-        cx = 0.5 * (box[0] + box[2]) + rng.normal(0, 0.04) * bw
-        cy = 0.5 * (box[1] + box[3]) + rng.normal(0, 0.03) * bh
-        bw *= rng.uniform(0.95, 1.15)
-        bh *= rng.uniform(0.97, 1.1)
+        # randomised: detector boxes 1.5x as loose (centre sd 6 % / 4.5 %, scale x0.925-1.225 / x0.955-1.15)
+        jitter = (0.06, 0.045, 0.925, 1.225, 0.955, 1.15) if randomised else (0.04, 0.03, 0.95, 1.15, 0.97, 1.1)
+        cx = 0.5 * (box[0] + box[2]) + rng.normal(0, jitter[0]) * bw
+        cy = 0.5 * (box[1] + box[3]) + rng.normal(0, jitter[1]) * bh
+        bw *= rng.uniform(jitter[2], jitter[3])
+        bh *= rng.uniform(jitter[4], jitter[5])
         x0, x1 = max(0.0, cx - bw / 2), min(640.0, cx + bw / 2)
         y0, y1 = max(0.0, cy - bh / 2), min(480.0, cy + bh / 2)
         if x1 - x0 < 8 or y1 - y0 < 24:
             continue
         us, vs = sample_grid((x0, y0, x1, y1), size, mode)
         caster, _, _ = cast_scene(actors, Props(tuple(boxes), tuple(walls)), camera, us.astype(np.float64), vs.astype(np.float64))
-        depth = apply_depth_sensor(caster.hits.depth, rng, blobs=(0, 3), blob_max_frac=0.05)
+        if randomised:
+            depth = apply_depth_sensor(caster.hits.depth, rng, shade=caster.hits.shade, **_sensor_options(rng))
+            if rng.random() < 0.3:
+                depth = cv2.medianBlur(depth, 3)
+        else:
+            depth = apply_depth_sensor(caster.hits.depth, rng, blobs=(0, 3), blob_max_frac=0.05)
         outside = ((vs < 0) | (vs >= 480))[:, None] | ((us < 0) | (us >= 640))[None, :]
         depth[outside] = 0  # beyond the image: no reading, as at run time
         phi = float(ray_relative_from_world(theta, bear))
@@ -113,20 +156,22 @@ def sample_training_crop(rng: np.random.Generator, size: tuple[int, int] = CROP_
 
 
 def _chunk(args: tuple) -> tuple[np.ndarray, np.ndarray]:
-    seed, start, count, mode = args
+    seed, start, count, mode, style = args
     rng = np.random.default_rng([seed, start])
     crops = np.zeros((count,) + CROP_SIZE, np.uint16)
     labels = np.zeros(count, np.float32)
     for i in range(count):
-        crops[i], labels[i] = sample_training_crop(rng, mode=mode)
+        crops[i], labels[i] = sample_training_crop(rng, mode=mode, style=style)
     return crops, labels
 
 
 def make_synthetic_crops(n: int, seed: int, workers: int = 1, chunk: int = 500, progress=None,
-                         mode: str = "stretch") -> tuple[np.ndarray, np.ndarray]:
+                         mode: str = "stretch", style: str = "plain") -> tuple[np.ndarray, np.ndarray]:
     """``n`` crops (n, H, W) uint16 and labels (n,) float32 radians; deterministic for (n, seed,
-    chunk) whatever the number of worker processes."""
-    jobs = [(seed, s, min(chunk, n - s), mode) for s in range(0, n, chunk)]
+    chunk, mode, style) whatever the number of worker processes."""
+    if style not in STYLES:
+        raise ValueError(f"crop style must be one of {STYLES}, got {style!r}")
+    jobs = [(seed, s, min(chunk, n - s), mode, style) for s in range(0, n, chunk)]
     parts: list[tuple[np.ndarray, np.ndarray]] = []
     if workers <= 1:
         for job in jobs:

@@ -3,6 +3,10 @@
 The checkpoint kept is the epoch with the lowest synthetic validation MAE (never chosen on real
 data). Augmentation: horizontal flips, which mirror the orientation (phi -> -phi in the NICR
 convention: facing image-right becomes facing image-left).
+
+``Recipe.ema`` > 0 keeps an exponential moving average of the weights (and batch-norm statistics)
+with that decay; the averaged weights are what is validated each epoch and kept. Averaging damps
+the epoch-to-epoch swings (front/back flips come and go between epochs) at no inference cost.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ class Recipe:
     seed: int = 0
     width: int = 16
     hidden: int = 128
+    ema: float = 0.0
 
 
 @dataclass
@@ -65,6 +70,16 @@ def predict_angles(model: BiternionNet, crops_mm: np.ndarray, batch: int = 512, 
     return np.concatenate(out) if out else np.zeros(0, np.float32)
 
 
+@torch.no_grad()
+def _ema_update(ema: BiternionNet, model: BiternionNet, decay: float) -> None:
+    """ema <- decay * ema + (1 - decay) * model, for weights and batch-norm running statistics."""
+    for e, m in zip(ema.state_dict().values(), model.state_dict().values()):
+        if e.is_floating_point():
+            e.mul_(decay).add_(m, alpha=1.0 - decay)
+        else:
+            e.copy_(m)
+
+
 def train_network(train_crops: np.ndarray, train_labels: np.ndarray, val_crops: np.ndarray, val_labels: np.ndarray,
                   recipe: Recipe, log: Callable[[str], None] = print, show_progress: bool = True) -> TrainResult:
     torch.manual_seed(recipe.seed)
@@ -75,6 +90,8 @@ def train_network(train_crops: np.ndarray, train_labels: np.ndarray, val_crops: 
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=recipe.lr, total_steps=recipe.epochs * steps_per_epoch)
     best = (float("inf"), -1, None)
     history = []
+    ema = copy.deepcopy(model) if recipe.ema > 0 else None
+    updates = 0
     t0 = time.perf_counter()
     for epoch in range(1, recipe.epochs + 1):
         model.train()
@@ -93,16 +110,20 @@ def train_network(train_crops: np.ndarray, train_labels: np.ndarray, val_crops: 
             loss.backward()
             opt.step()
             sched.step()
+            if ema is not None:
+                updates += 1
+                _ema_update(ema, model, min(recipe.ema, (1.0 + updates) / (10.0 + updates)))
             total += float(loss.detach()) * len(idx)
             if show_progress and (step % 10 == 0 or step == steps_per_epoch - 1):
                 progress_bar(f"epoch {epoch}/{recipe.epochs}", step + 1, steps_per_epoch, f"loss {float(loss.detach()):.4f}")
-        val = orientation_scores(predict_angles(model, val_crops), val_labels)
+        judged = model if ema is None else ema
+        val = orientation_scores(predict_angles(judged, val_crops), val_labels)
         entry = {"epoch": epoch, "train_loss": round(total / len(train_crops), 5), **{f"val_{k}": v for k, v in val.items()},
                  "seconds": round(time.perf_counter() - t0, 1)}
         history.append(entry)
         log(f"epoch {epoch}: loss {entry['train_loss']:.4f}  val MAE {val['mae_deg']} median {val['median_deg']} flips {val['flips']}  ({entry['seconds']} s)")
         if val["mae_deg"] is not None and val["mae_deg"] < best[0]:
-            best = (val["mae_deg"], epoch, copy.deepcopy(model.state_dict()))
+            best = (val["mae_deg"], epoch, copy.deepcopy(judged.state_dict()))
     if best[2] is not None:
         model.load_state_dict(best[2])
     model.eval()
