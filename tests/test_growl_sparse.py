@@ -10,7 +10,7 @@ import torch
 from benchmarks.random_layouts import random_scene
 from common.scene_io import read_frames
 from services.grouper.growl import features
-from services.grouper.growl.config import BEST, PAPER, get_config
+from services.grouper.growl.config import BEST, CONFIGS, PAPER, get_config
 from services.grouper.growl.inference import (
     PAIR_CUTOFF,
     build_net,
@@ -61,7 +61,14 @@ def test_sparse_batch_lists_the_dense_message_graph():
         assert np.array_equal(adj, dense.adjacency[0, :n, :n].numpy())
 
 
-@pytest.mark.parametrize("name", ["best", "best-asymmetric"])
+SPARSE_CONFIGS = [name for name, cfg in CONFIGS.items() if sparse_cutoff(cfg) is not None]
+
+
+def test_the_sparse_path_covers_best_and_its_variants():
+    assert {"best", "best-asymmetric", "best-components"} <= set(SPARSE_CONFIGS)
+
+
+@pytest.mark.parametrize("name", SPARSE_CONFIGS)
 def test_sparse_logits_equal_dense_logits_on_listed_pairs(name):
     config = get_config(name)
     torch.manual_seed(0)

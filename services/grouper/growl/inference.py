@@ -1,10 +1,12 @@
 """Running a trained GROWL network on frames: pair probabilities and groups.
 
 Configurations whose network sees pair distances over a radius message graph (``best``) are run
-sparsely: only pairs within ``PAIR_CUTOFF`` metres are scored, the rest get probability 0. On every
-frame of the four shared datasets and on random crowds of 50-200 people this gives the same groups
-as the dense pass at every threshold of the validation grid (tests/test_growl_sparse.py checks a
-sample); the dense pass stays for training and for the raw-coordinate configurations.
+sparsely: only pairs within ``PAIR_CUTOFF`` metres are scored, the rest get probability 0. For the
+bundled model, on every frame of the four shared datasets and on 90 random crowds of 50-200 people,
+this gives the same groups as the dense pass at every threshold of the validation grid
+(``python -m benchmarks.check_growl_sparse --cutoffs 4 5 6``: a 4 m cut-off would change one crowd
+at the model's threshold, 5 and 6 m none; tests/test_growl_sparse.py checks a sample). The dense
+pass stays for training and for the raw-coordinate configurations.
 """
 
 from __future__ import annotations
