@@ -23,6 +23,9 @@ RESULTS = Path(__file__).resolve().parents[1] / "docs" / "RESULTS.md"
 SECTIONS: dict[str, str] = {
     "grouping": "benchmarks.results_grouping:grouping_section",
     "growl": "benchmarks.results_growl:growl_section",
+    "growl-seeds": "benchmarks.results_growl:seeds_section",
+    "growl-paper": "benchmarks.results_growl:paper_section",
+    "growl-auxiliary": "benchmarks.results_auxiliary:auxiliary_section",
     "grouping-speed": "benchmarks.bench_grouping:speed_section",
     "pipeline": "benchmarks.bench_pipeline:pipeline_section",
     "perception": "benchmarks.results_perception:perception_section",

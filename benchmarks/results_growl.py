@@ -1,17 +1,18 @@
-"""The ``growl`` section of docs/RESULTS.md: GROWL seeds, the paper's protocol, cross-dataset transfer,
-ablations, speed and figures.
+"""The GROWL sections of docs/RESULTS.md: ``growl`` (cross-dataset transfer, ablations, speed, figures),
+``growl-seeds`` (the seed study) and ``growl-paper`` (the paper's protocol).
 
     python -m benchmarks.make_results --section growl      # after the grouping section (reads its table)
 
 Environment knobs (defaults in brackets): GROWL_SEEDS [5] training seeds on the honest protocols,
 GROWL_SEED_SETTINGS [all] which grouping-table settings get the seed study (comma-separated data
-names), GROWL_PAPER_REPEATS [5] random splits of the paper protocol (the paper used 30),
+names), GROWL_PAPER_REPEATS [30, as in the paper] random splits of the paper protocol,
 GROWL_ABLATION_DATA [salsa_ps,salsa_cpp] which ablation settings run. The shared 2-core machine
 could not run everything at once; the section says which subset it holds.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import time
 from pathlib import Path
@@ -32,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "RESULTS.md"
 FIGURES = ROOT / "docs" / "figures"
 SEEDS = int(os.environ.get("GROWL_SEEDS", "5"))
-PAPER_REPEATS = int(os.environ.get("GROWL_PAPER_REPEATS", "5"))
+PAPER_REPEATS = int(os.environ.get("GROWL_PAPER_REPEATS", "30"))
 # The published repository's own CSV (REFERENCES.md §1.8): 5 runs, salsa_ps random 40 % test, leaky
 # test-time graph, lenient scorer, mean of per-frame F1. The paper's PDF table was not in our sources.
 PUBLISHED_PS_RUNS = (0.987, 0.927, 0.010, 0.992, 0.982)
@@ -62,12 +63,22 @@ def _setting(data: str, protocol: str, train: str | None) -> str:
     return f"{data} ({protocol}{', trained on ' + train if train else ''})"
 
 
+SEEDS_CACHE = ROOT / "benchmarks" / "results" / "growl_seeds.json"
+
+
 def seed_table(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
-    """Best over SEEDS seeds: per seed the protocol's mean F1 (over folds), then mean ± std over seeds."""
+    """Best over SEEDS seeds: per seed the protocol's mean F1 (over folds), then mean ± std over seeds.
+
+    Rows of settings outside GROWL_SEED_SETTINGS come from ``SEEDS_CACHE`` (the last measurement)."""
     baselines = parse_results_table(RESULTS.read_text(encoding="utf-8")) if RESULTS.is_file() else {}
+    cache: dict[str, dict[str, str]] = json.loads(SEEDS_CACHE.read_text(encoding="utf-8")) if SEEDS_CACHE.is_file() else {}
     rows, cmds = [], []
     for data, protocol, train, _ in SETTINGS:
+        setting = _setting(data, protocol, train)
         if SEED_SETTINGS and data not in SEED_SETTINGS.split(","):
+            if setting in cache:
+                rows.append(cache[setting]["row"])
+                cmds.append(cache[setting]["command"])
             continue
         t0 = time.perf_counter()
         res = evaluate("growl", frames(data), protocol, {}, frames(train) if train else None, SEEDS)
@@ -77,16 +88,19 @@ def seed_table(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
             per_seed.setdefault(run["seed"], []).append((sc["T=2/3"]["f1"], sc["T=1"]["f1"]))
         f23 = [np.mean([a for a, _ in v]) for v in per_seed.values()]
         f1 = [np.mean([b for _, b in v]) for v in per_seed.values()]
-        setting = _setting(data, protocol, train)
         base = {m: v for m, v in baselines.get(setting, {}).items() if not m.startswith("GROWL") and m != "one-group"}
         best23 = max(base.items(), key=lambda kv: kv[1][0]) if base else ("-", (float("nan"),) * 2)
         best1 = max(base.items(), key=lambda kv: kv[1][1]) if base else ("-", (float("nan"),) * 2)
         beats = bool(base) and np.mean(f23) > best23[1][0] and np.mean(f1) > best1[1][1]
+        per = ", ".join(f"{a:.3f}" for a in f23)
         rows.append(
-            f"| {setting} | {_ms(f23)} | {_ms(f1)} | {best23[1][0]:.3f} ({best23[0]}) | {best1[1][1]:.3f} ({best1[0]}) | "
+            f"| {setting} | {_ms(f23)} | {_ms(f1)} | {per} | {best23[1][0]:.3f} ({best23[0]}) | {best1[1][1]:.3f} ({best1[0]}) | "
             f"{'yes' if beats else 'no'} |"
         )
         cmds.append(f"    {command('growl', {}, SEEDS, data, protocol, train, 'head')}   # {time.perf_counter() - t0:.0f} s")
+        cache[setting] = {"row": rows[-1], "command": cmds[-1]}
+        SEEDS_CACHE.parent.mkdir(parents=True, exist_ok=True)
+        SEEDS_CACHE.write_text(json.dumps(cache, indent=1) + "\n", encoding="utf-8")
         log(f"seeds {setting}: {np.mean(f23):.3f} / {np.mean(f1):.3f}")
     return rows, cmds
 
@@ -117,7 +131,7 @@ def paper_protocol(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
         published = f"{np.mean(PUBLISHED_PS_RUNS):.3f} ± {np.std(PUBLISHED_PS_RUNS, ddof=1):.3f}" if method == "growl-paper" else ""
         rows.append(f"| {label} | " + " | ".join(cells) + f" | {published} |")
         log(f"paper protocol {label}: {time.perf_counter() - t0:.0f} s")
-    cmd = f"    python -m benchmarks.make_results --section growl   # paper protocol: {PAPER_REPEATS} random splits (GROWL_PAPER_REPEATS)"
+    cmd = f"    python -m benchmarks.make_results --section growl-paper   # GROWL_PAPER_REPEATS={PAPER_REPEATS} random splits"
     single = f"    {command('growl-paper', {}, PAPER_REPEATS, 'salsa_ps', 'paper', None, 'head')}   # the salsa_ps test part only"
     return rows, [cmd, single]
 
@@ -189,40 +203,38 @@ def figures() -> list[str]:
     return out
 
 
-def growl_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
+def seeds_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
+    """The ``growl-seeds`` section: ``best`` over SEEDS training seeds on each honest protocol.
+
+    Settings not selected by GROWL_SEED_SETTINGS keep their last measured row (cached in
+    benchmarks/results/growl_seeds.json), so the study can be run one setting at a time.
+    """
     seed_rows, seed_cmds = seed_table(log)
-    paper_rows, paper_cmds = paper_protocol(log)
-    transfer_rows, transfer_cmds = transfer_table(log)
-    ablation_rows, ablation_cmds = ablation_table(log)
-    speed = speed_lines()
-    figs = figures()
     return "\n".join(
         [
-            "## GROWL",
-            "",
-            "GROWL here is leakage-free: the encoder's graph is built from positions only (fully connected for",
-            "`paper`, people within 3 m for `best`), the same way in training and at test (the published code",
-            "aggregates over the test frame's ground-truth groups, REFERENCES.md §1.6). `paper` = the paper's",
-            "text: raw (x, y, θ), embedding 20, 100 epochs, Adam, BCE with negative injection, threshold 0.5,",
-            "connected components. `best` = egocentric pair geometry in the messages (rotation/translation",
-            "invariant), pair features (distance, bearings, effort angle, focal-point distances; distances capped",
-            "at 6 m) in a symmetric decoder, class-balanced loss, threshold and checkpoint chosen on validation",
-            "frames, average-linkage grouping, scene augmentation, 3 m radius graph (services/grouper/growl/config.py).",
-            "Setti F1 throughout; protocols as in the grouping section.",
-            "",
-            f"Generated with GROWL_SEEDS={SEEDS} GROWL_SEED_SETTINGS={SEED_SETTINGS or 'all'} "
-            f"GROWL_PAPER_REPEATS={PAPER_REPEATS} GROWL_ABLATION_DATA={','.join(s[0] for s in ABLATION_SETTINGS)} "
-            "(benchmarks/results_growl.py; the shared 2-core machine did not allow the full study in time).",
+            "## GROWL over training seeds",
             "",
             f"### `best` over {SEEDS} training seeds, against the strongest baseline of the grouping table",
             "",
-            "Per seed the protocol's score (mean over folds for folds5), then mean ± std over seeds.",
+            "Per seed the protocol's score (mean over folds for folds5), then mean ± std over seeds. The best",
+            "baseline is read from the grouping section's table (same frames, same protocol).",
             "",
-            "| setting | GROWL best F1 @2/3 | GROWL best F1 @1 | best baseline F1 @2/3 | best baseline F1 @1 | beats both |",
-            "| --- | --- | --- | --- | --- | --- |",
+            "| setting | GROWL best F1 @2/3 | GROWL best F1 @1 | per seed F1 @2/3 | best baseline F1 @2/3 | best baseline F1 @1 | beats both |",
+            "| --- | --- | --- | --- | --- | --- | --- |",
             *seed_rows,
             "",
             *seed_cmds,
+            "",
+        ]
+    )
+
+
+def paper_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
+    """The ``growl-paper`` section: the paper's protocol over PAPER_REPEATS random splits."""
+    paper_rows, paper_cmds = paper_protocol(log)
+    return "\n".join(
+        [
+            "## GROWL under the paper's protocol",
             "",
             f"### The paper's protocol (random 60/40 frames of salsa_ps, {PAPER_REPEATS} repeats, TEMPORALLY LEAKY)",
             "",
@@ -245,6 +257,34 @@ def growl_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -
             "(4) runs were filtered and selected on test data there, and one published run collapsed (0.010).",
             "",
             *paper_cmds,
+            "",
+        ]
+    )
+
+
+def growl_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
+    transfer_rows, transfer_cmds = transfer_table(log)
+    ablation_rows, ablation_cmds = ablation_table(log)
+    speed = speed_lines()
+    figs = figures()
+    return "\n".join(
+        [
+            "## GROWL",
+            "",
+            "GROWL here is leakage-free: the encoder's graph is built from positions only (fully connected for",
+            "`paper`, people within 3 m for `best`), the same way in training and at test (the published code",
+            "aggregates over the test frame's ground-truth groups, REFERENCES.md §1.6). `paper` = the paper's",
+            "text: raw (x, y, θ), embedding 20, 100 epochs, Adam, BCE with negative injection, threshold 0.5,",
+            "connected components. `best` = egocentric pair geometry in the messages (rotation/translation",
+            "invariant), pair features (distance, bearings, effort angle, focal-point distances; distances capped",
+            "at 6 m) in a symmetric decoder, class-balanced loss, threshold and checkpoint chosen on validation",
+            "frames, average-linkage grouping, scene augmentation, 3 m radius graph (services/grouper/growl/config.py).",
+            "Setti F1 throughout; protocols as in the grouping section.",
+            "",
+            f"Generated with GROWL_ABLATION_DATA={','.join(s[0] for s in ABLATION_SETTINGS)} "
+            "(benchmarks/results_growl.py; the shared 2-core machine did not allow the full study in time).",
+            "",
+            "The seed study and the paper's protocol are the `growl-seeds` and `growl-paper` sections below.",
             "",
             "### Cross-dataset transfer (train on both SALSA sessions, test on another dataset)",
             "",
