@@ -28,6 +28,7 @@ from services.grouper.evaluation import evaluate
 
 SEEDS = int(os.environ.get("AUX_SEEDS", "3"))
 REPEAT = 3
+MAX_STEPS = 1500  # GROWL's optimiser budget: best's min_steps, what the single-dataset rows get on small data
 # target, protocol, training file for 'cross', auxiliary datasets (never the target or its twin)
 SETTINGS: list[tuple[str, str, str | None, tuple[str, ...]]] = [
     ("coffeebreak", "folds5", None, ("salsa_ps", "salsa_cpp", "cocktail_party")),
@@ -35,7 +36,7 @@ SETTINGS: list[tuple[str, str, str | None, tuple[str, ...]]] = [
     ("salsa_cpp", "cross", "salsa_ps", ("cocktail_party", "coffeebreak")),
 ]
 METHODS: tuple[tuple[str, str, dict[str, Any]], ...] = (
-    ("GROWL best", "growl", {}),
+    ("GROWL best", "growl", {"max_steps": MAX_STEPS}),
     ("GCFF", "gcff", {}),
     ("REFORM", "reform", {}),
 )
@@ -62,13 +63,15 @@ def _cell(values: list[float]) -> str:
     return f"{a.mean():.3f} ± {a.std(ddof=1):.3f}" if a.size > 1 else f"{a.mean():.3f}"
 
 
-def _command(method: str, target: str, protocol: str, train: str | None, aux: tuple[str, ...], seeds: int | None) -> str:
+def _command(method: str, params: dict[str, Any], target: str, protocol: str, train: str | None, aux: tuple[str, ...],
+             seeds: int | None) -> str:
     parts = ["python -m services.grouper evaluate", f"--method {method}", f"--data {DATA_ARG.format(name=target)}"]
     if train:
         parts.append(f"--train {DATA_ARG.format(name=train)}")
     parts += [f"--protocol {protocol}", "--auxiliary " + " ".join(DATA_ARG.format(name=a) for a in aux), f"--repeat {REPEAT}"]
     if seeds:
         parts.append(f"--seeds {seeds}")
+    parts += [f"--set {k}={v}" for k, v in params.items()]
     return " ".join(parts)
 
 
@@ -87,7 +90,7 @@ def auxiliary_section(log: Callable[[str], None] = lambda m: print(m, flush=True
                            auxiliary=auxiliary, repeat=REPEAT)
             f23, f1 = _per_seed_means(res, "T=2/3"), _per_seed_means(res, "T=1")
             rows.append(f"| {setting} | {label} | {_cell(f23)} | {_cell(f1)} | {len(f23)} |")
-            cmds.append(f"    {_command(method, target, protocol, train, aux, seeds)}   # {time.perf_counter() - t0:.0f} s")
+            cmds.append(f"    {_command(method, params, target, protocol, train, aux, seeds)}   # {time.perf_counter() - t0:.0f} s")
             log(f"auxiliary {target} {label}: {_cell(f23)} / {_cell(f1)}")
     return "\n".join(
         [
@@ -97,7 +100,8 @@ def auxiliary_section(log: Callable[[str], None] = lambda m: print(m, flush=True
             f"{REPEAT} times) plus the other shared datasets named in the setting; validation and test parts are the "
             "protocol's own, and the baselines see the same training frames. ± is the std over GROWL training seeds "
             "(per seed: mean over folds); GCFF and REFORM are deterministic here. Compare with the single-dataset rows "
-            "of the grouping section.",
+            "of the grouping section. GROWL keeps the optimiser budget of the single-dataset runs "
+            f"(`max_steps={MAX_STEPS}`), so the extra data is not extra training time.",
             "",
             f"Generated with AUX_SEEDS={SEEDS}" + (f" AUX_SETTINGS={wanted}" if wanted else "") + " (benchmarks/results_auxiliary.py).",
             "",

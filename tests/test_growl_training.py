@@ -103,3 +103,11 @@ def test_search_reads_epoch_budgets_off_one_run_and_uses_training_frames_only():
     one = train(replace(PAPER, hidden=2), fit, val, seed=0, epochs=1)
     two = train(replace(PAPER, hidden=2), fit, val, seed=0, epochs=2, eval_epochs=(1,))
     assert two.history[0]["f1_t23"] == one.validation["f1_t23"]
+
+
+def test_max_steps_caps_the_epochs_of_a_large_training_set():
+    frames = read_frames(dataset("coffeebreak"))[:40]
+    cfg = replace(BEST, epochs=10, min_steps=0, batch_size=8, select_checkpoint=False)
+    capped = train(cfg, frames, frames[-5:], seed=0, max_steps=12)  # 5 batches per epoch -> 3 epochs
+    assert len(capped.history) == 3
+    assert len(train(cfg, frames[:8], frames[-5:], seed=0, max_steps=12).history) == 10  # 1 batch per epoch: no cap

@@ -31,13 +31,14 @@ class GROWL(GroupEstimator):
         config: configuration ``fit`` trains (``best`` or ``paper``).
         seed: training seed.
         epochs: training epochs (0 = the configuration's).
+        max_steps: cap on optimiser steps (0 = none); see ``training.train``.
         threshold: link threshold override (negative = the model's own, chosen on validation).
         threads: torch intra-op threads while this estimator runs (1 = one core).
         progress: show a training progress bar.
     """
 
     name = "growl"
-    params = {"model": "", "config": "best", "seed": 0, "epochs": 0, "threshold": -1.0, "threads": 1, "progress": False}
+    params = {"model": "", "config": "best", "seed": 0, "epochs": 0, "max_steps": 0, "threshold": -1.0, "threads": 1, "progress": False}
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -79,7 +80,8 @@ class GROWL(GroupEstimator):
         config = get_config(self.config)
         with _threads(self.threads):
             result = train(
-                config, frames, validation, seed=self.seed, progress=self.progress, epochs=self.epochs or None
+                config, frames, validation, seed=self.seed, progress=self.progress, epochs=self.epochs or None,
+                max_steps=self.max_steps,
             )
         self._net, self._config, self._threshold = result.net, config, result.threshold
         self.sha256 = checkpoint.sha256_bytes(checkpoint.to_bytes(result.net, config, result.threshold))

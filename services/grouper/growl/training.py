@@ -102,6 +102,7 @@ def train(
     progress: bool = False,
     epochs: int | None = None,
     eval_epochs: Sequence[int] = (),
+    max_steps: int = 0,
 ) -> TrainResult:
     """Train a network for ``config`` on ``train_frames``.
 
@@ -109,7 +110,9 @@ def train(
     None``) and the checkpoint (``config.select_checkpoint``); without them the last epoch and 0.5
     (or the configured threshold) are kept. ``eval_epochs`` adds validation scores to ``history`` at
     those epochs (a hyperparameter search reads every epoch budget off one run: a shorter run is
-    exactly a prefix of a longer one with the same seed).
+    exactly a prefix of a longer one with the same seed). ``max_steps`` (> 0) caps the epochs so
+    that about that many optimiser steps run (at least one epoch): a large training set (auxiliary
+    datasets) then gets the same optimisation budget as a small one, not a multiple of it.
     """
     if not train_frames:
         raise ValueError("GROWL training needs at least one training frame")
@@ -121,6 +124,8 @@ def train(
         batches_per_epoch = -(-len(train_frames) // config.batch_size)
         if config.min_steps and epochs * batches_per_epoch < config.min_steps:
             epochs = -(-config.min_steps // batches_per_epoch)
+        if max_steps > 0 and epochs * batches_per_epoch > max_steps:
+            epochs = max(1, -(-max_steps // batches_per_epoch))
     net = build_net(config)
     optimiser = torch.optim.Adam(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     data = [(f.positions(), f.orientations(), f.same_group_matrix()) for f in train_frames]
