@@ -181,9 +181,18 @@ def test_malformed_payloads_stop_nothing(pipeline):
     valid = camera_frame.encode(camera_frame.decode(_any_camera_payload(p)), depth_format="png")
     garbage = [b"", b"\xc1\xc1", b"not msgpack at all", msgpack.packb({"schema": "growl.people", "v": 99}),
                msgpack.packb([1, 2, 3]), valid[: len(valid) // 2]]
-    for key in (p.keys.camera_frame, p.keys.detections, p.keys.people):
-        for data in garbage:
-            p.session.put(key, data)
+    keys = (p.keys.camera_frame, p.keys.detections, p.keys.people)
+
+    def every_service_rejected() -> bool:
+        # Inputs are latest-only queues: a valid frame arriving before a busy worker reads the garbage
+        # legitimately replaces it, so the burst is repeated until each service has seen (and counted) one.
+        for key in keys:
+            for data in garbage:
+                p.session.put(key, data)
+        now = service_infos(p.session, p.keys)
+        return all(name in now and now[name].counters["rejected"] > before.get(name, 0) for name in SERVICES)
+
+    wait_for(every_service_rejected, 30, "every service counting a rejected payload", p)
     seen = len(p.groups)
     wait_for(lambda: len(robot_groups(p, seen)) >= 10, 30, "groups after the malformed payloads", p)
     for name in SERVICES:
