@@ -66,3 +66,68 @@ def test_matching_counts():
     dets = [Detection((0, 0, 10, 21), 0.9), Detection((0, 1, 10, 20), 0.8), Detection((100, 0, 110, 20), 0.5)]
     tp, fp, fn, matches = match_frame(dets, truth, [(98, 0, 112, 22)], 0.4)
     assert (tp, fp, fn) == (1, 1, 1) and matches == [(0, "a")]
+
+
+# --- box logic of the depth backend: pieces of one person, heads versus shoulders --------------
+
+def _facing_camera(pid: str, x: float, y: float):
+    from common.synthetic.layout import SceneActor
+    return SceneActor(pid, x, y, np.pi, None)
+
+
+def _best_iou(dets, box) -> float:
+    from common.truth_match import box_iou
+    return max((box_iou(d.box, box) for d in dets), default=0.0)
+
+
+@pytest.mark.parametrize("fill_mm", [0, 1500], ids=["depth hole", "nearer pole"])
+def test_depth_backend_joins_a_person_cut_in_two_by_a_hole_or_a_nearer_object(fill_mm):
+    f = render([_facing_camera("a", 3.5, 0.0)], DEFAULT_CAMERA, noise=False)
+    box = f.boxes["a"]
+    mid = int((box[0] + box[2]) / 2)
+    depth = f.depth_mm.copy()
+    depth[:, mid - 12:mid + 12] = fill_mm  # a vertical stripe through the body: no reading, or a pole 1.5 m away
+    joined = make_backend("depth").detect(None, depth, DEFAULT_CAMERA)
+    assert _best_iou(joined, box) > 0.85
+    # without the join each side is a box of its own (neither matches the person at IoU 0.5)
+    apart = make_backend("depth", merge_occluded=False).detect(None, depth, DEFAULT_CAMERA)
+    assert _best_iou(apart, box) < 0.5
+
+
+def test_depth_backend_keeps_two_people_side_by_side_apart():
+    # two people at the same depth with the background visible between them are never joined
+    f = render([_facing_camera("a", 3.5, 0.45), _facing_camera("b", 3.5, -0.45)], DEFAULT_CAMERA, noise=False)
+    dets = make_backend("depth").detect(None, f.depth_mm, DEFAULT_CAMERA)
+    assert len(dets) == 2
+    assert _best_iou(dets, f.boxes["a"]) > 0.8 and _best_iou(dets, f.boxes["b"]) > 0.8
+
+
+def _head_points(xc: float, yc: float, top: float, rng) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points of a standing body seen from above: a torso disc up to 0.82 of the height, a head disc on top."""
+    r = np.sqrt(rng.random(600))
+    a = rng.random(600) * 2 * np.pi
+    torso = (xc + 0.2 * r * np.cos(a), yc + 0.2 * r * np.sin(a), 0.82 * top * (0.6 + 0.4 * rng.random(600)))
+    rh = np.sqrt(rng.random(200))
+    ah = rng.random(200) * 2 * np.pi
+    head = (xc + 0.1 * rh * np.cos(ah), yc + 0.1 * rh * np.sin(ah), top - 0.2 * rng.random(200))
+    return tuple(np.concatenate([t, h]) for t, h in zip(torso, head))
+
+
+def test_depth_split_needs_a_dip_between_two_heads():
+    rng = np.random.default_rng(0)
+    detector = make_backend("depth")
+    # one person with an arm held out sideways at shoulder height: wide, but one head
+    X, Y, Z = _head_points(3.0, 0.0, 1.75, rng)
+    arm_y = -0.2 - 0.35 * rng.random(150)
+    X = np.concatenate([X, 3.0 + 0.04 * rng.standard_normal(150)])
+    Y = np.concatenate([Y, arm_y])
+    Z = np.concatenate([Z, 1.40 + 0.05 * rng.random(150)])
+    idx = np.arange(len(X))
+    assert len(detector._split(idx, X, Y, Z)) == 1
+    assert len(make_backend("depth", split_dip_m=0.0)._split(idx, X, Y, Z)) == 2  # the shoulder as a second head
+    # two people shoulder to shoulder: the height falls between their heads
+    a, b = _head_points(3.0, 0.25, 1.75, rng), _head_points(3.0, -0.25, 1.65, rng)
+    X, Y, Z = (np.concatenate([p, q]) for p, q in zip(a, b))
+    parts = detector._split(np.arange(len(X)), X, Y, Z)
+    assert len(parts) == 2
+    assert sorted(round(float(np.median(Y[p])), 1) for p in parts) == [-0.2, 0.2]

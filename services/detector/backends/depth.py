@@ -5,8 +5,12 @@
    ``band_m``); low furniture and the floor never enter it, walls are removed by their height.
 3. 8-connected components of the (lightly closed) occupancy grid are candidates; keep those with
    enough points, a plausible top height and a person-sized footprint. A footprint too wide for
-   one person is split along the widest gap in its height profile (two people shoulder to shoulder).
-4. The image box spans the pixels of the blob's points from the floor up, and reaches down to
+   one person is split at its head tops, where the height profile dips between two heads (two
+   people shoulder to shoulder; a shoulder or a raised arm next to one head is no second head).
+4. Pieces of one person that a nearer object or a hole in the depth cuts apart (seen on both sides
+   of it) are joined when the columns between them show no background and together they are no
+   wider than one person at their depth.
+5. The image box spans the pixels of the blob's points from the floor up, and reaches down to
    where the floor position projects (the feet, often lost to depth holes).
 """
 
@@ -47,16 +51,27 @@ class DepthBlobDetector(DetectorBackend):
         min_top_m, max_top_m: accepted range for a blob's top height (98th percentile).
         max_footprint_m: accepted largest extent of a blob on the floor.
         min_points_1m: minimum band pixels for a person at 1 m; scales with 1/distance^2.
-        min_band_px: minimum band pixels at any distance (full-resolution pixel units).
+        min_band_px: minimum band pixels at any distance (full-resolution pixel units). People hidden
+            but for a few hundred pixels are not visible people in the synthetic truth (< 800 px);
+            300 was chosen on demo seeds 100-105 (200 before).
         split_width_m: blobs wider than this are split at their head tops.
+        split_dip_m: a second head top counts only if the height falls this far below the lower
+            of the two tops somewhere between them (0 = no such test).
         max_range_m: ignore points farther than this.
+        merge_occluded: join pieces of one person split by an occluder or a depth hole.
+        person_width_m: the widest a joined person may be, metres at its depth.
+        merge_depth_m: pieces to join lie within this camera depth of each other; the gap between
+            them counts as background where it reads farther than this behind them.
+        max_gap_background: the largest fraction of background pixels in the gap that still joins.
     """
 
     name = "depth"
 
     def __init__(self, stride: int = 2, cell_m: float = 0.05, band_m: tuple[float, float] = (0.95, 2.2),
                  min_top_m: float = 1.2, max_top_m: float = 2.2, max_footprint_m: float = 1.0,
-                 min_points_1m: float = 1000.0, min_band_px: float = 200.0, max_range_m: float = 8.0, split_width_m: float = 0.7) -> None:
+                 min_points_1m: float = 1000.0, min_band_px: float = 300.0, max_range_m: float = 8.0, split_width_m: float = 0.7,
+                 merge_occluded: bool = True, person_width_m: float = 0.75, merge_depth_m: float = 0.3,
+                 max_gap_background: float = 0.1, split_dip_m: float = 0.1) -> None:
         if stride < 1 or cell_m <= 0 or band_m[0] >= band_m[1]:
             raise ValueError(f"depth detector: bad stride/cell/band ({stride}, {cell_m}, {band_m})")
         self.stride = int(stride)
@@ -69,10 +84,17 @@ class DepthBlobDetector(DetectorBackend):
         self.min_band_px = float(min_band_px)
         self.max_range_m = float(max_range_m)
         self.split_width_m = float(split_width_m)
+        self.merge_occluded = bool(merge_occluded)
+        self.person_width_m = float(person_width_m)
+        self.merge_depth_m = float(merge_depth_m)
+        self.max_gap_background = float(max_gap_background)
+        self.split_dip_m = float(split_dip_m)
 
     def describe(self) -> dict[str, Any]:
         return {"backend": self.name, "stride": self.stride, "cell_m": self.cell_m, "band_m": list(self.band_m),
-                "top_m": [self.min_top_m, self.max_top_m], "max_footprint_m": self.max_footprint_m}
+                "top_m": [self.min_top_m, self.max_top_m], "max_footprint_m": self.max_footprint_m,
+                "min_band_px": self.min_band_px, "split_dip_m": self.split_dip_m,
+                "merge_occluded": self.merge_occluded, "person_width_m": self.person_width_m}
 
     def detect(self, rgb: np.ndarray | None, depth_mm: np.ndarray | None, camera: CameraModel,
                truth_boxes: TruthBoxes = None) -> list[Detection]:
@@ -101,6 +123,7 @@ class DepthBlobDetector(DetectorBackend):
         tall = np.bincount(gi[high] * ny + gj[high], minlength=nx * ny).reshape(nx, ny) > 0
         inside = on_grid & (Z > 0.1) & (Z <= self.max_top_m + 0.1)
         gi, gj, X, Y, Z, u, v = gi[inside], gj[inside], X[inside], Y[inside], Z[inside], u[inside], v[inside]
+        zc = zv[inside]
         flat = gi * ny + gj
         band = (Z >= self.band_m[0]) & (Z <= self.band_m[1])
         occupied = np.bincount(flat[band], minlength=nx * ny).reshape(nx, ny)
@@ -116,16 +139,84 @@ class DepthBlobDetector(DetectorBackend):
         order = np.argsort(point_label, kind="stable")
         sorted_labels = point_label[order]
         starts = np.searchsorted(sorted_labels, np.arange(n_labels + 1))
-        detections: list[Detection] = []
+        parts: list[np.ndarray] = []
         for k in range(1, n_labels):
             idx = order[starts[k]:starts[k + 1]]
             if len(idx) == 0:
                 continue
-            for members in self._split(idx, X, Y, Z):
-                det = self._blob(members, X, Y, Z, u, v, band, camera)
-                if det is not None:
-                    detections.append(det)
+            parts.extend(self._split(idx, X, Y, Z))
+        if self.merge_occluded:
+            parts = self._merge_across_occluders(parts, X, Y, zc, u, v, depth_mm, camera)
+        detections: list[Detection] = []
+        for members in parts:
+            det = self._blob(members, X, Y, Z, u, v, band, camera)
+            if det is not None:
+                detections.append(det)
         return detections
+
+    def _merge_across_occluders(self, parts: list[np.ndarray], X: np.ndarray, Y: np.ndarray, zc: np.ndarray,
+                                u: np.ndarray, v: np.ndarray, depth_mm: np.ndarray, camera: CameraModel) -> list[np.ndarray]:
+        """Join the pieces of one person that a nearer object (or a hole in the depth) cuts apart.
+
+        A person standing behind a nearer one is often seen on both sides of it: two slivers at the
+        same distance whose floor cells are separated by the hidden middle, so they form two blobs
+        (or two blobs too small to keep). Two pieces are joined when they lie at about the same
+        camera depth (``merge_depth_m``), together span no more than one person's width
+        (``person_width_m``, from the metric depth and the focal length), and the image columns
+        between them, over their common rows, show no background: every pixel there is nearer
+        than the pieces (the occluder) or has no reading. Two people side by side fail the width
+        test; a person beside a gap onto the wall behind fails the background test.
+        """
+        if len(parts) < 2:
+            return parts
+        s = self.stride
+        stats = []
+        for k, idx in enumerate(parts):
+            if len(idx) < 3:
+                continue
+            stats.append((k, float(np.median(zc[idx])), float(np.median(X[idx])), float(np.median(Y[idx])),
+                          int(u[idx].min()), int(u[idx].max()), int(v[idx].min()), int(v[idx].max())))
+        parent = list(range(len(parts)))
+
+        def root(a: int) -> int:
+            while parent[a] != a:
+                parent[a] = parent[parent[a]]
+                a = parent[a]
+            return a
+
+        span = {k: (u0, u1) for k, _, _, _, u0, u1, _, _ in stats}
+        for a in range(len(stats)):
+            ka, za, xa, ya, ua0, ua1, va0, va1 = stats[a]
+            for b in range(a + 1, len(stats)):
+                kb, zb, xb, yb, ub0, ub1, vb0, vb1 = stats[b]
+                if abs(za - zb) > self.merge_depth_m or math.hypot(xa - xb, ya - yb) > self.person_width_m:
+                    continue
+                left, right = (ua1, ub0) if ua1 < ub0 else (ub1, ua0)
+                if right - left <= s:  # touching or overlapping columns: not an occluder's gap
+                    continue
+                ra, rb = root(ka), root(kb)
+                if ra == rb:
+                    continue
+                u0 = min(span[ra][0], span[rb][0])
+                u1 = max(span[ra][1], span[rb][1])
+                z_far = max(za, zb)
+                if (u1 - u0 + s) * z_far / camera.fx > self.person_width_m:
+                    continue
+                r0, r1 = max(va0, vb0), min(va1, vb1)
+                if r1 - r0 < 4 * s:
+                    continue
+                gap = depth_mm[r0:r1 + 1:s, left + 1:right:s]
+                if gap.size == 0:
+                    continue
+                background = np.count_nonzero(gap > (z_far + self.merge_depth_m) * 1000.0)
+                if background > self.max_gap_background * gap.size:
+                    continue
+                parent[rb] = ra
+                span[ra] = (u0, u1)
+        groups: dict[int, list[np.ndarray]] = {}
+        for k, idx in enumerate(parts):
+            groups.setdefault(root(k), []).append(idx)
+        return [g[0] if len(g) == 1 else np.concatenate(g) for g in groups.values()]
 
     def _grow_by_noise(self, mask: np.ndarray) -> np.ndarray:
         """Dilate a floor mask (rows = distance) by about 2.5 sigma of the depth noise at each
@@ -164,11 +255,28 @@ class DepthBlobDetector(DetectorBackend):
         cx = np.bincount(inverse, weights=px, minlength=len(uniq)) / cnt
         cy = np.bincount(inverse, weights=py, minlength=len(uniq)) / cnt
         radius = self.split_width_m / 2
+        top_at = dict(zip(uniq.tolist(), top.tolist()))
+        span_j = int(cj.max() - cj.min() + 1)
+        i_min, j_min = int(ci.min()), int(cj.min())
+
+        def dip_between(a: int, b: int) -> bool:
+            # a second head, not a shoulder of the first: somewhere between the two tops the
+            # height profile falls ``split_dip_m`` below the lower one (the gap between two heads)
+            n = max(2, int(math.ceil(2 * math.hypot(cx[a] - cx[b], cy[a] - cy[b]) / cell)))
+            floor_level = min(top[a], top[b]) - self.split_dip_m
+            for t in np.linspace(0.0, 1.0, n + 1)[1:-1]:
+                qi = int(math.floor((cx[a] + t * (cx[b] - cx[a])) / cell)) - i_min
+                qj = int(math.floor((cy[a] + t * (cy[b] - cy[a])) / cell)) - j_min
+                if top_at.get(qi * span_j + qj, -math.inf) <= floor_level:
+                    return True
+            return False
+
         seeds: list[int] = []
         for c in np.argsort(-top):
             if top[c] < self.min_top_m:
                 break
-            if all((cx[c] - cx[s]) ** 2 + (cy[c] - cy[s]) ** 2 >= radius ** 2 for s in seeds):
+            if all((cx[c] - cx[s]) ** 2 + (cy[c] - cy[s]) ** 2 >= radius ** 2 and (self.split_dip_m <= 0 or dip_between(int(c), s))
+                   for s in seeds):
                 seeds.append(int(c))
         if len(seeds) < 2:
             return [idx]
