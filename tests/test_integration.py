@@ -162,11 +162,9 @@ def test_the_services_group_exactly_as_the_offline_chain(pipeline):
     assert not differing, f"frames whose groups differ from the offline chain: {differing}"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "target not met yet: Setti F1@2/3 of the depth-detector pipeline on the demo scenario is 0.797 on this "
-    "test's seed 7 and 0.767 on average over seeds 7, 0, 1, 2 (0.844 with true orientations): the orientation "
-    "network's front/back flips (4-10 % of people) cost most of it; `python -m benchmarks.bench_demo_accuracy "
-    "--oracle none theta`. strict: once it passes, CI turns red until this marker is removed"))
+# Target of the distributed-system issue (seed 7, window SCORED): the offline chain gives 0.846 on this seed
+# (`python -m benchmarks.bench_demo_accuracy --seeds 7 0 1 2 --oracle none theta`; 0.797 before the depth
+# detector joined occluded people's pieces), and the services equal the offline chain (test above).
 def test_groups_match_the_synthetic_truth(pipeline):
     pairs = _scored_pairs(pipeline)
     truths = [frame.truth.groups for _, frame in pairs]
