@@ -74,6 +74,9 @@ def demo_accuracy_section() -> str:
     backend, estimator, grouper = make_backend("depth"), OrientationEstimator.load(), make_method("growl")
     seeds = [7, 0, 1, 2]
     rows = [run_seed(s, o, backend, estimator, grouper) for o in ("none", "theta") for s in seeds]
+    f1_seed7 = next(r["f1"] for r in rows if r["oracle"] == "none" and r["seed"] == 7)
+    mean_network = float(np.mean([r["f1"] for r in rows if r["oracle"] == "none"]))
+    target_word = "met" if f1_seed7 >= 0.8 else "**not met**"
     lines = [
         "## End to end on the demo scenario (offline chain = what the services compute)",
         "",
@@ -81,7 +84,8 @@ def demo_accuracy_section() -> str:
         f"demo camera publishes (`DemoScenario`, scenes held 0.5 s at 10 fps), frames {WINDOW.start}..{WINDOW.stop - 1}",
         "(the integration test's window; seed 7 is the integration test's). 'true orientation' swaps in",
         "each matched person's true facing direction. Setti F1 at T=2/3. Target of the distributed-system",
-        "issue: >= 0.8 — **not met** (orientation front/back flips and, on some seeds, detection/placement).",
+        f"issue: >= 0.8 on the integration test's seed 7 — {target_word} ({f1_seed7:.3f}); the mean over the four seeds",
+        f"is {mean_network:.3f} (orientation front/back flips and, on some seeds, detection/placement).",
         "",
         "| orientation | seed | F1 @2/3 | P | R | orientation MAE (deg) | flips > 90 deg |",
         "| --- | --- | --- | --- | --- | --- | --- |",
