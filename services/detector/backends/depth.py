@@ -11,7 +11,8 @@
    of it) are joined when the columns between them show no background and together they are no
    wider than one person at their depth.
 5. The image box spans the pixels of the blob's points from the floor up, and reaches down to
-   where the floor position projects (the feet, often lost to depth holes).
+   where the floor position projects (the feet, often lost to depth holes). A box narrower than a
+   partly hidden person, ending at a nearer object or a depth dropout, is widened on that side.
 """
 
 from __future__ import annotations
@@ -51,9 +52,10 @@ class DepthBlobDetector(DetectorBackend):
         min_top_m, max_top_m: accepted range for a blob's top height (98th percentile).
         max_footprint_m: accepted largest extent of a blob on the floor.
         min_points_1m: minimum band pixels for a person at 1 m; scales with 1/distance^2.
-        min_band_px: minimum band pixels at any distance (full-resolution pixel units). People hidden
-            but for a few hundred pixels are not visible people in the synthetic truth (< 800 px);
-            300 was chosen on demo seeds 100-105 (200 before).
+        min_band_px: minimum band pixels at any distance (full-resolution pixel units).
+        min_visible_px: minimum pixels of the whole blob (every height, full-resolution units): a
+            person hidden but for a head or a shoulder is no visible person (the synthetic truth
+            labels people with >= 800 unoccluded pixels; 450 was chosen on demo seeds 100-107).
         split_width_m: blobs wider than this are split at their head tops.
         split_dip_m: a second head top counts only if the height falls this far below the lower
             of the two tops somewhere between them (0 = no such test).
@@ -63,15 +65,19 @@ class DepthBlobDetector(DetectorBackend):
         merge_depth_m: pieces to join lie within this camera depth of each other; the gap between
             them counts as background where it reads farther than this behind them.
         max_gap_background: the largest fraction of background pixels in the gap that still joins.
+        widen_width_m: boxes narrower than this (metres at their depth) that end at a nearer object
+            or a depth dropout are widened to it on that side (0 = never; 0.35 chosen on demo seeds
+            100-107).
     """
 
     name = "depth"
 
     def __init__(self, stride: int = 2, cell_m: float = 0.05, band_m: tuple[float, float] = (0.95, 2.2),
                  min_top_m: float = 1.2, max_top_m: float = 2.2, max_footprint_m: float = 1.0,
-                 min_points_1m: float = 1000.0, min_band_px: float = 300.0, max_range_m: float = 8.0, split_width_m: float = 0.7,
+                 min_points_1m: float = 1000.0, min_band_px: float = 200.0, max_range_m: float = 8.0, split_width_m: float = 0.7,
                  merge_occluded: bool = True, person_width_m: float = 0.75, merge_depth_m: float = 0.3,
-                 max_gap_background: float = 0.1, split_dip_m: float = 0.1) -> None:
+                 max_gap_background: float = 0.1, split_dip_m: float = 0.1,
+                 widen_width_m: float = 0.35, min_visible_px: float = 450.0) -> None:
         if stride < 1 or cell_m <= 0 or band_m[0] >= band_m[1]:
             raise ValueError(f"depth detector: bad stride/cell/band ({stride}, {cell_m}, {band_m})")
         self.stride = int(stride)
@@ -89,11 +95,14 @@ class DepthBlobDetector(DetectorBackend):
         self.merge_depth_m = float(merge_depth_m)
         self.max_gap_background = float(max_gap_background)
         self.split_dip_m = float(split_dip_m)
+        self.widen_width_m = float(widen_width_m)
+        self.min_visible_px = float(min_visible_px)
 
     def describe(self) -> dict[str, Any]:
         return {"backend": self.name, "stride": self.stride, "cell_m": self.cell_m, "band_m": list(self.band_m),
                 "top_m": [self.min_top_m, self.max_top_m], "max_footprint_m": self.max_footprint_m,
-                "min_band_px": self.min_band_px, "split_dip_m": self.split_dip_m,
+                "min_band_px": self.min_band_px, "min_visible_px": self.min_visible_px, "split_dip_m": self.split_dip_m,
+                "widen_width_m": self.widen_width_m,
                 "merge_occluded": self.merge_occluded, "person_width_m": self.person_width_m}
 
     def detect(self, rgb: np.ndarray | None, depth_mm: np.ndarray | None, camera: CameraModel,
@@ -148,11 +157,62 @@ class DepthBlobDetector(DetectorBackend):
         if self.merge_occluded:
             parts = self._merge_across_occluders(parts, X, Y, zc, u, v, depth_mm, camera)
         detections: list[Detection] = []
+        depths: list[float] = []
         for members in parts:
             det = self._blob(members, X, Y, Z, u, v, band, camera)
             if det is not None:
                 detections.append(det)
+                depths.append(float(np.median(zc[members])))
+        if self.widen_width_m > 0 and detections:
+            detections = self._widen_behind_occluders(detections, depths, depth_mm, camera)
         return detections
+
+    def _widen_behind_occluders(self, detections: list[Detection], depths: list[float], depth_mm: np.ndarray,
+                                camera: CameraModel) -> list[Detection]:
+        """Widen a box narrower than ``widen_width_m`` at its depth towards a side where the
+        person disappears behind something nearer or into a hole in the depth image.
+
+        The visible extent of a partly hidden person is unknown: small parts (a hand, a shoulder)
+        often show beyond the occluder, or lie in a sensor dropout. ``widen_width_m`` lies between
+        the width of a half-hidden body and a whole one, so the box overlaps either well.
+        Zeros touching the top of the image or covering a large area are out of range (nothing
+        there), not dropouts, and do not widen.
+        """
+        s = self.stride
+        sub = depth_mm[s // 2::s, s // 2::s]
+        hole: np.ndarray | None = None
+        out = []
+        for det, z_m in zip(detections, depths):
+            x0, y0, x1, y1 = det.box
+            target = camera.fx * self.widen_width_m / max(z_m, 0.3)
+            room = target - (x1 - x0)
+            r0, r1 = int((y0 + 0.15 * (y1 - y0)) // s), int((y0 + 0.7 * (y1 - y0)) // s)  # shoulders to hips
+            if room <= s or r1 - r0 < 3:
+                out.append(det)
+                continue
+            if hole is None:
+                zero = (sub == 0).astype(np.uint8)
+                n, labels, stats, _ = cv2.connectedComponentsWithStats(zero, connectivity=4)
+                dropout = (stats[:, cv2.CC_STAT_TOP] > 0) & (stats[:, cv2.CC_STAT_AREA] < 0.08 * zero.size)
+                dropout[0] = False  # background label of the non-zero pixels
+                hole = dropout[labels] & (zero > 0)
+            near_mm = (z_m - self.merge_depth_m) * 1000.0
+            sides = []
+            for c0, c1 in ((int(x0 // s) - 4, int(x0 // s) - 1), (int(math.ceil(x1 / s)) + 1, int(math.ceil(x1 / s)) + 4)):
+                c0, c1 = max(0, c0), min(sub.shape[1], c1)
+                if c1 <= c0:
+                    sides.append(False)
+                    continue
+                strip = sub[r0:r1, c0:c1]
+                hidden = ((strip > 0) & (strip < near_mm)) | hole[r0:r1, c0:c1]
+                sides.append(bool(hidden.mean() >= 0.5))
+            if not any(sides):
+                out.append(det)
+                continue
+            grow_left = room / 2 if all(sides) else (room if sides[0] else 0.0)
+            box = clip_box((x0 - grow_left, y0, x1 + (room - grow_left if sides[1] else 0.0), y1), camera)
+            out.append(Detection(box, det.score, det.position))
+        return out
 
     def _merge_across_occluders(self, parts: list[np.ndarray], X: np.ndarray, Y: np.ndarray, zc: np.ndarray,
                                 u: np.ndarray, v: np.ndarray, depth_mm: np.ndarray, camera: CameraModel) -> list[np.ndarray]:
@@ -292,7 +352,7 @@ class DepthBlobDetector(DetectorBackend):
         dist = math.hypot(xm, ym)
         # expected number of band points ~ 1/distance^2 (pixel area), relative to stride
         need = max(self.min_points_1m / max(dist, 0.5) ** 2, self.min_band_px) / (self.stride ** 2)
-        if len(in_band) < need:
+        if len(in_band) < need or len(idx) * self.stride ** 2 < self.min_visible_px:
             return None
         top = float(np.percentile(Z[idx], 98))
         if not (self.min_top_m <= top <= self.max_top_m):
