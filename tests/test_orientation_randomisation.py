@@ -109,3 +109,40 @@ def test_training_with_ema_runs():
     result = train_network(x, y, x[:16], y[:16], Recipe(epochs=2, batch=32, ema=0.9), log=lambda m: None, show_progress=False)
     assert len(result.history) == 2 and result.best_epoch in (1, 2)
     assert all(np.isfinite(h["train_loss"]) and h["val_mae_deg"] is not None for h in result.history)
+
+
+def test_ensemble_cli_joins_members(tmp_path, capsys):
+    """Two tiny members -> one ensemble whose angle is the circular mean of theirs, in torch and,
+    from its ONNX export, in cv2.dnn; bad member folders are named."""
+    from common.cli import dispatch
+    from services.orientation.__main__ import COMMANDS
+    from services.orientation.estimator import OrientationEstimator
+
+    folders = []
+    for seed in (0, 1):
+        out = tmp_path / f"m{seed}"
+        argv = ["train", "--train", "48", "--val", "16", "--epochs", "1", "--batch", "16", "--seed", str(seed), "--workers", "1",
+                "--threads", "1", "--style", "randomised", "--ema", "0.9", "--quiet", "--out", str(out)]
+        assert dispatch("orientation", COMMANDS, None, argv) == 0
+        folders.append(str(out))
+    ens_dir = tmp_path / "ens"
+    argv = ["ensemble", "--members", *folders, "--out", str(ens_dir), "--plain-val", "8", "--workers", "1", "--threads", "1"]
+    assert dispatch("orientation", COMMANDS, None, argv) == 0
+    capsys.readouterr()
+    ens = OrientationEstimator.load(str(ens_dir))
+    assert ens.manifest["recipe"]["members"] == 2 and len(ens.manifest["members"]) == 2
+    assert {"synthetic_val", "synthetic_val_plain", "nicr_real"} <= set(ens.manifest["scores"])
+    members = [OrientationEstimator.load(f) for f in folders]
+    crops, _ = make_synthetic_crops(5, seed=77, mode=ens.crop_mode)
+    mean = sum(np.stack([np.cos(m.predict_crops(crops, flip_tta=False)), np.sin(m.predict_crops(crops, flip_tta=False))]) for m in members)
+    expected = np.arctan2(mean[1], mean[0])
+    got = ens.predict_crops(crops, flip_tta=False)
+    np.testing.assert_allclose(np.cos(got - expected), 1.0, atol=1e-3)  # fp16 weights in both
+    if ens.manifest.get("onnx"):
+        fast = OrientationEstimator.load(str(ens_dir), runtime="cv2")
+        np.testing.assert_allclose(np.cos(fast.predict_crops(crops, flip_tta=False) - got), 1.0, atol=1e-4)
+    assert dispatch("orientation", COMMANDS, None, ["ensemble", "--members", folders[0], "--out", str(tmp_path / "x")]) == 2
+    assert dispatch("orientation", COMMANDS, None, ["ensemble", "--members", folders[0], str(ens_dir), "--out", str(tmp_path / "x")]) == 2
+    assert dispatch("orientation", COMMANDS, None, ["ensemble", "--members", folders[0], str(tmp_path), "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert "at least two" in err and "ensemble already" in err and "no manifest.json" in err

@@ -15,7 +15,7 @@ from typing import Any, Sequence
 import numpy as np
 import torch
 
-from services.orientation.network import BiternionNet, angle
+from services.orientation.network import BiternionEnsemble, BiternionNet, angle
 from services.orientation.preprocess import CROP_SIZE, crop_depth, net_input
 
 DEFAULT_MODEL_DIR = Path(__file__).resolve().parents[2] / "models" / "orientation"
@@ -31,6 +31,14 @@ def export_onnx(model: BiternionNet, path: str | Path) -> None:
     model = model.eval()
     torch.onnx.export(model, (torch.zeros(1, 2, *CROP_SIZE),), str(path), input_names=["depth"], output_names=["biternion"],
                       dynamic_axes={"depth": {0: "n"}, "biternion": {0: "n"}}, opset_version=17, dynamo=False)
+
+
+def build_network(recipe: dict[str, Any]) -> BiternionNet | BiternionEnsemble:
+    """The untrained network a manifest's recipe describes: one ``BiternionNet`` (``width``,
+    ``hidden``), or a ``BiternionEnsemble`` of ``members`` of them."""
+    options = {"width": int(recipe.get("width", 16)), "hidden": int(recipe.get("hidden", 128))}
+    members = int(recipe.get("members", 1))
+    return BiternionNet(**options) if members == 1 else BiternionEnsemble(members, **options)
 
 
 class _Cv2Net:
@@ -101,7 +109,7 @@ class OrientationEstimator:
         if manifest.get("sha256") and manifest["sha256"] != sha and weights.name == manifest.get("weights"):
             raise ValueError(f"{weights}: sha256 {sha[:12]}... does not match the manifest's {manifest['sha256'][:12]}...")
         recipe = manifest.get("recipe", {})
-        model = BiternionNet(width=int(recipe.get("width", 16)), hidden=int(recipe.get("hidden", 128)))
+        model = build_network(recipe)
         try:
             state = torch.load(weights, map_location="cpu", weights_only=True)
             model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in state.items()})

@@ -60,3 +60,28 @@ def biternion(angles: torch.Tensor) -> torch.Tensor:
 def angle(biternions: torch.Tensor) -> torch.Tensor:
     """Biternions (n, 2) -> angles (n,) radians in (-pi, pi]."""
     return torch.atan2(biternions[:, 1], biternions[:, 0])
+
+
+class BiternionEnsemble(nn.Module):
+    """Several ``BiternionNet`` members on the same input: (n, 2, 126, 48) -> (n, 2) unit biternions,
+    the renormalised mean of the members' unit biternions (a circular mean of their angles).
+
+    Independently trained members mostly disagree where one of them flips front and back; the mean
+    then follows the majority or, at worst, lands between them. One graph, so one ONNX file.
+    """
+
+    def __init__(self, members: int = 2, **member_options) -> None:
+        super().__init__()
+        if members < 1:
+            raise ValueError(f"an ensemble needs at least one member, got {members}")
+        self.members = nn.ModuleList(BiternionNet(**member_options) for _ in range(members))
+
+    def raw(self, x: torch.Tensor) -> torch.Tensor:
+        """Sum of the members' unit biternions (n, 2); its norm (<= number of members) is their agreement."""
+        total = self.members[0](x)
+        for member in self.members[1:]:  # plain additions: cv2.dnn mis-reads a stack + reduce over members
+            total = total + member(x)
+        return total
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return nn.functional.normalize(self.raw(x), dim=1, eps=1e-6)
