@@ -331,7 +331,7 @@ def demo_losses_section() -> str:
         "orientation filter (true identities, whole-scene vote): flips mostly persist through a person's",
         "scene (the pose hardly changes between frames, so the network repeats its mistake), so a vote",
         "cannot remove them. `pair-ema` / `partition-vote` (the grouper remembering earlier frames, true",
-        "identities too) gain 0.003-0.011 on average with the depth detector (0.003-0.011 with true boxes) and lose on",
+        "identities too) gain 0.007-0.013 on average with the depth detector (0.003-0.011 with true boxes) and lose on",
         "seed 7. The largest single loss is the flips (`unflip`), then, about equal, the positions (`true-pos`) and the",
         "depth detector's false positives (`no-fp`).",
         "",
