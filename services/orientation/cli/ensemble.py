@@ -93,7 +93,12 @@ def run(args: argparse.Namespace) -> int:
     if args.plain_val > 0 and str(first["data"].get("style", "plain")) != "plain":
         from services.orientation.dataset import make_synthetic_crops
 
-        px, py = make_synthetic_crops(args.plain_val, int(first["data"]["val_seed"]), workers=args.workers, mode=crop_mode, style="plain")
+        cached = Path(args.val_cache).with_suffix(".plainval.npz") if args.val_cache else None  # written by 'train --cache'
+        if cached is not None and cached.is_file() and len(np.load(cached)["x"]) == args.plain_val \
+                and int(np.load(cached)["seed"]) == int(first["data"]["val_seed"]) and str(np.load(cached)["crop_mode"]) == crop_mode:
+            px, py = np.load(cached)["x"], np.load(cached)["y"]
+        else:
+            px, py = make_synthetic_crops(args.plain_val, int(first["data"]["val_seed"]), workers=args.workers, mode=crop_mode, style="plain")
         final["synthetic_val_plain"] = orientation_scores(est.predict_crops(px, flip_tta=False), py)
         final["synthetic_val_plain_flip_tta"] = orientation_scores(est.predict_crops(px, flip_tta=True), py)
     nicr = Path(args.nicr)
