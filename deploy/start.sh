@@ -11,7 +11,7 @@
 #   GROWL_CONNECT            router endpoint(s) the services use [tcp/127.0.0.1:$GROWL_PORT]
 #   GROWL_ROUTER_LISTEN      router listen endpoint(s) [tcp/127.0.0.1:$GROWL_PORT]; robot: tcp/0.0.0.0:7447
 #   GROWL_NS [growl], GROWL_ROBOT [robot]   key namespace and robot id
-#   GROWL_DETECTOR_BACKEND [depth], GROWL_DETECTOR_MODEL, GROWL_ORIENTATION_MODEL, GROWL_METHOD [growl],
+#   GROWL_DETECTOR_BACKEND [depth], GROWL_DETECTOR_MODEL, GROWL_ORIENTATION_MODEL, GROWL_ORIENTATION_RUNTIME [torch], GROWL_METHOD [growl],
 #   GROWL_GROUPER_MODEL      models/backends (empty = bundled defaults)
 #   GROWL_DEMO_RATE [10]     demo camera frames per second
 #   GROWL_RUN_DIR [/tmp/growl-$USER]   logs and pid files

@@ -162,9 +162,10 @@ def test_the_services_group_exactly_as_the_offline_chain(pipeline):
     assert not differing, f"frames whose groups differ from the offline chain: {differing}"
 
 
-# Target of the distributed-system issue (seed 7, window SCORED): the offline chain gives 0.850 on this seed
+# Target of the distributed-system issue (seed 7, window SCORED): the offline chain gives 0.869 on this seed
 # (`python -m benchmarks.bench_demo_accuracy --seeds 7 0 1 2 --oracle none theta`; 0.797 before the depth
-# detector joined and widened partly hidden people), and the services equal the offline chain (test above).
+# detector joined and widened partly hidden people, 0.850 with the previous orientation model), and the services
+# equal the offline chain (test above).
 def test_groups_match_the_synthetic_truth(pipeline):
     pairs = _scored_pairs(pipeline)
     truths = [frame.truth.groups for _, frame in pairs]

@@ -144,3 +144,22 @@ def test_cv2_runtime_matches_torch(bundled):
     np.testing.assert_allclose(cv2_est.predict_crops(crops), bundled.predict_crops(crops), atol=1e-3)
     with pytest.raises(ValueError, match="runtime"):
         OrientationEstimator.load(runtime="tpu")
+
+
+def test_orientation_service_flags_choose_the_runtime(monkeypatch):
+    import argparse
+
+    from services.orientation.cli import serve
+    from services.orientation.estimator import RUNTIMES
+
+    assert serve.RUNTIMES == RUNTIMES
+    parser = argparse.ArgumentParser()
+    serve.add_arguments(parser)
+    assert parser.parse_args([]).runtime == "torch"
+    assert parser.parse_args(["--runtime", "cv2"]).runtime == "cv2"
+    monkeypatch.setenv("GROWL_ORIENTATION_RUNTIME", "cv2")
+    parser = argparse.ArgumentParser()
+    serve.add_arguments(parser)
+    assert parser.parse_args([]).runtime == "cv2"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--runtime", "tensorrt"])
