@@ -163,3 +163,17 @@ def test_orientation_service_flags_choose_the_runtime(monkeypatch):
     assert parser.parse_args([]).runtime == "cv2"
     with pytest.raises(SystemExit):
         parser.parse_args(["--runtime", "tensorrt"])
+
+
+def test_reference_depth_of_an_all_hole_crop_is_zero_and_silent():
+    import warnings
+
+    from services.orientation.preprocess import reference_depth
+
+    z = np.zeros((3, 20, 10))
+    z[1] = 2.0
+    z[2, :2] = 3.0  # core empty, a little valid depth elsewhere: falls back to the whole crop
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ref = reference_depth(z)
+    np.testing.assert_allclose(ref, [0.0, 2.0, 3.0])

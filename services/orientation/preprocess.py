@@ -17,6 +17,8 @@ Net input, 2 channels (distance-invariant, unlike a global standardisation):
 
 from __future__ import annotations
 
+import warnings
+
 from typing import Sequence
 
 import numpy as np
@@ -85,13 +87,15 @@ def reference_depth(z: np.ndarray) -> np.ndarray:
     n, h, w = z.shape
     core = z[:, int(0.15 * h):int(0.6 * h), int(0.3 * w):int(0.7 * w)].reshape(n, -1)
     core = np.where(core > 0, core, np.nan)
-    with np.errstate(all="ignore"):
+    with warnings.catch_warnings():  # an all-hole row is expected and handled below, not news for the log
+        warnings.simplefilter("ignore", RuntimeWarning)
         ref = np.nanmedian(core, axis=1)
     # no valid core (rare: a hole over the torso): fall back to the whole crop
     missing = ~np.isfinite(ref)
     if missing.any():
         whole = np.where(z[missing] > 0, z[missing], np.nan).reshape(int(missing.sum()), -1)
-        with np.errstate(all="ignore"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
             ref[missing] = np.nanmedian(whole, axis=1)
     return np.nan_to_num(ref, nan=0.0)
 
