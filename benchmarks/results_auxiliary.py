@@ -19,11 +19,8 @@ import os
 import time
 from typing import Any, Callable
 
-import numpy as np
-
-from benchmarks.results_grouping import DATA_ARG, DATASETS
-from common.scene import Frame
-from common.scene_io import read_frames
+from benchmarks.results_grouping import DATA_ARG
+from benchmarks.results_growl import frames, mean_std_cell, per_seed_means
 from services.grouper.evaluation import evaluate
 
 SEEDS = int(os.environ.get("AUX_SEEDS", "3"))
@@ -40,27 +37,6 @@ METHODS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("GCFF", "gcff", {}),
     ("REFORM", "reform", {}),
 )
-
-_cache: dict[str, list[Frame]] = {}
-
-
-def _frames(name: str) -> list[Frame]:
-    if name not in _cache:
-        _cache[name] = read_frames(DATASETS / name / "frames.jsonl")
-    return _cache[name]
-
-
-def _per_seed_means(result: dict[str, Any], key: str) -> list[float]:
-    """The protocol's F1 per training seed (mean over folds), for a mean ± std over seeds."""
-    by_seed: dict[int, list[float]] = {}
-    for run in result["runs"]:
-        by_seed.setdefault(int(run.get("seed", 0)), []).append(run["scores"][key]["f1"])
-    return [float(np.mean(v)) for _, v in sorted(by_seed.items())]
-
-
-def _cell(values: list[float]) -> str:
-    a = np.asarray(values)
-    return f"{a.mean():.3f} ± {a.std(ddof=1):.3f}" if a.size > 1 else f"{a.mean():.3f}"
 
 
 def _command(method: str, params: dict[str, Any], target: str, protocol: str, train: str | None, aux: tuple[str, ...],
@@ -81,17 +57,17 @@ def auxiliary_section(log: Callable[[str], None] = lambda m: print(m, flush=True
     for target, protocol, train, aux in SETTINGS:
         if wanted and target not in wanted.split(","):
             continue
-        auxiliary = [f for name in aux for f in _frames(name)]
+        auxiliary = [f for name in aux for f in frames(name)]
         setting = f"{target} ({protocol}{', trained on ' + train if train else ''}) + {', '.join(aux)}"
         for label, method, params in METHODS:
             seeds = SEEDS if method == "growl" else None
             t0 = time.perf_counter()
-            res = evaluate(method, _frames(target), protocol, params, _frames(train) if train else None, seeds,
+            res = evaluate(method, frames(target), protocol, params, frames(train) if train else None, seeds,
                            auxiliary=auxiliary, repeat=REPEAT)
-            f23, f1 = _per_seed_means(res, "T=2/3"), _per_seed_means(res, "T=1")
-            rows.append(f"| {setting} | {label} | {_cell(f23)} | {_cell(f1)} | {len(f23)} |")
+            f23, f1 = per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1")
+            rows.append(f"| {setting} | {label} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {len(f23)} |")
             cmds.append(f"    {_command(method, params, target, protocol, train, aux, seeds)}   # {time.perf_counter() - t0:.0f} s")
-            log(f"auxiliary {target} {label}: {_cell(f23)} / {_cell(f1)}")
+            log(f"auxiliary {target} {label}: {mean_std_cell(f23)} / {mean_std_cell(f1)}")
     return "\n".join(
         [
             "## Training with auxiliary datasets",

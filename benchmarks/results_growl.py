@@ -54,7 +54,15 @@ def frames(name: str) -> list[Frame]:
     return _cache[name]
 
 
-def _ms(values: Sequence[float]) -> str:
+def per_seed_means(result: dict[str, Any], key: str) -> list[float]:
+    """The protocol's F1 at ``key`` per training seed (mean over folds), seeds in order."""
+    by_seed: dict[int, list[float]] = {}
+    for run in result["runs"]:
+        by_seed.setdefault(int(run.get("seed", 0)), []).append(run["scores"][key]["f1"])
+    return [float(np.mean(v)) for _, v in sorted(by_seed.items())]
+
+
+def mean_std_cell(values: Sequence[float]) -> str:
     a = np.asarray(values, dtype=float)
     return f"{a.mean():.3f} ± {a.std(ddof=1):.3f}" if a.size > 1 else f"{a.mean():.3f}"
 
@@ -82,19 +90,14 @@ def seed_table(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
             continue
         t0 = time.perf_counter()
         res = evaluate("growl", frames(data), protocol, {}, frames(train) if train else None, SEEDS)
-        per_seed: dict[int, list[tuple[float, float]]] = {}
-        for run in res["runs"]:
-            sc = run["scores"]
-            per_seed.setdefault(run["seed"], []).append((sc["T=2/3"]["f1"], sc["T=1"]["f1"]))
-        f23 = [np.mean([a for a, _ in v]) for v in per_seed.values()]
-        f1 = [np.mean([b for _, b in v]) for v in per_seed.values()]
+        f23, f1 = per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1")
         base = {m: v for m, v in baselines.get(setting, {}).items() if not m.startswith("GROWL") and m != "one-group"}
         best23 = max(base.items(), key=lambda kv: kv[1][0]) if base else ("-", (float("nan"),) * 2)
         best1 = max(base.items(), key=lambda kv: kv[1][1]) if base else ("-", (float("nan"),) * 2)
         beats = bool(base) and np.mean(f23) > best23[1][0] and np.mean(f1) > best1[1][1]
         per = ", ".join(f"{a:.3f}" for a in f23)
         rows.append(
-            f"| {setting} | {_ms(f23)} | {_ms(f1)} | {per} | {best23[1][0]:.3f} ({best23[0]}) | {best1[1][1]:.3f} ({best1[0]}) | "
+            f"| {setting} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {per} | {best23[1][0]:.3f} ({best23[0]}) | {best1[1][1]:.3f} ({best1[0]}) | "
             f"{'yes' if beats else 'no'} |"
         )
         cmds.append(f"    {command('growl', {}, SEEDS, data, protocol, train, 'head')}   # {time.perf_counter() - t0:.0f} s")
@@ -127,7 +130,7 @@ def paper_protocol(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
         cells = []
         for key in ("ps", "cpp", "all"):
             s = scores[key]
-            cells += [_ms([x["T=2/3"]["f1"] for x in s]), _ms([x["T=1"]["f1"] for x in s]), _ms([x["growl_compat"]["f1"] for x in s])]
+            cells += [mean_std_cell([x["T=2/3"]["f1"] for x in s]), mean_std_cell([x["T=1"]["f1"] for x in s]), mean_std_cell([x["growl_compat"]["f1"] for x in s])]
         published = f"{np.mean(PUBLISHED_PS_RUNS):.3f} ± {np.std(PUBLISHED_PS_RUNS, ddof=1):.3f}" if method == "growl-paper" else ""
         rows.append(f"| {label} | " + " | ".join(cells) + f" | {published} |")
         log(f"paper protocol {label}: {time.perf_counter() - t0:.0f} s")

@@ -18,6 +18,9 @@ import numpy as np
 
 from common.camera import CameraModel
 
+# the 8 corners of a unit cube around the origin, as multipliers of a solid's scaled axes
+_CORNER_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
+
 
 @dataclass
 class RayHits:
@@ -71,6 +74,15 @@ class RayCaster:
                 out.append(None)
         return out
 
+    def _in_camera(self, centres: np.ndarray, axes: np.ndarray, extents: np.ndarray) -> tuple[list, np.ndarray, np.ndarray]:
+        """What both solids need first: the pixel window of each one's bounding box (from its 8
+        corners ``centre +- axes * extents``), its centre in camera coordinates (k, 3) and its axes
+        rotated into the camera frame, ``R^T @ axes`` (k, 3, 3)."""
+        corners = centres[:, None, :] + np.einsum("kij,mj->kmi", axes * extents[:, None, :], _CORNER_SIGNS)
+        c_cam = self.camera.robot_to_camera(centres)
+        axes_cam = np.einsum("ji,kjl->kil", self._rot, axes)
+        return self._window(corners), c_cam, axes_cam
+
     def add_ellipsoids(self, centres: np.ndarray, axes: np.ndarray, radii: np.ndarray) -> int:
         """Ellipsoids in robot coordinates (centres (k,3), axes (k,3,3) columns, radii (k,3));
         returns the index of the first one (they get consecutive indices)."""
@@ -78,11 +90,7 @@ class RayCaster:
         first = self._claim(k)
         if k == 0:
             return first
-        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
-        corners = centres[:, None, :] + np.einsum("kij,mj->kmi", axes * radii[:, None, :], signs)
-        windows = self._window(corners)
-        c_cam = self.camera.robot_to_camera(centres)
-        axes_cam = np.einsum("ji,kjl->kil", self._rot, axes)  # R^T @ axes
+        windows, c_cam, axes_cam = self._in_camera(centres, axes, radii)
         m = np.transpose(axes_cam, (0, 2, 1)) / radii[:, :, None]  # rows = axes / radius
         o = -np.einsum("kij,kj->ki", m, c_cam)
         g_mat = np.einsum("kji,kjl->kil", m, m)
@@ -118,11 +126,7 @@ class RayCaster:
         first = self._claim(k)
         if k == 0:
             return first
-        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=np.float64)
-        corners = centres[:, None, :] + np.einsum("kij,mj->kmi", axes * half_sizes[:, None, :], signs)
-        windows = self._window(corners)
-        c_cam = self.camera.robot_to_camera(centres)
-        axes_cam = np.einsum("ji,kjl->kil", self._rot, axes)
+        windows, c_cam, axes_cam = self._in_camera(centres, axes, half_sizes)
         hits = self.hits
         for n, win in enumerate(windows):
             if win is None:

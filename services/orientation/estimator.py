@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
+import warnings
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -31,6 +33,22 @@ def export_onnx(model: BiternionNet, path: str | Path) -> None:
     model = model.eval()
     torch.onnx.export(model, (torch.zeros(1, 2, *CROP_SIZE),), str(path), input_names=["depth"], output_names=["biternion"],
                       dynamic_axes={"depth": {0: "n"}, "biternion": {0: "n"}}, opset_version=17, dynamo=False)
+
+
+def export_onnx_beside(model: BiternionNet | BiternionEnsemble, out_dir: Path) -> dict[str, Any] | None:
+    """Export ``model`` as ``out_dir / ONNX_NAME`` and describe it for a manifest; ``None`` (and a note
+    on stderr) when the ``onnx`` package, needed only to export, is not installed."""
+    try:
+        import onnx  # noqa: F401  (export only; cv2.dnn reads the file at run time)
+    except ImportError:
+        print("onnx package not installed: no ONNX export (runtime 'cv2' unavailable)", file=sys.stderr)
+        return None
+    path = Path(out_dir) / ONNX_NAME
+    with warnings.catch_warnings():  # the exporter's tracer warnings say nothing about this small net
+        warnings.simplefilter("ignore")
+        export_onnx(model, path)
+    return {"file": ONNX_NAME, "sha256": hashlib.sha256(path.read_bytes()).hexdigest(), "bytes": path.stat().st_size,
+            "exported_from": "fp16 weights, evaluated in fp32"}
 
 
 def build_network(recipe: dict[str, Any]) -> BiternionNet | BiternionEnsemble:

@@ -14,7 +14,6 @@ import hashlib
 import json
 import platform
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +21,7 @@ import torch
 
 from common.cli import UserError
 from services.orientation.cli.train import NICR_DEFAULT
-from services.orientation.estimator import MANIFEST_NAME, ONNX_NAME, WEIGHTS_NAME, OrientationEstimator, build_network, export_onnx
+from services.orientation.estimator import MANIFEST_NAME, ONNX_NAME, WEIGHTS_NAME, OrientationEstimator, build_network, export_onnx_beside
 from services.orientation.metrics import orientation_scores
 
 
@@ -108,17 +107,7 @@ def run(args: argparse.Namespace) -> int:
         nx, ny, _ = load_crop_folder(nicr, mode=crop_mode)
         final["nicr_real"] = orientation_scores(est.predict_crops(nx, flip_tta=use_tta), ny)
         final["nicr_real_other_tta"] = orientation_scores(est.predict_crops(nx, flip_tta=not use_tta), ny)
-    try:
-        import onnx  # noqa: F401  (export only; cv2.dnn reads the file at run time)
-    except ImportError:
-        onnx_info = None
-        print("onnx package not installed: no ONNX export (runtime 'cv2' unavailable)", file=sys.stderr)
-    else:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            export_onnx(est.model, out / ONNX_NAME)
-        onnx_info = {"file": ONNX_NAME, "sha256": hashlib.sha256((out / ONNX_NAME).read_bytes()).hexdigest(),
-                     "bytes": (out / ONNX_NAME).stat().st_size, "exported_from": "fp16 weights, evaluated in fp32"}
+    onnx_info = export_onnx_beside(est.model, out)
     manifest = {
         "model": "biternion-cnn",
         "onnx": ONNX_NAME if onnx_info else None,

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from common.cli import UserError
-from services.orientation.estimator import DEFAULT_MODEL_DIR, MANIFEST_NAME, ONNX_NAME, WEIGHTS_NAME, export_onnx
+from services.orientation.estimator import DEFAULT_MODEL_DIR, MANIFEST_NAME, ONNX_NAME, WEIGHTS_NAME, export_onnx_beside
 from services.orientation.training import Recipe, progress_bar, train_network
 from services.orientation.metrics import orientation_scores
 
@@ -115,19 +115,7 @@ def run(args: argparse.Namespace) -> int:
 
         nx, ny, _ = load_crop_folder(nicr, mode=args.crop_mode)
         scores["nicr_real"] = orientation_scores(est.predict_crops(nx, flip_tta=use_tta), ny)
-    onnx_info = None
-    try:
-        import onnx  # noqa: F401  (export only; cv2.dnn reads the file at run time)
-    except ImportError:
-        print("onnx package not installed: no ONNX export (runtime 'cv2' unavailable)", file=sys.stderr)
-    else:
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            export_onnx(est.model, out / ONNX_NAME)
-        onnx_info = {"file": ONNX_NAME, "sha256": hashlib.sha256((out / ONNX_NAME).read_bytes()).hexdigest(),
-                     "bytes": (out / ONNX_NAME).stat().st_size, "exported_from": "fp16 weights, evaluated in fp32"}
+    onnx_info = export_onnx_beside(est.model, out)
     manifest = {
         "model": "biternion-cnn",
         "onnx": ONNX_NAME if onnx_info else None,
