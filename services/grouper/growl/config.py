@@ -33,6 +33,8 @@ class GrowlConfig:
         weight_decay: Adam weight decay.
         jitter: augmentation strength (1.0: scale +-10 %, orientation noise sigma 0.1 rad).
         min_steps: at least this many optimiser steps (more epochs on small training sets).
+        ema: decay of an exponential moving average of the weights, used for validation and as the
+            trained model (0 = off: the weights of the chosen epoch).
     """
 
     encoding: str = "raw"
@@ -51,6 +53,7 @@ class GrowlConfig:
     weight_decay: float = 0.0
     jitter: float = 1.0
     min_steps: int = 0
+    ema: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

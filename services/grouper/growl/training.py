@@ -94,6 +94,23 @@ def validation_scores(
     return best[1], best[2]
 
 
+def planned_epochs(config: GrowlConfig, n_frames: int, max_steps: int = 0) -> int:
+    """Epochs ``train`` runs on ``n_frames`` training frames: the configuration's, raised until
+    ``config.min_steps`` optimiser steps run, then capped near ``max_steps`` (> 0) steps."""
+    epochs = config.epochs
+    batches_per_epoch = max(1, -(-n_frames // config.batch_size))
+    if config.min_steps and epochs * batches_per_epoch < config.min_steps:
+        epochs = -(-config.min_steps // batches_per_epoch)
+    if max_steps > 0 and epochs * batches_per_epoch > max_steps:
+        epochs = max(1, -(-max_steps // batches_per_epoch))
+    return epochs
+
+
+def planned_steps(config: GrowlConfig, n_frames: int, max_steps: int = 0) -> int:
+    """Optimiser steps ``train`` runs on ``n_frames`` frames (see ``planned_epochs``)."""
+    return planned_epochs(config, n_frames, max_steps) * max(1, -(-n_frames // config.batch_size))
+
+
 def train(
     config: GrowlConfig,
     train_frames: Sequence[Frame],
@@ -120,14 +137,13 @@ def train(
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     if epochs is None:  # an explicit epoch count wins over min_steps
-        epochs = config.epochs
-        batches_per_epoch = -(-len(train_frames) // config.batch_size)
-        if config.min_steps and epochs * batches_per_epoch < config.min_steps:
-            epochs = -(-config.min_steps // batches_per_epoch)
-        if max_steps > 0 and epochs * batches_per_epoch > max_steps:
-            epochs = max(1, -(-max_steps // batches_per_epoch))
+        epochs = planned_epochs(config, len(train_frames), max_steps)
     net = build_net(config)
     optimiser = torch.optim.Adam(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    # with config.ema, validation and the returned model use an exponential moving average of the
+    # weights: a smoother model than any single step, so the checkpoint choice on a few dozen
+    # validation frames matters less
+    averaged = copy.deepcopy(net) if config.ema > 0 else net
     data = [(f.positions(), f.orientations(), f.same_group_matrix()) for f in train_frames]
     validation = list(validation)
     thresholds = THRESHOLD_GRID if config.threshold is None else (config.threshold,)
@@ -154,20 +170,25 @@ def train(
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
+            if averaged is not net:
+                with torch.no_grad():
+                    for avg, p in zip(averaged.parameters(), net.parameters()):
+                        avg.lerp_(p, 1.0 - config.ema)
             total += float(loss.detach())
             batches += 1
         row = {"epoch": epoch, "loss": total / max(batches, 1)}
         last = epoch == epochs
         if validation and (config.select_checkpoint or last or epoch in eval_epochs):
-            thr, val = validation_scores(net, config, validation, thresholds)
+            thr, val = validation_scores(averaged, config, validation, thresholds)
             row.update(val)
             row["threshold"] = thr
             key = 0.5 * (val["f1_t23"] + val["f1_t1"])
             if (config.select_checkpoint and key > best_key + 1e-12) or (not config.select_checkpoint and last):
-                best_key, best_state, best_epoch, best_thr, best_val = key, copy.deepcopy(net.state_dict()), epoch, thr, val
+                best_key, best_state, best_epoch, best_thr, best_val = key, copy.deepcopy(averaged.state_dict()), epoch, thr, val
         history.append(row)
         note = f"loss {row['loss']:.4f}" + (f" val {row['f1_t23']:.3f}/{row['f1_t1']:.3f}" if "f1_t23" in row else "")
         bar.update(epoch, note)
+    net = averaged
     if best_state is not None:
         net.load_state_dict(best_state)
     else:

@@ -1,0 +1,101 @@
+"""The ``growl-synthetic`` section of docs/RESULTS.md: GROWL trained with synthetic F-formations added.
+
+    python -m benchmarks.make_results --section growl-synthetic
+
+Each setting runs GROWL ``best`` twice on the same splits and seeds: on the protocol's real training
+frames, and on those plus ``SYNTHETIC_FRAMES`` scenes of ``services.grouper.synthetic_formations``
+(``evaluate --auxiliary``). Validation and test parts are the protocol's own real frames, so the
+threshold and checkpoint are still chosen on real validation frames. Both runs get the same optimiser
+budget: the synthetic run is capped at the real run's step count (``training.planned_steps``), so the
+extra frames are not extra training time.
+
+Environment knobs: SYNTH_SEEDS [3] GROWL training seeds per setting, SYNTH_SETTINGS [all] comma-separated
+target names, SYNTH_WORKERS [2] evaluations run at once (each on one core).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from typing import Callable
+
+from benchmarks.results_grouping import DATA_ARG
+from benchmarks.results_growl import frames, mean_std_cell, per_seed_means
+from services.grouper.evaluation import evaluate
+from services.grouper.growl.config import BEST
+from services.grouper.growl.training import planned_steps
+from services.grouper.protocols import make_splits
+from services.grouper.synthetic_formations import FormationSampler
+
+SEEDS = int(os.environ.get("SYNTH_SEEDS", "3"))
+WORKERS = int(os.environ.get("SYNTH_WORKERS", "2"))
+SYNTHETIC_FRAMES, SYNTHETIC_SEED = 2000, 0
+SYNTHETIC_FILE = "/tmp/synthetic_formations.jsonl"  # where the reproduce commands put the file
+# target, protocol, training files for 'cross', how often the target's own training frames repeat
+SETTINGS: list[tuple[str, str, tuple[str, ...], int]] = [
+    ("cocktail_party", "cross", ("salsa_ps", "salsa_cpp"), 1),
+    ("coffeebreak", "cross", ("salsa_ps", "salsa_cpp"), 1),
+    ("salsa_cpp", "cross", ("salsa_ps",), 1),
+    ("cocktail_party", "folds5", (), 3),
+    ("coffeebreak", "folds5", (), 3),
+]
+
+
+def _command(target: str, protocol: str, train: tuple[str, ...], extra: str) -> str:
+    parts = ["python -m services.grouper evaluate --method growl", f"--data {DATA_ARG.format(name=target)}"]
+    if train:
+        parts.append("--train " + " ".join(DATA_ARG.format(name=t) for t in train))
+    parts += [f"--protocol {protocol}", f"--seeds {SEEDS}"]
+    return " ".join(parts) + extra
+
+
+def _run(target: str, protocol: str, train: tuple[str, ...], repeat: int, with_synthetic: bool) -> tuple[list[float], list[float], float, int]:
+    """One evaluation (a worker process): per-seed F1 at 2/3 and 1, seconds, and the step budget."""
+    train_frames = [f for name in train for f in frames(name)] or None
+    budget = planned_steps(BEST, len(make_splits(protocol, frames(target), train_frames)[0].train))
+    aux = FormationSampler().frames(SYNTHETIC_FRAMES, seed=SYNTHETIC_SEED) if with_synthetic else []
+    t0 = time.perf_counter()
+    res = evaluate("growl", frames(target), protocol, {"max_steps": budget} if with_synthetic else {}, train_frames,
+                   SEEDS, auxiliary=aux, repeat=repeat if with_synthetic else 1)
+    return per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1"), time.perf_counter() - t0, budget
+
+
+def synthetic_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
+    wanted = os.environ.get("SYNTH_SETTINGS", "")
+    settings = [s for s in SETTINGS if not wanted or s[0] in wanted.split(",")]
+    jobs = [(*s, synth) for s in settings for synth in (False, True)]
+    with ProcessPoolExecutor(max_workers=max(1, WORKERS)) as pool:
+        results = list(pool.map(_run, *zip(*jobs)))
+    rows = []
+    cmds = [f"    python -m services.grouper synthesize --frames {SYNTHETIC_FRAMES} --seed {SYNTHETIC_SEED} --out {SYNTHETIC_FILE}"]
+    for (target, protocol, train, repeat, synth), (f23, f1, seconds, budget) in zip(jobs, results):
+        setting = f"{target} ({protocol}{', trained on ' + ' + '.join(train) if train else ''})"
+        label = f"+ {SYNTHETIC_FRAMES} synthetic" if synth else "real only"
+        extra = f" --auxiliary {SYNTHETIC_FILE} --repeat {repeat} --set max_steps={budget}" if synth else ""
+        rows.append(f"| {setting} | {label} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {len(f23)} |")
+        cmds.append(f"    {_command(target, protocol, train, extra)}   # {seconds:.0f} s")
+        log(f"synthetic {setting} {label}: {mean_std_cell(f23)} / {mean_std_cell(f1)}")
+    return "\n".join(
+        [
+            "## GROWL with synthetic F-formations",
+            "",
+            f"GROWL `best` trained on the protocol's real training frames, and on those plus {SYNTHETIC_FRAMES} synthetic "
+            "scenes (`python -m services.grouper synthesize`, services/grouper/synthetic_formations.py): groups on rings "
+            "and arcs around an empty o-space centre, vis-a-vis, L- and V-shaped pairs, people alone and onlookers, "
+            "a quarter of the scenes with headings snapped to 45 or 90 degrees. The synthetic run keeps the real "
+            "run's optimiser budget (`max_steps`); validation and test frames are real, so every choice is made on "
+            "the target's own validation frames. ± is the std over GROWL training seeds (per seed: mean over folds); "
+            "the baselines' rows for the same settings are in the grouping and GROWL sections (GCFF and REFORM have "
+            "nothing to learn from extra frames: they tune on validation frames only).",
+            "",
+            f"Generated with SYNTH_SEEDS={SEEDS}" + (f" SYNTH_SETTINGS={wanted}" if wanted else "")
+            + " (benchmarks/results_synthetic.py).",
+            "",
+            "| setting | GROWL best trained on | F1 @2/3 | F1 @1 | seeds |",
+            "| --- | --- | --- | --- | --- |",
+            *rows,
+            "",
+            *cmds,
+        ]
+    )
