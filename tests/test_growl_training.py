@@ -111,3 +111,26 @@ def test_max_steps_caps_the_epochs_of_a_large_training_set():
     capped = train(cfg, frames, frames[-5:], seed=0, max_steps=12)  # 5 batches per epoch -> 3 epochs
     assert len(capped.history) == 3
     assert len(train(cfg, frames[:8], frames[-5:], seed=0, max_steps=12).history) == 10  # 1 batch per epoch: no cap
+
+
+def test_weight_ema_is_the_model_that_is_validated_and_returned():
+    from services.grouper.growl.inference import build_net
+
+    frames = read_frames(dataset("coffeebreak"))[:24]
+    base = replace(BEST, epochs=3, min_steps=0, batch_size=8, select_checkpoint=False)
+    torch.manual_seed(0)
+    init = build_net(base).state_dict()  # train() seeds torch the same way before building its net
+
+    def moved(result):
+        return max(float((v - init[k]).abs().max()) for k, v in result.net.state_dict().items())
+
+    plain = train(base, frames, frames[-6:], seed=0)
+    frozen = train(replace(base, ema=1.0 - 1e-9), frames, frames[-6:], seed=0)  # the average barely leaves init
+    halfway = train(replace(base, ema=0.5), frames, frames[-6:], seed=0)
+    assert moved(plain) > 1e-2
+    assert moved(frozen) < 1e-6
+    assert 1e-2 < moved(halfway)
+    assert any(not torch.equal(a, b) for a, b in zip(halfway.net.state_dict().values(), plain.net.state_dict().values()))
+    # the validation scores are those of the averaged (here: initial) network, not the trained one
+    untrained = train(replace(base, epochs=1, lr=0.0), frames, frames[-6:], seed=0)
+    assert frozen.validation == untrained.validation

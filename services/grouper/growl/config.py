@@ -103,7 +103,13 @@ ABLATIONS: dict[str, tuple[str, GrowlConfig]] = {
     "best-fullgraph": ("best - 3 m radius graph (fully connected)", replace(BEST, radius=None)),
 }
 
-CONFIGS: dict[str, GrowlConfig] = {name: cfg for name, (_, cfg) in ABLATIONS.items()}
+# name -> (row label, configuration): candidate changes to ``best`` under study, each with its own
+# section in docs/RESULTS.md; not ablations (they add something to ``best`` rather than remove it).
+VARIANTS: dict[str, tuple[str, GrowlConfig]] = {
+    "best-ema": ("best + weight EMA (decay 0.99)", replace(BEST, ema=0.99)),
+}
+
+CONFIGS: dict[str, GrowlConfig] = {name: cfg for name, (_, cfg) in {**ABLATIONS, **VARIANTS}.items()}
 
 
 def get_config(name: str) -> GrowlConfig:

@@ -1,0 +1,72 @@
+"""The ``growl-variants`` section of docs/RESULTS.md: candidate changes to ``best`` over training seeds.
+
+    python -m benchmarks.make_results --section growl-variants
+
+Each configuration of ``growl.config.VARIANTS`` runs the seed study of the ``growl-seeds`` section (the
+same settings, protocols and seeds); its rows stand beside ``best``'s rows of that section, read from
+its cache (benchmarks/results/growl_seeds.json), so both come from the same splits and seeds.
+
+Environment knobs: GROWL_SEEDS [5] training seeds, VARIANT_WORKERS [2] evaluations at once (one core each).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from typing import Callable
+
+import numpy as np
+
+from benchmarks.results_grouping import SETTINGS, command
+from benchmarks.results_growl import SEEDS, SEEDS_CACHE, _setting, frames, mean_std_cell, per_seed_means
+from services.grouper.evaluation import evaluate
+from services.grouper.growl.config import VARIANTS
+
+WORKERS = int(os.environ.get("VARIANT_WORKERS", "2"))
+
+
+def _run(name: str, data: str, protocol: str, train: str | None) -> tuple[list[float], list[float], float]:
+    t0 = time.perf_counter()
+    res = evaluate("growl", frames(data), protocol, {"config": name}, frames(train) if train else None, SEEDS)
+    return per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1"), time.perf_counter() - t0
+
+
+def _best_cells(row: str) -> tuple[str, str]:
+    """``best``'s F1 cells at 2/3 and 1 from a growl-seeds row ``| setting | f23 | f1 | ...``."""
+    cells = [c.strip() for c in row.strip().strip("|").split("|")]
+    return cells[1], cells[2]
+
+
+def variants_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
+    cache = json.loads(SEEDS_CACHE.read_text(encoding="utf-8")) if SEEDS_CACHE.is_file() else {}
+    jobs = [(name, data, protocol, train) for name in VARIANTS for data, protocol, train, _ in SETTINGS]
+    with ProcessPoolExecutor(max_workers=max(1, WORKERS)) as pool:
+        results = list(pool.map(_run, *zip(*jobs)))
+    rows, cmds = [], []
+    for (name, data, protocol, train), (f23, f1, seconds) in zip(jobs, results):
+        setting = _setting(data, protocol, train)
+        best23, best1 = _best_cells(cache[setting]["row"]) if setting in cache else ("-", "-")
+        per = ", ".join(f"{a:.3f}" for a in f23)
+        rows.append(f"| {setting} | {VARIANTS[name][0]} (`{name}`) | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {per} | {best23} | {best1} |")
+        cmds.append(f"    {command('growl', {'config': name}, SEEDS, data, protocol, train, 'head')}   # {seconds:.0f} s")
+        log(f"variant {name} {setting}: {np.mean(f23):.3f} / {np.mean(f1):.3f}")
+    return "\n".join(
+        [
+            "## Candidate changes to GROWL best, over training seeds",
+            "",
+            f"Each candidate over {SEEDS} training seeds on the seed study's settings: per seed the protocol's mean F1 "
+            "(over folds), then mean ± std over seeds. The `best` columns are the growl-seeds section's rows "
+            "(same splits, same seeds). A candidate joins `best` only with every section that reports `best` "
+            "regenerated and the bundled model retrained.",
+            "",
+            f"Generated with GROWL_SEEDS={SEEDS} (benchmarks/results_variants.py).",
+            "",
+            "| setting | configuration | F1 @2/3 | F1 @1 | per seed @2/3 | best @2/3 | best @1 |",
+            "| --- | --- | --- | --- | --- | --- | --- |",
+            *rows,
+            "",
+            *cmds,
+        ]
+    )
