@@ -4,7 +4,9 @@
 
 Each configuration of ``growl.config.VARIANTS`` runs the seed study of the ``growl-seeds`` section (the
 same settings, protocols and seeds); its rows stand beside ``best``'s rows of that section, read from
-its cache (benchmarks/results/growl_seeds.json), so both come from the same splits and seeds.
+its cache (benchmarks/results/growl_seeds.json), so both come from the same splits and seeds. On the
+cross-dataset transfer settings (train on both SALSA sessions, test on another dataset) ``best`` has
+no seed study elsewhere, so both run here.
 
 Environment knobs: GROWL_SEEDS [5] training seeds, VARIANT_WORKERS [2] evaluations at once (one core each).
 """
@@ -19,18 +21,27 @@ from typing import Callable
 
 import numpy as np
 
-from benchmarks.results_grouping import SETTINGS, command
-from benchmarks.results_growl import SEEDS, SEEDS_CACHE, _setting, frames, mean_std_cell, per_seed_means
+from benchmarks.results_grouping import DATA_ARG, SETTINGS, command
+from benchmarks.results_growl import SEEDS, SEEDS_CACHE, TRANSFER_TARGETS, _setting, frames, mean_std_cell, per_seed_means
 from services.grouper.evaluation import evaluate
 from services.grouper.growl.config import VARIANTS
 
 WORKERS = int(os.environ.get("VARIANT_WORKERS", "2"))
 
 
-def _run(name: str, data: str, protocol: str, train: str | None) -> tuple[list[float], list[float], float]:
+SALSA = ("salsa_ps", "salsa_cpp")
+
+
+def _run(name: str, data: str, protocol: str, train: tuple[str, ...]) -> tuple[list[float], list[float], float]:
     t0 = time.perf_counter()
-    res = evaluate("growl", frames(data), protocol, {"config": name}, frames(train) if train else None, SEEDS)
+    train_frames = [f for t in train for f in frames(t)] or None
+    res = evaluate("growl", frames(data), protocol, {"config": name}, train_frames, SEEDS)
     return per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1"), time.perf_counter() - t0
+
+
+def _transfer_command(name: str, target: str) -> str:
+    return (f"python -m services.grouper evaluate --method growl --data {DATA_ARG.format(name=target)} --train "
+            + " ".join(DATA_ARG.format(name=t) for t in SALSA) + f" --protocol cross --seeds {SEEDS} --set config={name}")
 
 
 def _best_cells(row: str) -> tuple[str, str]:
@@ -41,16 +52,24 @@ def _best_cells(row: str) -> tuple[str, str]:
 
 def variants_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
     cache = json.loads(SEEDS_CACHE.read_text(encoding="utf-8")) if SEEDS_CACHE.is_file() else {}
-    jobs = [(name, data, protocol, train) for name in VARIANTS for data, protocol, train, _ in SETTINGS]
+    seed_jobs = [(name, data, protocol, (train,) if train else ()) for name in VARIANTS for data, protocol, train, _ in SETTINGS]
+    transfer_jobs = [(name, target, "cross", SALSA) for target in TRANSFER_TARGETS for name in ("best", *VARIANTS)]
+    jobs = seed_jobs + transfer_jobs
     with ProcessPoolExecutor(max_workers=max(1, WORKERS)) as pool:
         results = list(pool.map(_run, *zip(*jobs)))
-    rows, cmds = [], []
+    rows, transfer_rows, cmds = [], [], []
     for (name, data, protocol, train), (f23, f1, seconds) in zip(jobs, results):
-        setting = _setting(data, protocol, train)
-        best23, best1 = _best_cells(cache[setting]["row"]) if setting in cache else ("-", "-")
         per = ", ".join(f"{a:.3f}" for a in f23)
-        rows.append(f"| {setting} | {VARIANTS[name][0]} (`{name}`) | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {per} | {best23} | {best1} |")
-        cmds.append(f"    {command('growl', {'config': name}, SEEDS, data, protocol, train, 'head')}   # {seconds:.0f} s")
+        label = VARIANTS[name][0] + f" (`{name}`)" if name in VARIANTS else "best"
+        if protocol == "cross" and train == SALSA:
+            transfer_rows.append(f"| SALSA (ps + cpp) -> {data} | {label} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {per} |")
+            cmds.append(f"    {_transfer_command(name, data)}   # {seconds:.0f} s")
+            log(f"variant {name} SALSA -> {data}: {np.mean(f23):.3f} / {np.mean(f1):.3f}")
+            continue
+        setting = _setting(data, protocol, train[0] if train else None)
+        best23, best1 = _best_cells(cache[setting]["row"]) if setting in cache else ("-", "-")
+        rows.append(f"| {setting} | {label} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {per} | {best23} | {best1} |")
+        cmds.append(f"    {command('growl', {'config': name}, SEEDS, data, protocol, train[0] if train else None, 'head')}   # {seconds:.0f} s")
         log(f"variant {name} {setting}: {np.mean(f23):.3f} / {np.mean(f1):.3f}")
     return "\n".join(
         [
@@ -66,6 +85,12 @@ def variants_section(log: Callable[[str], None] = lambda m: print(m, flush=True)
             "| setting | configuration | F1 @2/3 | F1 @1 | per seed @2/3 | best @2/3 | best @1 |",
             "| --- | --- | --- | --- | --- | --- | --- |",
             *rows,
+            "",
+            "Cross-dataset transfer, `best` and each candidate over the same seeds:",
+            "",
+            "| setting | configuration | F1 @2/3 | F1 @1 | per seed @2/3 |",
+            "| --- | --- | --- | --- | --- |",
+            *transfer_rows,
             "",
             *cmds,
         ]
