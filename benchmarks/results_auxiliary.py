@@ -19,7 +19,7 @@ import os
 import time
 from typing import Any, Callable
 
-from benchmarks.results_grouping import DATA_ARG
+from benchmarks.results_grouping import DATA_ARG, command
 from benchmarks.results_growl import frames, mean_std_cell, per_seed_means
 from services.grouper.evaluation import evaluate
 
@@ -39,18 +39,6 @@ METHODS: tuple[tuple[str, str, dict[str, Any]], ...] = (
 )
 
 
-def _command(method: str, params: dict[str, Any], target: str, protocol: str, train: str | None, aux: tuple[str, ...],
-             seeds: int | None) -> str:
-    parts = ["python -m services.grouper evaluate", f"--method {method}", f"--data {DATA_ARG.format(name=target)}"]
-    if train:
-        parts.append(f"--train {DATA_ARG.format(name=train)}")
-    parts += [f"--protocol {protocol}", "--auxiliary " + " ".join(DATA_ARG.format(name=a) for a in aux), f"--repeat {REPEAT}"]
-    if seeds:
-        parts.append(f"--seeds {seeds}")
-    parts += [f"--set {k}={v}" for k, v in params.items()]
-    return " ".join(parts)
-
-
 def auxiliary_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
     wanted = os.environ.get("AUX_SETTINGS", "")
     rows, cmds = [], []
@@ -66,7 +54,9 @@ def auxiliary_section(log: Callable[[str], None] = lambda m: print(m, flush=True
                            auxiliary=auxiliary, repeat=REPEAT)
             f23, f1 = per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1")
             rows.append(f"| {setting} | {label} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {len(f23)} |")
-            cmds.append(f"    {_command(method, params, target, protocol, train, aux, seeds)}   # {time.perf_counter() - t0:.0f} s")
+            extra = ["--auxiliary " + " ".join(DATA_ARG.format(name=a) for a in aux), f"--repeat {REPEAT}"]
+            cmd = command(method, params, seeds, target, protocol, train, "head", extra)
+            cmds.append(f"    {cmd}   # {time.perf_counter() - t0:.0f} s")
             log(f"auxiliary {target} {label}: {mean_std_cell(f23)} / {mean_std_cell(f1)}")
     return "\n".join(
         [

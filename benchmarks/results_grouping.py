@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 from common.scene_io import read_frames
 from services.grouper.evaluation import evaluate
@@ -35,13 +35,26 @@ SETTINGS: list[tuple[str, str, str | None, str]] = [
 ]
 
 
-def command(method: str, params: dict[str, Any], seeds: int | None, data: str, protocol: str, train: str | None, orientation: str) -> str:
+def command(
+    method: str,
+    params: dict[str, Any],
+    seeds: int | None,
+    data: str,
+    protocol: str,
+    train: str | Sequence[str] | None,
+    orientation: str,
+    extra: Sequence[str] = (),
+) -> str:
+    """The ``evaluate`` command line of one row: ``train`` is one dataset name or several, ``extra``
+    arguments (e.g. ``--auxiliary ...``) go after the protocol."""
     parts = ["python -m services.grouper evaluate", f"--method {method}", f"--data {DATA_ARG.format(name=data)}"]
-    if train:
-        parts.append(f"--train {DATA_ARG.format(name=train)}")
+    names = [train] if isinstance(train, str) else list(train or ())
+    if names:
+        parts.append("--train " + " ".join(DATA_ARG.format(name=n) for n in names))
     parts.append(f"--protocol {protocol}")
     if orientation != "head":
         parts.append(f"--orientation {orientation}")
+    parts += list(extra)
     if seeds:
         parts.append(f"--seeds {seeds}")
     parts += [f"--set {k}={v}" for k, v in params.items()]

@@ -20,7 +20,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from benchmarks.results_grouping import DATA_ARG, DATASETS, SETTINGS, command
+from benchmarks.results_grouping import DATASETS, SETTINGS, command
 from common.scene import Frame
 from common.scene_io import read_frames
 from services.grouper.evaluation import evaluate, score_predictions
@@ -152,11 +152,7 @@ def transfer_table(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
                 f"| SALSA (ps + cpp) -> {target} | {label} | {s['T=2/3']['f1']['mean']:.3f} | {s['T=1']['f1']['mean']:.3f} | "
                 f"{res['runs'][0]['model_id']} |"
             )
-            cmds.append(
-                f"    python -m services.grouper evaluate --method {method} --data {DATA_ARG.format(name=target)} "
-                f"--train {DATA_ARG.format(name='salsa_ps')} {DATA_ARG.format(name='salsa_cpp')} --protocol cross"
-                f"   # {time.perf_counter() - t0:.0f} s"
-            )
+            cmds.append(f"    {command(method, params, None, target, 'cross', ('salsa_ps', 'salsa_cpp'), 'head')}   # {time.perf_counter() - t0:.0f} s")
             log(f"transfer {target} {label}: {s['T=2/3']['f1']['mean']:.3f}")
     return rows, cmds
 

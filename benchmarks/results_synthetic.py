@@ -20,7 +20,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from typing import Callable
 
-from benchmarks.results_grouping import DATA_ARG
+from benchmarks.results_grouping import command
 from benchmarks.results_growl import frames, mean_std_cell, per_seed_means
 from services.grouper.evaluation import evaluate
 from services.grouper.growl.config import BEST
@@ -40,14 +40,6 @@ SETTINGS: list[tuple[str, str, tuple[str, ...], int]] = [
     ("cocktail_party", "folds5", (), 3),
     ("coffeebreak", "folds5", (), 3),
 ]
-
-
-def _command(target: str, protocol: str, train: tuple[str, ...], extra: str) -> str:
-    parts = ["python -m services.grouper evaluate --method growl", f"--data {DATA_ARG.format(name=target)}"]
-    if train:
-        parts.append("--train " + " ".join(DATA_ARG.format(name=t) for t in train))
-    parts += [f"--protocol {protocol}", f"--seeds {SEEDS}"]
-    return " ".join(parts) + extra
 
 
 def _run(target: str, protocol: str, train: tuple[str, ...], repeat: int, with_synthetic: bool) -> tuple[list[float], list[float], float, int]:
@@ -72,9 +64,10 @@ def synthetic_section(log: Callable[[str], None] = lambda m: print(m, flush=True
     for (target, protocol, train, repeat, synth), (f23, f1, seconds, budget) in zip(jobs, results):
         setting = f"{target} ({protocol}{', trained on ' + ' + '.join(train) if train else ''})"
         label = f"+ {SYNTHETIC_FRAMES} synthetic" if synth else "real only"
-        extra = f" --auxiliary {SYNTHETIC_FILE} --repeat {repeat} --set max_steps={budget}" if synth else ""
+        extra = [f"--auxiliary {SYNTHETIC_FILE}", f"--repeat {repeat}"] if synth else []
+        params = {"max_steps": budget} if synth else {}
         rows.append(f"| {setting} | {label} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {len(f23)} |")
-        cmds.append(f"    {_command(target, protocol, train, extra)}   # {seconds:.0f} s")
+        cmds.append(f"    {command('growl', params, SEEDS, target, protocol, train, 'head', extra)}   # {seconds:.0f} s")
         log(f"synthetic {setting} {label}: {mean_std_cell(f23)} / {mean_std_cell(f1)}")
     return "\n".join(
         [

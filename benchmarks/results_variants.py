@@ -21,7 +21,7 @@ from typing import Callable
 
 import numpy as np
 
-from benchmarks.results_grouping import DATA_ARG, SETTINGS, command
+from benchmarks.results_grouping import SETTINGS, command
 from benchmarks.results_growl import SEEDS, SEEDS_CACHE, TRANSFER_TARGETS, _setting, frames, mean_std_cell, per_seed_means
 from services.grouper.evaluation import evaluate
 from services.grouper.growl.config import VARIANTS
@@ -37,11 +37,6 @@ def _run(name: str, data: str, protocol: str, train: tuple[str, ...]) -> tuple[l
     train_frames = [f for t in train for f in frames(t)] or None
     res = evaluate("growl", frames(data), protocol, {"config": name}, train_frames, SEEDS)
     return per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1"), time.perf_counter() - t0
-
-
-def _transfer_command(name: str, target: str) -> str:
-    return (f"python -m services.grouper evaluate --method growl --data {DATA_ARG.format(name=target)} --train "
-            + " ".join(DATA_ARG.format(name=t) for t in SALSA) + f" --protocol cross --seeds {SEEDS} --set config={name}")
 
 
 def _best_cells(row: str) -> tuple[str, str]:
@@ -63,13 +58,13 @@ def variants_section(log: Callable[[str], None] = lambda m: print(m, flush=True)
         label = VARIANTS[name][0] + f" (`{name}`)" if name in VARIANTS else "best"
         if protocol == "cross" and train == SALSA:
             transfer_rows.append(f"| SALSA (ps + cpp) -> {data} | {label} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {per} |")
-            cmds.append(f"    {_transfer_command(name, data)}   # {seconds:.0f} s")
+            cmds.append(f"    {command('growl', {'config': name}, SEEDS, data, protocol, train, 'head')}   # {seconds:.0f} s")
             log(f"variant {name} SALSA -> {data}: {np.mean(f23):.3f} / {np.mean(f1):.3f}")
             continue
         setting = _setting(data, protocol, train[0] if train else None)
         best23, best1 = _best_cells(cache[setting]["row"]) if setting in cache else ("-", "-")
         rows.append(f"| {setting} | {label} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {per} | {best23} | {best1} |")
-        cmds.append(f"    {command('growl', {'config': name}, SEEDS, data, protocol, train[0] if train else None, 'head')}   # {seconds:.0f} s")
+        cmds.append(f"    {command('growl', {'config': name}, SEEDS, data, protocol, train, 'head')}   # {seconds:.0f} s")
         log(f"variant {name} {setting}: {np.mean(f23):.3f} / {np.mean(f1):.3f}")
     return "\n".join(
         [

@@ -13,7 +13,7 @@ from common.scene_io import read_frames, write_frames
 from services.grouper.growl import checkpoint
 from services.grouper.growl.config import BEST
 from services.grouper.growl.estimator import GROWL
-from services.grouper.growl.training import pair_loss, train
+from services.grouper.growl.training import pair_loss, planned_steps, train
 from services.grouper.growl.inference import predict_groups
 from services.grouper.methods import make_method
 from tests.conftest import dataset
@@ -134,3 +134,10 @@ def test_weight_ema_is_the_model_that_is_validated_and_returned():
     # the validation scores are those of the averaged (here: initial) network, not the trained one
     untrained = train(replace(base, epochs=1, lr=0.0), frames, frames[-6:], seed=0)
     assert frozen.validation == untrained.validation
+
+
+def test_planned_steps_matches_the_training_budget():
+    # best on 100 frames: 7 batches x 40 epochs = 280 < min_steps 1500 -> 215 epochs
+    assert planned_steps(BEST, 100) == 215 * 7
+    assert planned_steps(BEST, 2000) == 40 * 125
+    assert planned_steps(BEST, 2000, max_steps=1500) == 12 * 125

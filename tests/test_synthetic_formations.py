@@ -8,8 +8,6 @@ import pytest
 from common.cli import dispatch
 from common.scene_io import read_frames
 from services.grouper.__main__ import COMMANDS
-from services.grouper.growl.config import BEST
-from services.grouper.growl.training import planned_steps
 from services.grouper.synthetic_formations import FormationSampler
 
 
@@ -71,9 +69,3 @@ def test_synthesize_command_writes_a_readable_frames_file(tmp_path, capsys):
     assert dispatch("python -m services.grouper", COMMANDS, default="serve", argv=["synthesize", "--frames", "0", "--out", str(out)]) == 2
     assert "--frames must be at least 1" in capsys.readouterr().err
 
-
-def test_planned_steps_matches_the_training_budget():
-    # best on 100 frames: 7 batches x 40 epochs = 280 < min_steps 1500 -> 215 epochs
-    assert planned_steps(BEST, 100) == 215 * 7
-    assert planned_steps(BEST, 2000) == 40 * 125
-    assert planned_steps(BEST, 2000, max_steps=1500) == 12 * 125

@@ -90,12 +90,12 @@ class FormationSampler:
             return pid
 
         for size in sizes:
-            centre = _free_spot(rng, (0.0, side), centres, self.group_gap_m + 0.15 * size)
+            centre = _free_spot(rng, (0.0, side), [(centres, self.group_gap_m + 0.15 * size)])
             offsets, facing = self._formation(rng, size)
             groups.append(tuple(add(centre + o, f + rng.normal(0.0, noise)) for o, f in zip(offsets, facing)))
             centres.append(centre)
         for _ in range(n_single):
-            spot = _free_spot(rng, (-1.0, side + 1.0), taken, 0.6, also_far_from=(centres, 1.0))
+            spot = _free_spot(rng, (-1.0, side + 1.0), [(taken, 0.6), (centres, 1.0)])
             if centres and rng.random() < self.onlookers:
                 c = centres[int(rng.integers(len(centres)))]
                 theta = math.atan2(c[1] - spot[1], c[0] - spot[0]) + rng.normal(0.0, 0.3)
@@ -132,20 +132,13 @@ class FormationSampler:
 
 
 def _free_spot(
-    rng: np.random.Generator,
-    bounds: tuple[float, float],
-    others: list[np.ndarray],
-    gap: float,
-    also_far_from: tuple[list[np.ndarray], float] | None = None,
-    tries: int = 50,
+    rng: np.random.Generator, bounds: tuple[float, float], keep_away: list[tuple[list[np.ndarray], float]], tries: int = 50
 ) -> np.ndarray:
-    """A uniform point in the square ``bounds`` at least ``gap`` from every point of ``others`` (and
-    from ``also_far_from``'s points by its distance); after ``tries`` misses, the last draw, so a
-    crowded scene still gets its people rather than looping."""
+    """A uniform point in the square ``bounds`` farther than ``gap`` from every point of each
+    ``(points, gap)`` in ``keep_away``; after ``tries`` misses, the last draw, so a crowded scene still
+    gets its people rather than looping."""
     for _ in range(tries):
         xy = rng.uniform(bounds[0], bounds[1], 2)
-        if all(np.hypot(*(xy - o)) > gap for o in others) and (
-            also_far_from is None or all(np.hypot(*(xy - o)) > also_far_from[1] for o in also_far_from[0])
-        ):
+        if all(np.hypot(*(xy - o)) > gap for points, gap in keep_away for o in points):
             return xy
     return xy

@@ -51,6 +51,34 @@ def export_onnx_beside(model: BiternionNet | BiternionEnsemble, out_dir: Path) -
             "exported_from": "fp16 weights, evaluated in fp32"}
 
 
+def save_half_weights(model: torch.nn.Module, out_dir: Path) -> Path:
+    """Write ``model``'s weights in fp16 as ``out_dir / WEIGHTS_NAME`` (the bundled format: half the
+    bytes, no measurable accuracy cost) and return the path."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / WEIGHTS_NAME
+    torch.save({k: (v.half() if v.is_floating_point() else v) for k, v in model.state_dict().items()}, path)
+    return path
+
+
+def model_files_manifest(model: BiternionNet | BiternionEnsemble, out_dir: Path, command: str) -> dict[str, Any]:
+    """Export the loaded ``model`` (read back from the fp16 weights in ``out_dir``) as ONNX beside them,
+    and the manifest fields that describe the two files and the ``python -m services.orientation
+    COMMAND ...`` line that made them."""
+    weights = Path(out_dir) / WEIGHTS_NAME
+    onnx_info = export_onnx_beside(model, out_dir)
+    args = sys.argv[2:] if sys.argv[1:2] == [command] else sys.argv[1:]
+    return {
+        "model": "biternion-cnn",
+        "onnx": ONNX_NAME if onnx_info else None,
+        "onnx_export": onnx_info,
+        "weights": WEIGHTS_NAME,
+        "sha256": hashlib.sha256(weights.read_bytes()).hexdigest(),
+        "bytes": weights.stat().st_size,
+        "made_by": f"python -m services.orientation {command} " + " ".join(args),
+    }
+
+
 def build_network(recipe: dict[str, Any]) -> BiternionNet | BiternionEnsemble:
     """The untrained network a manifest's recipe describes: one ``BiternionNet`` (``width``,
     ``hidden``), or a ``BiternionEnsemble`` of ``members`` of them."""

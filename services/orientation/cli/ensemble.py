@@ -10,10 +10,8 @@ reported."""
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import platform
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +19,7 @@ import torch
 
 from common.cli import UserError
 from services.orientation.cli.train import NICR_DEFAULT
-from services.orientation.estimator import MANIFEST_NAME, ONNX_NAME, WEIGHTS_NAME, OrientationEstimator, build_network, export_onnx_beside
+from services.orientation.estimator import MANIFEST_NAME, OrientationEstimator, build_network, model_files_manifest, save_half_weights
 from services.orientation.metrics import orientation_scores
 
 
@@ -77,10 +75,7 @@ def run(args: argparse.Namespace) -> int:
     state = {f"members.{i}.{k}": v for i, (m, _) in enumerate(members) for k, v in m.model.state_dict().items()}
     model.load_state_dict(state)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    weights = out / WEIGHTS_NAME
-    torch.save({k: (v.half() if v.is_floating_point() else v) for k, v in model.state_dict().items()}, weights)
-    sha = hashlib.sha256(weights.read_bytes()).hexdigest()
+    weights = save_half_weights(model, out)
     est = OrientationEstimator.load(str(weights), manifest={"recipe": recipe, "data": {"crop_mode": crop_mode}})
 
     scores: dict[str, dict] = {}
@@ -107,15 +102,8 @@ def run(args: argparse.Namespace) -> int:
         nx, ny, _ = load_crop_folder(nicr, mode=crop_mode)
         final["nicr_real"] = orientation_scores(est.predict_crops(nx, flip_tta=use_tta), ny)
         final["nicr_real_other_tta"] = orientation_scores(est.predict_crops(nx, flip_tta=not use_tta), ny)
-    onnx_info = export_onnx_beside(est.model, out)
     manifest = {
-        "model": "biternion-cnn",
-        "onnx": ONNX_NAME if onnx_info else None,
-        "onnx_export": onnx_info,
-        "weights": WEIGHTS_NAME,
-        "sha256": sha,
-        "bytes": weights.stat().st_size,
-        "made_by": "python -m services.orientation ensemble " + " ".join(sys.argv[2:] if sys.argv[1:2] == ["ensemble"] else sys.argv[1:]),
+        **model_files_manifest(est.model, out, "ensemble"),
         "data": {**first.get("data", {}), "note": "validation = the first member's validation crops"},
         "recipe": {**recipe, "combination": "renormalised mean of the members' unit biternions",
                    "best_epoch": first.get("recipe", {}).get("best_epoch"),
@@ -128,6 +116,6 @@ def run(args: argparse.Namespace) -> int:
         "environment": {"torch": torch.__version__, "python": platform.python_version()},
     }
     (out / MANIFEST_NAME).write_text(json.dumps(manifest, indent=2) + "\n")
-    print(json.dumps({"weights": str(weights), "sha256": sha, "scores": final,
+    print(json.dumps({"weights": str(weights), "sha256": manifest["sha256"], "scores": final,
                       "members_on_val": scores}, indent=2))
     return 0

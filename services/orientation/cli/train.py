@@ -4,7 +4,6 @@ write the weights and a manifest (data, recipe, scores, sha256) to ``--out``."""
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import platform
 import sys
@@ -15,7 +14,7 @@ import numpy as np
 import torch
 
 from common.cli import UserError
-from services.orientation.estimator import DEFAULT_MODEL_DIR, MANIFEST_NAME, ONNX_NAME, WEIGHTS_NAME, export_onnx_beside
+from services.orientation.estimator import DEFAULT_MODEL_DIR, MANIFEST_NAME, model_files_manifest, save_half_weights
 from services.orientation.training import Recipe, progress_bar, train_network
 from services.orientation.metrics import orientation_scores
 
@@ -91,11 +90,7 @@ def run(args: argparse.Namespace) -> int:
     result = train_network(tx, ty, vx, vy, recipe, log=lambda m: print(m, file=sys.stderr), show_progress=not args.quiet)
 
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    weights = out / WEIGHTS_NAME
-    half = {k: (v.half() if v.is_floating_point() else v) for k, v in result.model.state_dict().items()}
-    torch.save(half, weights)
-    sha = hashlib.sha256(weights.read_bytes()).hexdigest()
+    weights = save_half_weights(result.model, out)
 
     from services.orientation.estimator import OrientationEstimator
 
@@ -115,15 +110,8 @@ def run(args: argparse.Namespace) -> int:
 
         nx, ny, _ = load_crop_folder(nicr, mode=args.crop_mode)
         scores["nicr_real"] = orientation_scores(est.predict_crops(nx, flip_tta=use_tta), ny)
-    onnx_info = export_onnx_beside(est.model, out)
     manifest = {
-        "model": "biternion-cnn",
-        "onnx": ONNX_NAME if onnx_info else None,
-        "onnx_export": onnx_info,
-        "weights": WEIGHTS_NAME,
-        "sha256": sha,
-        "bytes": weights.stat().st_size,
-        "made_by": "python -m services.orientation train " + " ".join(sys.argv[2:] if sys.argv[1:2] == ["train"] else sys.argv[1:]),
+        **model_files_manifest(est.model, out, "train"),
         "data": {"generator": "services.orientation.dataset.make_synthetic_crops", "train": len(tx), "val": len(vx),
                  "train_seed": args.seed, "val_seed": args.seed + 1, "crop_size": list(tx.shape[1:]), "crop_mode": args.crop_mode,
                  "style": args.style, "render_seconds": round(data_s, 1)},
@@ -137,5 +125,5 @@ def run(args: argparse.Namespace) -> int:
         "environment": {"torch": torch.__version__, "python": platform.python_version()},
     }
     (out / MANIFEST_NAME).write_text(json.dumps(manifest, indent=2) + "\n")
-    print(json.dumps({"weights": str(weights), "sha256": sha, "scores": scores}, indent=2))
+    print(json.dumps({"weights": str(weights), "sha256": manifest["sha256"], "scores": scores}, indent=2))
     return 0
