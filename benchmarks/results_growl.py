@@ -140,20 +140,22 @@ def paper_protocol(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
 
 
 def transfer_table(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
-    """Train on both SALSA sessions (last 20 % of the joined file order as validation), test elsewhere."""
+    """Train on both SALSA sessions (last 20 % of the joined file order as validation), test elsewhere.
+    GROWL over SEEDS training seeds (mean ± std of the per-seed scores); the baselines are deterministic."""
     salsa = frames("salsa_ps") + frames("salsa_cpp")
     rows, cmds = [], []
     for target in TRANSFER_TARGETS:
         for label, method, params in TRANSFER_METHODS:
+            seeds = SEEDS if method == "growl" else None
             t0 = time.perf_counter()
-            res = evaluate(method, frames(target), "cross", params, salsa, None)
-            s = res["summary"]
-            rows.append(
-                f"| SALSA (ps + cpp) -> {target} | {label} | {s['T=2/3']['f1']['mean']:.3f} | {s['T=1']['f1']['mean']:.3f} | "
-                f"{res['runs'][0]['model_id']} |"
+            res = evaluate(method, frames(target), "cross", params, salsa, seeds)
+            f23, f1 = per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1")
+            model = (
+                f"{len(f23)} seeds: " + ", ".join(f"{v:.3f}" for v in f23) if method == "growl" else res["runs"][0]["model_id"]
             )
-            cmds.append(f"    {command(method, params, None, target, 'cross', ('salsa_ps', 'salsa_cpp'), 'head')}   # {time.perf_counter() - t0:.0f} s")
-            log(f"transfer {target} {label}: {s['T=2/3']['f1']['mean']:.3f}")
+            rows.append(f"| SALSA (ps + cpp) -> {target} | {label} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {model} |")
+            cmds.append(f"    {command(method, params, seeds, target, 'cross', ('salsa_ps', 'salsa_cpp'), 'head')}   # {time.perf_counter() - t0:.0f} s")
+            log(f"transfer {target} {label}: {np.mean(f23):.3f}")
     return rows, cmds
 
 
@@ -287,7 +289,10 @@ def growl_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -
             "",
             "### Cross-dataset transfer (train on both SALSA sessions, test on another dataset)",
             "",
-            "| setting | method | F1 @2/3 | F1 @1 | model |",
+            f"GROWL: mean ± std over {SEEDS} training seeds (per seed F1 @2/3 in the last column); the",
+            "baselines are deterministic (the model each selected on validation is named).",
+            "",
+            "| setting | method | F1 @2/3 | F1 @1 | model (GROWL: per seed F1 @2/3) |",
             "| --- | --- | --- | --- | --- |",
             *transfer_rows,
             "",

@@ -5,8 +5,12 @@
 Each configuration of ``growl.config.VARIANTS`` runs the seed study of the ``growl-seeds`` section (the
 same settings, protocols and seeds); its rows stand beside ``best``'s rows of that section, read from
 its cache (benchmarks/results/growl_seeds.json), so both come from the same splits and seeds. On the
-cross-dataset transfer settings (train on both SALSA sessions, test on another dataset) ``best`` has
-no seed study elsewhere, so both run here.
+cross-dataset transfer settings (train on both SALSA sessions, test on another dataset) ``best`` and
+every candidate run here.
+
+Each evaluation's per-seed scores are kept in benchmarks/results/growl_variants.json, keyed by the
+configuration's full field values, the setting and the seed count: adding a candidate runs only that
+candidate, and changing a configuration reruns it.
 
 Environment knobs: GROWL_SEEDS [5] training seeds, VARIANT_WORKERS [2] evaluations at once (one core each).
 """
@@ -22,14 +26,19 @@ from typing import Callable
 import numpy as np
 
 from benchmarks.results_grouping import SETTINGS, command
-from benchmarks.results_growl import SEEDS, SEEDS_CACHE, TRANSFER_TARGETS, _setting, frames, mean_std_cell, per_seed_means
+from benchmarks.results_growl import ROOT, SEEDS, SEEDS_CACHE, TRANSFER_TARGETS, _setting, frames, mean_std_cell, per_seed_means
 from services.grouper.evaluation import evaluate
-from services.grouper.growl.config import VARIANTS
+from services.grouper.growl.config import CONFIGS, VARIANTS
 
 WORKERS = int(os.environ.get("VARIANT_WORKERS", "2"))
 
 
 SALSA = ("salsa_ps", "salsa_cpp")
+CACHE = ROOT / "benchmarks" / "results" / "growl_variants.json"
+
+
+def _cache_key(name: str, data: str, protocol: str, train: tuple[str, ...]) -> str:
+    return json.dumps([CONFIGS[name].to_dict(), data, protocol, list(train), SEEDS], sort_keys=True)
 
 
 def _run(name: str, data: str, protocol: str, train: tuple[str, ...]) -> tuple[list[float], list[float], float]:
@@ -50,8 +59,15 @@ def variants_section(log: Callable[[str], None] = lambda m: print(m, flush=True)
     seed_jobs = [(name, data, protocol, (train,) if train else ()) for name in VARIANTS for data, protocol, train, _ in SETTINGS]
     transfer_jobs = [(name, target, "cross", SALSA) for target in TRANSFER_TARGETS for name in ("best", *VARIANTS)]
     jobs = seed_jobs + transfer_jobs
-    with ProcessPoolExecutor(max_workers=max(1, WORKERS)) as pool:
-        results = list(pool.map(_run, *zip(*jobs)))
+    stored = json.loads(CACHE.read_text(encoding="utf-8")) if CACHE.is_file() else {}
+    todo = [job for job in jobs if _cache_key(*job) not in stored]
+    if todo:
+        with ProcessPoolExecutor(max_workers=max(1, WORKERS)) as pool:
+            for job, result in zip(todo, pool.map(_run, *zip(*todo))):
+                stored[_cache_key(*job)] = list(result)
+                CACHE.parent.mkdir(parents=True, exist_ok=True)
+                CACHE.write_text(json.dumps(stored, indent=1) + "\n", encoding="utf-8")
+    results = [tuple(stored[_cache_key(*job)]) for job in jobs]
     rows, transfer_rows, cmds = [], [], []
     for (name, data, protocol, train), (f23, f1, seconds) in zip(jobs, results):
         per = ", ".join(f"{a:.3f}" for a in f23)

@@ -141,3 +141,29 @@ def test_planned_steps_matches_the_training_budget():
     assert planned_steps(BEST, 100) == 215 * 7
     assert planned_steps(BEST, 2000) == 40 * 125
     assert planned_steps(BEST, 2000, max_steps=1500) == 12 * 125
+
+
+def test_checkpoint_by_validation_loss_keeps_the_epoch_of_lowest_validation_loss():
+    from services.grouper.growl.training import validation_loss
+
+    frames = read_frames(dataset("coffeebreak"))
+    fit, val = frames[:40], frames[90:119]
+    cfg = replace(BEST, epochs=20, min_steps=0, batch_size=8, select_by="loss")
+    result = train(cfg, fit, val, seed=0)
+    losses = [row["validation_loss"] for row in result.history]
+    assert len(losses) == 20 and len(set(losses)) == 20  # measured after every epoch
+    assert result.epoch == 1 + losses.index(min(losses))
+    assert abs(validation_loss(result.net, cfg, val) - min(losses)) < 1e-6  # the kept weights are that epoch's
+    # the F1 rule keeps another epoch here, so the criterion is really what decides
+    by_f1 = train(replace(cfg, select_by="f1"), fit, val, seed=0)
+    assert by_f1.epoch != result.epoch
+
+
+def test_unknown_checkpoint_criterion_is_named():
+    frames = read_frames(dataset("coffeebreak"))[:10]
+    try:
+        train(replace(BEST, epochs=1, min_steps=0, select_by="auc"), frames[:8], frames[8:], seed=0)
+    except ValueError as exc:
+        assert "select_by='auc'" in str(exc)
+    else:
+        raise AssertionError("an unknown select_by was accepted")

@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 LOSSES = ("bce", "balanced", "positives")
+CHECKPOINT_CRITERIA = ("f1", "loss")
 
 
 @dataclass(frozen=True)
@@ -29,7 +30,11 @@ class GrowlConfig:
         augment: random rotation/translation/reflection/scale/orientation jitter of training scenes.
         radius: message-passing graph radius in metres; ``None`` = fully connected.
         hidden: embedding width. epochs, lr, batch_size: optimisation (Adam).
-        select_checkpoint: keep the epoch with the best validation F1 (else the last epoch).
+        select_checkpoint: keep the epoch that scores best on validation (else the last epoch).
+        select_by: what "best on validation" means for the checkpoint: ``f1`` (the mean of F1@2/3
+            and F1@1 at the best threshold) or ``loss`` (the lowest training loss on the validation
+            pairs, a smooth score that does not depend on a threshold). The threshold is chosen by
+            validation F1 either way.
         weight_decay: Adam weight decay.
         jitter: augmentation strength (1.0: scale +-10 %, orientation noise sigma 0.1 rad).
         min_steps: at least this many optimiser steps (more epochs on small training sets).
@@ -50,6 +55,7 @@ class GrowlConfig:
     lr: float = 0.01
     batch_size: int = 16
     select_checkpoint: bool = False
+    select_by: str = "f1"
     weight_decay: float = 0.0
     jitter: float = 1.0
     min_steps: int = 0
@@ -107,6 +113,7 @@ ABLATIONS: dict[str, tuple[str, GrowlConfig]] = {
 # section in docs/RESULTS.md; not ablations (they add something to ``best`` rather than remove it).
 VARIANTS: dict[str, tuple[str, GrowlConfig]] = {
     "best-ema": ("best + weight EMA (decay 0.99)", replace(BEST, ema=0.99)),
+    "best-lossckpt": ("best + checkpoint by validation loss", replace(BEST, select_by="loss")),
 }
 
 CONFIGS: dict[str, GrowlConfig] = {name: cfg for name, (_, cfg) in {**ABLATIONS, **VARIANTS}.items()}

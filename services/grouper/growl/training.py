@@ -8,6 +8,7 @@ encoder's graph is the observable one from ``features`` — never the ground-tru
 from __future__ import annotations
 
 import copy
+import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -20,7 +21,7 @@ import torch.nn.functional as F
 from common.group_metric import TWO_THIRDS, score_frames
 from common.scene import Frame
 from services.grouper.growl import features
-from services.grouper.growl.config import GrowlConfig
+from services.grouper.growl.config import CHECKPOINT_CRITERIA, GrowlConfig
 from services.grouper.growl.inference import build_net, directed_probabilities, groups_from_probabilities
 from services.grouper.growl.model import GROWLNet
 
@@ -94,6 +95,24 @@ def validation_scores(
     return best[1], best[2]
 
 
+@torch.no_grad()
+def validation_loss(net: GROWLNet, config: GrowlConfig, frames: Sequence[Frame], batch_size: int = 64) -> float:
+    """The training loss (``config.loss``) on the validation frames' pairs, frame-weighted mean over
+    batches of un-augmented frames: what ``select_by="loss"`` minimises."""
+    was_training = net.training
+    net.eval()
+    total, count = 0.0, 0
+    for start in range(0, len(frames), batch_size):
+        chunk = frames[start : start + batch_size]
+        scenes = [features.frame_arrays(f) for f in chunk]
+        batch = features.encode(scenes, config.encoding, config.radius, [f.same_group_matrix() for f in chunk])
+        logits = net(batch.nodes, batch.adjacency, batch.pairs)
+        total += float(pair_loss(logits, batch.labels, batch.pair_mask, config.loss)) * len(chunk)
+        count += len(chunk)
+    net.train(was_training)
+    return total / max(count, 1)
+
+
 def planned_epochs(config: GrowlConfig, n_frames: int, max_steps: int = 0) -> int:
     """Epochs ``train`` runs on ``n_frames`` training frames: the configuration's, raised until
     ``config.min_steps`` optimiser steps run, then capped near ``max_steps`` (> 0) steps."""
@@ -133,6 +152,8 @@ def train(
     """
     if not train_frames:
         raise ValueError("GROWL training needs at least one training frame")
+    if config.select_by not in CHECKPOINT_CRITERIA:
+        raise ValueError(f"unknown checkpoint criterion select_by='{config.select_by}' (known: {', '.join(CHECKPOINT_CRITERIA)})")
     t0 = time.time()
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
@@ -149,7 +170,7 @@ def train(
     thresholds = THRESHOLD_GRID if config.threshold is None else (config.threshold,)
     fixed_threshold = 0.5 if config.threshold is None else config.threshold
     bar = ProgressBar(epochs, progress)
-    best_key, best_state, best_epoch, best_thr, best_val = -1.0, None, epochs, fixed_threshold, {}
+    best_key, best_state, best_epoch, best_thr, best_val = -math.inf, None, epochs, fixed_threshold, {}
     history: list[dict[str, float]] = []
     for epoch in range(1, epochs + 1):
         net.train()
@@ -183,6 +204,9 @@ def train(
             row.update(val)
             row["threshold"] = thr
             key = 0.5 * (val["f1_t23"] + val["f1_t1"])
+            if config.select_by == "loss":
+                row["validation_loss"] = validation_loss(averaged, config, validation)
+                key = -row["validation_loss"]
             if (config.select_checkpoint and key > best_key + 1e-12) or (not config.select_checkpoint and last):
                 best_key, best_state, best_epoch, best_thr, best_val = key, copy.deepcopy(averaged.state_dict()), epoch, thr, val
         history.append(row)
