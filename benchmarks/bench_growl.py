@@ -1,8 +1,8 @@
 """GROWL speed on one CPU core: inference per frame versus crowd size, and training times.
 
-    python -m benchmarks.bench_growl [--sizes 6 18 50 100 200] [--frames 15] [--no-training]
+    python -m benchmarks.bench_growl [--sizes 6 18 50 100 200] [--frames 15] [--no-training] [--model FILE ...]
 
-Inference: the bundled default model (``make_method("growl")``) on the random F-formation layouts of
+Inference: the bundled default model (``make_method("growl")``), and each ``--model`` file after it, on the random F-formation layouts of
 ``bench_grouping.random_scene``; the median total ``predict`` time is split into the network (features
 + forward pass) and the grouping step; the CPU time of the one working thread for the same
 ``predict`` call is printed beside it (it leaves out time spent waiting for a core on a shared
@@ -37,8 +37,8 @@ from services.grouper.protocols import paper_splits, temporal_holdout
 SIZES = (6, 18, 50, 100, 200)
 
 
-def inference_rows(sizes=SIZES, frames: int = 15) -> list[str]:
-    est = make_method("growl")
+def inference_rows(sizes=SIZES, frames: int = 15, model: str = "") -> list[str]:
+    est = make_method("growl", model=model)
     est.predict(random_scene(np.random.default_rng(1), 6))  # loads the bundled model (model_id, sha256)
     rng = np.random.default_rng(0)
     lines = [
@@ -104,11 +104,14 @@ def main(argv=None) -> int:
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
     parser.add_argument("--frames", type=int, default=15)
     parser.add_argument("--no-training", action="store_true", help="skip the training-time measurements")
+    parser.add_argument("--model", nargs="*", default=[], help="more GROWL model files to time after the bundled one")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     print("GROWL median per-frame inference time, one core")
-    for line in inference_rows(tuple(args.sizes), args.frames):
-        print(line, flush=True)
+    for model in ("", *args.model):
+        for line in inference_rows(tuple(args.sizes), args.frames, model):
+            print(line, flush=True)
+        print(flush=True)
     if not args.no_training:
         print("\ntraining / fitting time, one core")
         for line in training_rows():

@@ -9,7 +9,7 @@ cross-dataset transfer settings (train on both SALSA sessions, test on another d
 every candidate run here.
 
 Each evaluation's per-seed scores are kept in benchmarks/results/growl_variants.json, keyed by the
-configuration's full field values, the setting and the seed count: adding a candidate runs only that
+configuration's fields that differ from the defaults, the setting and the seed count: adding a candidate runs only that
 candidate, and changing a configuration reruns it.
 
 Environment knobs: GROWL_SEEDS [5] training seeds, VARIANT_WORKERS [2] evaluations at once (one core each).
@@ -28,7 +28,7 @@ import numpy as np
 from benchmarks.results_grouping import SETTINGS, command
 from benchmarks.results_growl import ROOT, SEEDS, SEEDS_CACHE, TRANSFER_TARGETS, _setting, frames, mean_std_cell, per_seed_means
 from services.grouper.evaluation import evaluate
-from services.grouper.growl.config import CONFIGS, VARIANTS
+from services.grouper.growl.config import CONFIGS, VARIANTS, GrowlConfig
 
 WORKERS = int(os.environ.get("VARIANT_WORKERS", "2"))
 
@@ -38,7 +38,12 @@ CACHE = ROOT / "benchmarks" / "results" / "growl_variants.json"
 
 
 def _cache_key(name: str, data: str, protocol: str, train: tuple[str, ...]) -> str:
-    return json.dumps([CONFIGS[name].to_dict(), data, protocol, list(train), SEEDS], sort_keys=True)
+    """The configuration's fields that differ from ``GrowlConfig()`` (so adding a field with a
+    neutral default keeps every stored evaluation), the setting and the seed count."""
+    config = CONFIGS[name].to_dict()
+    default = GrowlConfig().to_dict()
+    changed = {k: v for k, v in config.items() if v != default[k]}
+    return json.dumps([changed, data, protocol, list(train), SEEDS], sort_keys=True)
 
 
 def _run(name: str, data: str, protocol: str, train: tuple[str, ...]) -> tuple[list[float], list[float], float]:

@@ -40,6 +40,9 @@ class GrowlConfig:
         min_steps: at least this many optimiser steps (more epochs on small training sets).
         ema: decay of an exponential moving average of the weights, used for validation and as the
             trained model (0 = off: the weights of the chosen epoch).
+        members: networks trained with different seeds (each with its own checkpoint choice) and
+            merged into one network of ``members`` times the width whose logit is the mean of theirs
+            (``ensemble``); the threshold is then chosen for the merged network. 1 = one network.
     """
 
     encoding: str = "raw"
@@ -60,6 +63,7 @@ class GrowlConfig:
     jitter: float = 1.0
     min_steps: int = 0
     ema: float = 0.0
+    members: int = 1
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -114,6 +118,7 @@ ABLATIONS: dict[str, tuple[str, GrowlConfig]] = {
 VARIANTS: dict[str, tuple[str, GrowlConfig]] = {
     "best-ema": ("best + weight EMA (decay 0.99)", replace(BEST, ema=0.99)),
     "best-lossckpt": ("best + checkpoint by validation loss", replace(BEST, select_by="loss")),
+    "best-ens3": ("best, mean logit of 3 seeds in one network", replace(BEST, members=3)),
 }
 
 CONFIGS: dict[str, GrowlConfig] = {name: cfg for name, (_, cfg) in {**ABLATIONS, **VARIANTS}.items()}

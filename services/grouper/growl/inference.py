@@ -23,16 +23,23 @@ from services.grouper.growl.grouping import group_labels
 from services.grouper.growl.model import GROWLNet
 
 
+EDGE_HIDDEN = 16  # width of one network's message edge code
+
+
 def build_net(config: GrowlConfig) -> GROWLNet:
-    """A freshly initialised network for ``config``."""
+    """A freshly initialised network for ``config``; with ``config.members`` > 1 the merged
+    ensemble's shape (every width times ``members``, see ``ensemble.merge_members``)."""
+    if config.members < 1:
+        raise ValueError(f"GROWL configuration members={config.members}: needs at least 1 network")
     invariant = config.encoding == "invariant"
     return GROWLNet(
         node_dim=features.node_dim(config.encoding),
-        hidden=config.hidden,
+        hidden=config.hidden * config.members,
         pair_dim=features.PAIR_DIM,
         edge_messages=invariant,
         decoder_pairs=config.decoder_pairs,
         symmetric=config.symmetric,
+        edge_hidden=EDGE_HIDDEN * config.members,
     )
 
 

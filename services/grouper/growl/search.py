@@ -55,6 +55,7 @@ def grid_search(
 
     Checkpoint selection is switched off during the search (the epoch budget is what is searched);
     the link threshold is still chosen on each validation block when ``base.threshold`` is None.
+    With ``base.members`` > 1 every member's validation rows count: the search tunes one member.
     """
     epochs = sorted(set(int(e) for e in epochs))
     if not epochs or epochs[0] < 1 or not widths:

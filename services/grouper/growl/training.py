@@ -11,7 +11,7 @@ import copy
 import math
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Sequence
 
 import numpy as np
@@ -22,6 +22,7 @@ from common.group_metric import TWO_THIRDS, score_frames
 from common.scene import Frame
 from services.grouper.growl import features
 from services.grouper.growl.config import CHECKPOINT_CRITERIA, GrowlConfig
+from services.grouper.growl.ensemble import merge_members
 from services.grouper.growl.inference import build_net, directed_probabilities, groups_from_probabilities
 from services.grouper.growl.model import GROWLNet
 
@@ -140,7 +141,46 @@ def train(
     eval_epochs: Sequence[int] = (),
     max_steps: int = 0,
 ) -> TrainResult:
-    """Train a network for ``config`` on ``train_frames``.
+    """Train a network for ``config`` on ``train_frames`` (see ``train_one``).
+
+    With ``config.members`` = K > 1, K networks are trained by ``train_one`` with seeds
+    ``seed*K ... seed*K + K-1`` (so consecutive seeds share no member), each keeping its own
+    checkpoint, and merged into one network (``ensemble.merge_members``) whose threshold is chosen on
+    ``validation``. ``history`` then holds the members' rows one after another, each with its ``member``.
+    """
+    if config.members < 1:
+        raise ValueError(f"GROWL configuration members={config.members}: needs at least 1 network")
+    if config.members == 1:
+        return train_one(config, train_frames, validation, seed, progress, epochs, eval_epochs, max_steps)
+    t0 = time.time()
+    single = replace(config, members=1)
+    results = [
+        train_one(single, train_frames, validation, seed * config.members + k, progress, epochs, eval_epochs, max_steps)
+        for k in range(config.members)
+    ]
+    merged = merge_members([r.net for r in results], build_net(config))
+    validation = list(validation)
+    if validation:
+        thresholds = THRESHOLD_GRID if config.threshold is None else (config.threshold,)
+        threshold, scores = validation_scores(merged, config, validation, thresholds)
+    else:
+        threshold, scores = (0.5 if config.threshold is None else config.threshold), {}
+    history = [{**row, "member": k} for k, r in enumerate(results) for row in r.history]
+    epoch = max(r.epoch for r in results)  # the longest member's kept epoch
+    return TrainResult(merged, threshold, epoch, scores, history, time.time() - t0)
+
+
+def train_one(
+    config: GrowlConfig,
+    train_frames: Sequence[Frame],
+    validation: Sequence[Frame] = (),
+    seed: int = 0,
+    progress: bool = False,
+    epochs: int | None = None,
+    eval_epochs: Sequence[int] = (),
+    max_steps: int = 0,
+) -> TrainResult:
+    """Train one network for ``config`` (``members`` must be 1) on ``train_frames``.
 
     ``validation`` frames are the only frames used to choose the threshold (``config.threshold is
     None``) and the checkpoint (``config.select_checkpoint``); without them the last epoch and 0.5
@@ -152,6 +192,8 @@ def train(
     """
     if not train_frames:
         raise ValueError("GROWL training needs at least one training frame")
+    if config.members != 1:
+        raise ValueError(f"train_one trains one network, not members={config.members} (use train)")
     if config.select_by not in CHECKPOINT_CRITERIA:
         raise ValueError(f"unknown checkpoint criterion select_by='{config.select_by}' (known: {', '.join(CHECKPOINT_CRITERIA)})")
     t0 = time.time()
