@@ -1,6 +1,6 @@
 """GROWL speed on one CPU core: inference per frame versus crowd size, and training times.
 
-    python -m benchmarks.bench_growl [--sizes 6 18 50 100 200] [--frames 15] [--no-training] [--model FILE ...]
+    python -m benchmarks.bench_growl [--sizes 6 18 50 100 200] [--frames 40] [--no-training] [--model FILE ...]
 
 Inference: the bundled default model (``make_method("growl")``), and each ``--model`` file after it, on the random F-formation layouts of
 ``bench_grouping.random_scene``; the median total ``predict`` time is split into the network (features
@@ -37,7 +37,7 @@ from services.grouper.protocols import paper_splits, temporal_holdout
 SIZES = (6, 18, 50, 100, 200)
 
 
-def inference_rows(sizes=SIZES, frames: int = 15, model: str = "") -> list[str]:
+def inference_rows(sizes=SIZES, frames: int = 40, model: str = "") -> list[str]:
     est = make_method("growl", model=model)
     est.predict(random_scene(np.random.default_rng(1), 6))  # loads the bundled model (model_id, sha256)
     rng = np.random.default_rng(0)
@@ -102,7 +102,7 @@ def training_rows() -> list[str]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
-    parser.add_argument("--frames", type=int, default=15)
+    parser.add_argument("--frames", type=int, default=40, help="random scenes per crowd size")
     parser.add_argument("--no-training", action="store_true", help="skip the training-time measurements")
     parser.add_argument("--model", nargs="*", default=[], help="more GROWL model files to time after the bundled one")
     args = parser.parse_args(argv)
