@@ -70,6 +70,7 @@ def test_training_members_merges_the_networks_of_consecutive_seeds(tmp_path):
         torch.testing.assert_close(result.net(batch.nodes, batch.adjacency, batch.pairs), expected, atol=1e-4, rtol=1e-4)
     assert result.validation and 0.05 <= result.threshold <= 0.95
     assert {row["member"] for row in result.history} == {0, 1}
+    assert [m["seed"] for m in result.members] == [2, 3] and result.epoch == max(m["epoch"] for m in result.members)
     # the model file records members, so loading rebuilds the wide network
     path = tmp_path / "ens.pt"
     checkpoint.save(path, result.net, config, result.threshold)

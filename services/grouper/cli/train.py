@@ -135,6 +135,7 @@ def run(args: argparse.Namespace) -> int:
         "threshold": result.threshold,
         "threshold_source": "validation" if config.threshold is None else "configuration",
         "epoch_kept": result.epoch,
+        "members": result.members,  # an ensemble's networks (config.members > 1), each chosen on validation
         "search": search_record,
         "orientation": args.orientation,
         "data": [

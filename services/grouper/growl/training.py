@@ -12,7 +12,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field, replace
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 import torch
@@ -37,6 +37,7 @@ class TrainResult:
     validation: dict[str, float] = field(default_factory=dict)  # F1 at T=2/3 and T=1 on validation
     history: list[dict[str, float]] = field(default_factory=list)
     seconds: float = 0.0
+    members: list[dict[str, Any]] = field(default_factory=list)  # per member of an ensemble: seed, epoch, threshold, validation
 
 
 class ProgressBar:
@@ -167,7 +168,11 @@ def train(
         threshold, scores = (0.5 if config.threshold is None else config.threshold), {}
     history = [{**row, "member": k} for k, r in enumerate(results) for row in r.history]
     epoch = max(r.epoch for r in results)  # the longest member's kept epoch
-    return TrainResult(merged, threshold, epoch, scores, history, time.time() - t0)
+    members = [
+        {"seed": seed * config.members + k, "epoch": r.epoch, "threshold": r.threshold, "validation": r.validation}
+        for k, r in enumerate(results)
+    ]
+    return TrainResult(merged, threshold, epoch, scores, history, time.time() - t0, members)
 
 
 def train_one(
