@@ -119,6 +119,7 @@ VARIANTS: dict[str, tuple[str, GrowlConfig]] = {
     "best-ema": ("best + weight EMA (decay 0.99)", replace(BEST, ema=0.99)),
     "best-lossckpt": ("best + checkpoint by validation loss", replace(BEST, select_by="loss")),
     "best-ens3": ("best, mean logit of 3 seeds in one network", replace(BEST, members=3)),
+    "best-ens3-lossckpt": ("best-ens3 + checkpoint by validation loss", replace(BEST, members=3, select_by="loss")),
 }
 
 CONFIGS: dict[str, GrowlConfig] = {name: cfg for name, (_, cfg) in {**ABLATIONS, **VARIANTS}.items()}
