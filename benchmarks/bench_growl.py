@@ -39,7 +39,7 @@ SIZES = (6, 18, 50, 100, 200)
 
 def inference_rows(sizes=SIZES, frames: int = 40, model: str = "") -> list[str]:
     est = make_method("growl", model=model)
-    est.predict(random_scene(np.random.default_rng(1), 6))  # loads the bundled model (model_id, sha256)
+    est.predict(random_scene(np.random.default_rng(1), 6))  # loads the model (model_id, sha256)
     rng = np.random.default_rng(0)
     lines = [
         f"model `{est.model_id}` (sha256 {est.sha256[:12]}), threshold {est.threshold_used:.2f}",

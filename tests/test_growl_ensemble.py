@@ -12,7 +12,7 @@ from services.grouper.growl import checkpoint, features
 from services.grouper.growl.config import BEST, PAPER
 from services.grouper.growl.ensemble import merge_members
 from services.grouper.growl.inference import build_net
-from services.grouper.growl.training import train, train_one
+from services.grouper.growl.training import train
 from tests.conftest import dataset
 
 torch.set_num_threads(1)
@@ -63,7 +63,7 @@ def test_training_members_merges_the_networks_of_consecutive_seeds(tmp_path):
     config = replace(BEST, members=2)
     result = train(config, fit, val, seed=1, epochs=2)
     # seed 1 of a 2-member ensemble = members trained with seeds 2 and 3, each on its own
-    singles = [train_one(BEST, fit, val, seed=s, epochs=2).net for s in (2, 3)]
+    singles = [train(BEST, fit, val, seed=s, epochs=2).net for s in (2, 3)]
     batch = features.encode([features.frame_arrays(f) for f in val[:3]], BEST.encoding, BEST.radius)
     with torch.inference_mode():
         expected = torch.stack([s(batch.nodes, batch.adjacency, batch.pairs) for s in singles]).mean(0)
@@ -86,5 +86,3 @@ def test_members_must_be_positive():
     frames = read_frames(dataset("coffeebreak"))[:4]
     with pytest.raises(ValueError, match="members=0"):
         train(replace(BEST, members=0), frames)
-    with pytest.raises(ValueError, match="members=2"):
-        train_one(replace(BEST, members=2), frames)

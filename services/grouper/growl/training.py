@@ -12,7 +12,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import torch
@@ -115,6 +115,16 @@ def validation_loss(net: GROWLNet, config: GrowlConfig, frames: Sequence[Frame],
     return total / max(count, 1)
 
 
+def candidate_thresholds(config: GrowlConfig) -> tuple[float, ...]:
+    """The link thresholds validation chooses among: the grid, or the configuration's fixed one."""
+    return THRESHOLD_GRID if config.threshold is None else (config.threshold,)
+
+
+def unvalidated_threshold(config: GrowlConfig) -> float:
+    """The threshold kept without validation frames: the configuration's, else 0.5."""
+    return 0.5 if config.threshold is None else config.threshold
+
+
 def planned_epochs(config: GrowlConfig, n_frames: int, max_steps: int = 0) -> int:
     """Epochs ``train`` runs on ``n_frames`` training frames: the configuration's, raised until
     ``config.min_steps`` optimiser steps run, then capped near ``max_steps`` (> 0) steps."""
@@ -142,50 +152,12 @@ def train(
     eval_epochs: Sequence[int] = (),
     max_steps: int = 0,
 ) -> TrainResult:
-    """Train a network for ``config`` on ``train_frames`` (see ``train_one``).
+    """Train a network for ``config`` on ``train_frames``.
 
-    With ``config.members`` = K > 1, K networks are trained by ``train_one`` with seeds
+    With ``config.members`` = K > 1, K single networks are trained with seeds
     ``seed*K ... seed*K + K-1`` (so consecutive seeds share no member), each keeping its own
     checkpoint, and merged into one network (``ensemble.merge_members``) whose threshold is chosen on
     ``validation``. ``history`` then holds the members' rows one after another, each with its ``member``.
-    """
-    if config.members < 1:
-        raise ValueError(f"GROWL configuration members={config.members}: needs at least 1 network")
-    if config.members == 1:
-        return train_one(config, train_frames, validation, seed, progress, epochs, eval_epochs, max_steps)
-    t0 = time.time()
-    single = replace(config, members=1)
-    results = [
-        train_one(single, train_frames, validation, seed * config.members + k, progress, epochs, eval_epochs, max_steps)
-        for k in range(config.members)
-    ]
-    merged = merge_members([r.net for r in results], build_net(config))
-    validation = list(validation)
-    if validation:
-        thresholds = THRESHOLD_GRID if config.threshold is None else (config.threshold,)
-        threshold, scores = validation_scores(merged, config, validation, thresholds)
-    else:
-        threshold, scores = (0.5 if config.threshold is None else config.threshold), {}
-    history = [{**row, "member": k} for k, r in enumerate(results) for row in r.history]
-    epoch = max(r.epoch for r in results)  # the longest member's kept epoch
-    members = [
-        {"seed": seed * config.members + k, "epoch": r.epoch, "threshold": r.threshold, "validation": r.validation}
-        for k, r in enumerate(results)
-    ]
-    return TrainResult(merged, threshold, epoch, scores, history, time.time() - t0, members)
-
-
-def train_one(
-    config: GrowlConfig,
-    train_frames: Sequence[Frame],
-    validation: Sequence[Frame] = (),
-    seed: int = 0,
-    progress: bool = False,
-    epochs: int | None = None,
-    eval_epochs: Sequence[int] = (),
-    max_steps: int = 0,
-) -> TrainResult:
-    """Train one network for ``config`` (``members`` must be 1) on ``train_frames``.
 
     ``validation`` frames are the only frames used to choose the threshold (``config.threshold is
     None``) and the checkpoint (``config.select_checkpoint``); without them the last epoch and 0.5
@@ -197,8 +169,12 @@ def train_one(
     """
     if not train_frames:
         raise ValueError("GROWL training needs at least one training frame")
-    if config.members != 1:
-        raise ValueError(f"train_one trains one network, not members={config.members} (use train)")
+    if config.members > 1:
+
+        def run(member_config: GrowlConfig, member_seed: int) -> TrainResult:
+            return train(member_config, train_frames, validation, member_seed, progress, epochs, eval_epochs, max_steps)
+
+        return _train_members(config, validation, seed, run)
     if config.select_by not in CHECKPOINT_CRITERIA:
         raise ValueError(f"unknown checkpoint criterion select_by='{config.select_by}' (known: {', '.join(CHECKPOINT_CRITERIA)})")
     t0 = time.time()
@@ -214,8 +190,8 @@ def train_one(
     averaged = copy.deepcopy(net) if config.ema > 0 else net
     data = [(f.positions(), f.orientations(), f.same_group_matrix()) for f in train_frames]
     validation = list(validation)
-    thresholds = THRESHOLD_GRID if config.threshold is None else (config.threshold,)
-    fixed_threshold = 0.5 if config.threshold is None else config.threshold
+    thresholds = candidate_thresholds(config)
+    fixed_threshold = unvalidated_threshold(config)
     bar = ProgressBar(epochs, progress)
     best_key, best_state, best_epoch, best_thr, best_val = -math.inf, None, epochs, fixed_threshold, {}
     history: list[dict[str, float]] = []
@@ -266,3 +242,26 @@ def train_one(
         best_epoch = epochs
     net.eval()
     return TrainResult(net, best_thr, best_epoch, best_val, history, time.time() - t0)
+
+
+def _train_members(
+    config: GrowlConfig, validation: Sequence[Frame], seed: int, run: Callable[[GrowlConfig, int], TrainResult]
+) -> TrainResult:
+    """``config.members`` networks from ``run(single_config, member_seed)``, merged into one whose
+    threshold is chosen on ``validation`` (see ``train``)."""
+    t0 = time.time()
+    single = replace(config, members=1)
+    seeds = [seed * config.members + k for k in range(config.members)]
+    results = [run(single, s) for s in seeds]
+    merged = merge_members([r.net for r in results], build_net(config))
+    validation = list(validation)
+    if validation:
+        threshold, scores = validation_scores(merged, config, validation, candidate_thresholds(config))
+    else:
+        threshold, scores = unvalidated_threshold(config), {}
+    history = [{**row, "member": k} for k, r in enumerate(results) for row in r.history]
+    epoch = max(r.epoch for r in results)  # the longest member's kept epoch
+    members = [
+        {"seed": s, "epoch": r.epoch, "threshold": r.threshold, "validation": r.validation} for s, r in zip(seeds, results)
+    ]
+    return TrainResult(merged, threshold, epoch, scores, history, time.time() - t0, members)
