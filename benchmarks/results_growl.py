@@ -4,15 +4,13 @@
     python -m benchmarks.make_results --section growl      # after the grouping section (reads its table)
 
 Environment knobs (defaults in brackets): GROWL_SEEDS [5] training seeds on the honest protocols,
-GROWL_SEED_SETTINGS [all] which grouping-table settings get the seed study (comma-separated data
-names), GROWL_PAPER_REPEATS [30, as in the paper] random splits of the paper protocol,
+GROWL_PAPER_REPEATS [30, as in the paper] random splits of the paper protocol,
 GROWL_ABLATION_DATA [salsa_ps,salsa_cpp] which ablation settings run. The shared 2-core machine
 could not run everything at once; the section says which subset it holds.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from pathlib import Path
@@ -41,8 +39,8 @@ ABLATION_SETTINGS = tuple(
     s for s in (("salsa_ps", "temporal", None), ("salsa_cpp", "cross", "salsa_ps"))
     if s[0] in os.environ.get("GROWL_ABLATION_DATA", "salsa_ps,salsa_cpp").split(",")
 )
-SEED_SETTINGS = os.environ.get("GROWL_SEED_SETTINGS", "")
 TRANSFER_TARGETS = ("cocktail_party", "coffeebreak")
+TRANSFER_TRAIN = ("salsa_ps", "salsa_cpp")
 TRANSFER_METHODS = (("GROWL best", "growl", {}), ("GCFF", "gcff", {}), ("REFORM", "reform", {}), ("proximity", "proximity", {}))
 
 _cache: dict[str, list[Frame]] = {}
@@ -71,26 +69,16 @@ def _setting(data: str, protocol: str, train: str | None) -> str:
     return f"{data} ({protocol}{', trained on ' + train if train else ''})"
 
 
-SEEDS_CACHE = ROOT / "benchmarks" / "results" / "growl_seeds.json"
-
-
 def seed_table(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
-    """Best over SEEDS seeds: per seed the protocol's mean F1 (over folds), then mean ± std over seeds.
+    """Best over SEEDS seeds: per seed the protocol's mean F1 (over folds), then mean ± std over seeds
+    (runs stored by ``growl_seed_runs``, so a setting already measured is not trained again)."""
+    from benchmarks.growl_seed_runs import seed_runs
 
-    Rows of settings outside GROWL_SEED_SETTINGS come from ``SEEDS_CACHE`` (the last measurement)."""
     baselines = parse_results_table(RESULTS.read_text(encoding="utf-8")) if RESULTS.is_file() else {}
-    cache: dict[str, dict[str, str]] = json.loads(SEEDS_CACHE.read_text(encoding="utf-8")) if SEEDS_CACHE.is_file() else {}
+    jobs = [("best", data, protocol, (train,) if train else ()) for data, protocol, train, _ in SETTINGS]
     rows, cmds = [], []
-    for data, protocol, train, _ in SETTINGS:
+    for (data, protocol, train, _), (f23, f1, seconds) in zip(SETTINGS, seed_runs(jobs)):
         setting = _setting(data, protocol, train)
-        if SEED_SETTINGS and data not in SEED_SETTINGS.split(","):
-            if setting in cache:
-                rows.append(cache[setting]["row"])
-                cmds.append(cache[setting]["command"])
-            continue
-        t0 = time.perf_counter()
-        res = evaluate("growl", frames(data), protocol, {}, frames(train) if train else None, SEEDS)
-        f23, f1 = per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1")
         base = {m: v for m, v in baselines.get(setting, {}).items() if not m.startswith("GROWL") and m != "one-group"}
         best23 = max(base.items(), key=lambda kv: kv[1][0]) if base else ("-", (float("nan"),) * 2)
         best1 = max(base.items(), key=lambda kv: kv[1][1]) if base else ("-", (float("nan"),) * 2)
@@ -100,10 +88,7 @@ def seed_table(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
             f"| {setting} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {per} | {best23[1][0]:.3f} ({best23[0]}) | {best1[1][1]:.3f} ({best1[0]}) | "
             f"{'yes' if beats else 'no'} |"
         )
-        cmds.append(f"    {command('growl', {}, SEEDS, data, protocol, train, 'head')}   # {time.perf_counter() - t0:.0f} s")
-        cache[setting] = {"row": rows[-1], "command": cmds[-1]}
-        SEEDS_CACHE.parent.mkdir(parents=True, exist_ok=True)
-        SEEDS_CACHE.write_text(json.dumps(cache, indent=1) + "\n", encoding="utf-8")
+        cmds.append(f"    {command('growl', {}, SEEDS, data, protocol, train, 'head')}   # {seconds:.0f} s")
         log(f"seeds {setting}: {np.mean(f23):.3f} / {np.mean(f1):.3f}")
     return rows, cmds
 
@@ -142,19 +127,24 @@ def paper_protocol(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
 def transfer_table(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
     """Train on both SALSA sessions (last 20 % of the joined file order as validation), test elsewhere.
     GROWL over SEEDS training seeds (mean ± std of the per-seed scores); the baselines are deterministic."""
+    from benchmarks.growl_seed_runs import seed_runs
+
     salsa = frames("salsa_ps") + frames("salsa_cpp")
+    growl_runs = dict(zip(TRANSFER_TARGETS, seed_runs([("best", t, "cross", TRANSFER_TRAIN) for t in TRANSFER_TARGETS])))
     rows, cmds = [], []
     for target in TRANSFER_TARGETS:
         for label, method, params in TRANSFER_METHODS:
             seeds = SEEDS if method == "growl" else None
-            t0 = time.perf_counter()
-            res = evaluate(method, frames(target), "cross", params, salsa, seeds)
-            f23, f1 = per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1")
-            model = (
-                f"{len(f23)} seeds: " + ", ".join(f"{v:.3f}" for v in f23) if method == "growl" else res["runs"][0]["model_id"]
-            )
+            if method == "growl":
+                f23, f1, seconds = growl_runs[target]
+                model = f"{len(f23)} seeds: " + ", ".join(f"{v:.3f}" for v in f23)
+            else:
+                t0 = time.perf_counter()
+                res = evaluate(method, frames(target), "cross", params, salsa, seeds)
+                f23, f1, seconds = per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1"), time.perf_counter() - t0
+                model = res["runs"][0]["model_id"]
             rows.append(f"| SALSA (ps + cpp) -> {target} | {label} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {model} |")
-            cmds.append(f"    {command(method, params, seeds, target, 'cross', ('salsa_ps', 'salsa_cpp'), 'head')}   # {time.perf_counter() - t0:.0f} s")
+            cmds.append(f"    {command(method, params, seeds, target, 'cross', TRANSFER_TRAIN, 'head')}   # {seconds:.0f} s")
             log(f"transfer {target} {label}: {np.mean(f23):.3f}")
     return rows, cmds
 
@@ -205,11 +195,7 @@ def figures() -> list[str]:
 
 
 def seeds_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
-    """The ``growl-seeds`` section: ``best`` over SEEDS training seeds on each honest protocol.
-
-    Settings not selected by GROWL_SEED_SETTINGS keep their last measured row (cached in
-    benchmarks/results/growl_seeds.json), so the study can be run one setting at a time.
-    """
+    """The ``growl-seeds`` section: ``best`` over SEEDS training seeds on each honest protocol."""
     seed_rows, seed_cmds = seed_table(log)
     return "\n".join(
         [

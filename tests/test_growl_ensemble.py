@@ -9,7 +9,7 @@ import torch
 
 from common.scene_io import read_frames
 from services.grouper.growl import checkpoint, features
-from services.grouper.growl.config import BEST, PAPER
+from services.grouper.growl.config import BEST_SINGLE, PAPER
 from services.grouper.growl.ensemble import merge_members
 from services.grouper.growl.inference import build_net
 from services.grouper.growl.training import train
@@ -33,7 +33,7 @@ def _randomised(config, seed: int):
     return net.eval()
 
 
-@pytest.mark.parametrize("config", [BEST, PAPER, replace(BEST, symmetric=False, decoder_pairs=False)], ids=["best", "paper", "best-plain-decoder"])
+@pytest.mark.parametrize("config", [BEST_SINGLE, PAPER, replace(BEST_SINGLE, symmetric=False, decoder_pairs=False)], ids=["best", "paper", "best-plain-decoder"])
 def test_merged_logits_are_the_mean_of_member_logits(config):
     members = [_randomised(config, seed) for seed in range(3)]
     merged = merge_members(members, build_net(replace(config, members=3)))
@@ -48,9 +48,9 @@ def test_merged_logits_are_the_mean_of_member_logits(config):
 
 
 def test_merged_sparse_pass_equals_the_mean_of_member_logits():
-    members = [_randomised(BEST, seed) for seed in (4, 5)]
-    merged = merge_members(members, build_net(replace(BEST, members=2)))
-    sparse = features.encode_sparse([_scene(30, 3)], BEST.encoding, BEST.radius, cutoff=6.0)
+    members = [_randomised(BEST_SINGLE, seed) for seed in (4, 5)]
+    merged = merge_members(members, build_net(replace(BEST_SINGLE, members=2)))
+    sparse = features.encode_sparse([_scene(30, 3)], BEST_SINGLE.encoding, BEST_SINGLE.radius, cutoff=6.0)
     args = (sparse.nodes, sparse.pair_index, sparse.pairs, sparse.reverse, sparse.edges)
     with torch.inference_mode():
         expected = torch.stack([m.forward_pairs(*args) for m in members]).mean(0)
@@ -60,11 +60,11 @@ def test_merged_sparse_pass_equals_the_mean_of_member_logits():
 def test_training_members_merges_the_networks_of_consecutive_seeds(tmp_path):
     frames = read_frames(dataset("coffeebreak"))
     fit, val = frames[:30], frames[90:110]
-    config = replace(BEST, members=2)
+    config = replace(BEST_SINGLE, members=2)
     result = train(config, fit, val, seed=1, epochs=2)
     # seed 1 of a 2-member ensemble = members trained with seeds 2 and 3, each on its own
-    singles = [train(BEST, fit, val, seed=s, epochs=2).net for s in (2, 3)]
-    batch = features.encode([features.frame_arrays(f) for f in val[:3]], BEST.encoding, BEST.radius)
+    singles = [train(BEST_SINGLE, fit, val, seed=s, epochs=2).net for s in (2, 3)]
+    batch = features.encode([features.frame_arrays(f) for f in val[:3]], BEST_SINGLE.encoding, BEST_SINGLE.radius)
     with torch.inference_mode():
         expected = torch.stack([s(batch.nodes, batch.adjacency, batch.pairs) for s in singles]).mean(0)
         torch.testing.assert_close(result.net(batch.nodes, batch.adjacency, batch.pairs), expected, atol=1e-4, rtol=1e-4)
@@ -82,7 +82,7 @@ def test_training_members_merges_the_networks_of_consecutive_seeds(tmp_path):
 
 def test_members_must_be_positive():
     with pytest.raises(ValueError, match="members=0"):
-        build_net(replace(BEST, members=0))
+        build_net(replace(BEST_SINGLE, members=0))
     frames = read_frames(dataset("coffeebreak"))[:4]
     with pytest.raises(ValueError, match="members=0"):
-        train(replace(BEST, members=0), frames)
+        train(replace(BEST_SINGLE, members=0), frames)

@@ -31,7 +31,7 @@ def test_batch_shapes_and_padding_mask():
     logits = net(batch.nodes, batch.adjacency, batch.pairs)
     assert logits.shape == (2, 5, 5)
     h = net.embed(batch.nodes, batch.adjacency, batch.pairs)
-    assert h.shape == (2, 5, BEST.hidden)
+    assert h.shape == (2, 5, BEST.hidden * BEST.members)  # best merges its members side by side
 
 
 def test_padding_does_not_change_real_people():

@@ -11,7 +11,7 @@ import torch
 from common.group_metric import TWO_THIRDS, score_frames
 from common.scene_io import read_frames, write_frames
 from services.grouper.growl import checkpoint
-from services.grouper.growl.config import BEST
+from services.grouper.growl.config import BEST, BEST_SINGLE
 from services.grouper.growl.estimator import GROWL
 from services.grouper.growl.training import pair_loss, planned_steps, train
 from services.grouper.growl.inference import predict_groups
@@ -25,7 +25,7 @@ REPO = Path(__file__).resolve().parents[1]
 def test_training_on_a_small_real_subset_beats_one_group_on_later_frames():
     frames = read_frames(dataset("cocktail_party"))
     fit, val, test = frames[:120], frames[120:160], frames[200:]
-    config = replace(BEST, epochs=12)
+    config = replace(BEST_SINGLE, epochs=12)
     result = train(config, fit, val, seed=0)
     pred = predict_groups(result.net, config, result.threshold, test)
     truths = [f.groups for f in test]
@@ -107,7 +107,7 @@ def test_search_reads_epoch_budgets_off_one_run_and_uses_training_frames_only():
 
 def test_max_steps_caps_the_epochs_of_a_large_training_set():
     frames = read_frames(dataset("coffeebreak"))[:40]
-    cfg = replace(BEST, epochs=10, min_steps=0, batch_size=8, select_checkpoint=False)
+    cfg = replace(BEST_SINGLE, epochs=10, min_steps=0, batch_size=8, select_checkpoint=False)
     capped = train(cfg, frames, frames[-5:], seed=0, max_steps=12)  # 5 batches per epoch -> 3 epochs
     assert len(capped.history) == 3
     assert len(train(cfg, frames[:8], frames[-5:], seed=0, max_steps=12).history) == 10  # 1 batch per epoch: no cap
@@ -117,7 +117,7 @@ def test_weight_ema_is_the_model_that_is_validated_and_returned():
     from services.grouper.growl.inference import build_net
 
     frames = read_frames(dataset("coffeebreak"))[:24]
-    base = replace(BEST, epochs=3, min_steps=0, batch_size=8, select_checkpoint=False)
+    base = replace(BEST_SINGLE, epochs=3, min_steps=0, batch_size=8, select_checkpoint=False)
     torch.manual_seed(0)
     init = build_net(base).state_dict()  # train() seeds torch the same way before building its net
 
@@ -148,7 +148,7 @@ def test_checkpoint_by_validation_loss_keeps_the_epoch_of_lowest_validation_loss
 
     frames = read_frames(dataset("coffeebreak"))
     fit, val = frames[:40], frames[90:119]
-    cfg = replace(BEST, epochs=20, min_steps=0, batch_size=8, select_by="loss")
+    cfg = replace(BEST_SINGLE, epochs=20, min_steps=0, batch_size=8, select_by="loss")
     result = train(cfg, fit, val, seed=0)
     losses = [row["validation_loss"] for row in result.history]
     assert len(losses) == 20 and len(set(losses)) == 20  # measured after every epoch
@@ -162,7 +162,7 @@ def test_checkpoint_by_validation_loss_keeps_the_epoch_of_lowest_validation_loss
 def test_unknown_checkpoint_criterion_is_named():
     frames = read_frames(dataset("coffeebreak"))[:10]
     try:
-        train(replace(BEST, epochs=1, min_steps=0, select_by="auc"), frames[:8], frames[8:], seed=0)
+        train(replace(BEST_SINGLE, epochs=1, min_steps=0, select_by="auc"), frames[:8], frames[8:], seed=0)
     except ValueError as exc:
         assert "select_by='auc'" in str(exc)
     else:

@@ -79,7 +79,9 @@ class GrowlConfig:
 
 PAPER = GrowlConfig()
 
-BEST = GrowlConfig(
+# One network of ``best``; ``best`` itself merges three of them (``members``), which halves the seed
+# spread of the one-network model (docs/RESULTS.md, growl-variants), the seed-stability target.
+BEST_SINGLE = GrowlConfig(
     encoding="invariant",
     decoder_pairs=True,
     symmetric=True,
@@ -96,6 +98,8 @@ BEST = GrowlConfig(
     min_steps=1500,
 )
 
+BEST = replace(BEST_SINGLE, members=3)
+
 # name -> (row label, configuration): the paper's ablations and each ``best`` improvement switched off.
 # Every name is also a configuration (``--set config=NAME``), so each ablation row has a command.
 ABLATIONS: dict[str, tuple[str, GrowlConfig]] = {
@@ -111,15 +115,15 @@ ABLATIONS: dict[str, tuple[str, GrowlConfig]] = {
     "best-components": ("best - average linkage (components)", replace(BEST, grouping="components")),
     "best-noaugment": ("best - augmentation", replace(BEST, augment=False)),
     "best-fullgraph": ("best - 3 m radius graph (fully connected)", replace(BEST, radius=None)),
+    "best-single": ("best - seed ensemble (one network)", BEST_SINGLE),
 }
 
 # name -> (row label, configuration): candidate changes to ``best`` under study, each with its own
 # section in docs/RESULTS.md; not ablations (they add something to ``best`` rather than remove it).
 VARIANTS: dict[str, tuple[str, GrowlConfig]] = {
-    "best-ema": ("best + weight EMA (decay 0.99)", replace(BEST, ema=0.99)),
     "best-lossckpt": ("best + checkpoint by validation loss", replace(BEST, select_by="loss")),
-    "best-ens3": ("best, mean logit of 3 seeds in one network", replace(BEST, members=3)),
-    "best-ens3-lossckpt": ("best-ens3 + checkpoint by validation loss", replace(BEST, members=3, select_by="loss")),
+    "best-single-ema": ("best-single + weight EMA (decay 0.99)", replace(BEST_SINGLE, ema=0.99)),
+    "best-single-lossckpt": ("best-single + checkpoint by validation loss", replace(BEST_SINGLE, select_by="loss")),
 }
 
 CONFIGS: dict[str, GrowlConfig] = {name: cfg for name, (_, cfg) in {**ABLATIONS, **VARIANTS}.items()}
