@@ -2,7 +2,9 @@
 
     python -m benchmarks.make_results --section growl-synthetic
 
-Each setting runs GROWL ``best`` twice on the same splits and seeds: on the protocol's real training
+Each setting runs GROWL ``best-single`` (one network of ``best``, a third of its training time: the
+study asks whether synthetic scenes help the network learn, which an ensemble of such networks does
+not change) twice on the same splits and seeds: on the protocol's real training
 frames, and on those plus ``SYNTHETIC_FRAMES`` scenes of ``services.grouper.synthetic_formations``
 (``evaluate --auxiliary``). Validation and test parts are the protocol's own real frames, so the
 threshold and checkpoint are still chosen on real validation frames. Both runs get the same optimiser
@@ -23,13 +25,14 @@ from typing import Callable
 from benchmarks.results_grouping import command
 from benchmarks.results_growl import frames, mean_std_cell, per_seed_means
 from services.grouper.evaluation import evaluate
-from services.grouper.growl.config import BEST
+from services.grouper.growl.config import get_config
 from services.grouper.growl.training import planned_steps
 from services.grouper.protocols import make_splits
 from services.grouper.synthetic_formations import FormationSampler
 
 SEEDS = int(os.environ.get("SYNTH_SEEDS", "3"))
 WORKERS = int(os.environ.get("SYNTH_WORKERS", "2"))
+CONFIG = "best-single"
 SYNTHETIC_FRAMES, SYNTHETIC_SEED = 2000, 0
 SYNTHETIC_FILE = "/tmp/synthetic_formations.jsonl"  # where the reproduce commands put the file
 # target, protocol, training files for 'cross', how often the target's own training frames repeat
@@ -42,13 +45,17 @@ SETTINGS: list[tuple[str, str, tuple[str, ...], int]] = [
 ]
 
 
+def _params(budget: int, with_synthetic: bool) -> dict[str, object]:
+    return {"config": CONFIG, "max_steps": budget} if with_synthetic else {"config": CONFIG}
+
+
 def _run(target: str, protocol: str, train: tuple[str, ...], repeat: int, with_synthetic: bool) -> tuple[list[float], list[float], float, int]:
     """One evaluation (a worker process): per-seed F1 at 2/3 and 1, seconds, and the step budget."""
     train_frames = [f for name in train for f in frames(name)] or None
-    budget = planned_steps(BEST, len(make_splits(protocol, frames(target), train_frames)[0].train))
+    budget = planned_steps(get_config(CONFIG), len(make_splits(protocol, frames(target), train_frames)[0].train))
     aux = FormationSampler().frames(SYNTHETIC_FRAMES, seed=SYNTHETIC_SEED) if with_synthetic else []
     t0 = time.perf_counter()
-    res = evaluate("growl", frames(target), protocol, {"max_steps": budget} if with_synthetic else {}, train_frames,
+    res = evaluate("growl", frames(target), protocol, _params(budget, with_synthetic), train_frames,
                    SEEDS, auxiliary=aux, repeat=repeat if with_synthetic else 1)
     return per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1"), time.perf_counter() - t0, budget
 
@@ -65,7 +72,7 @@ def synthetic_section(log: Callable[[str], None] = lambda m: print(m, flush=True
         setting = f"{target} ({protocol}{', trained on ' + ' + '.join(train) if train else ''})"
         label = f"+ {SYNTHETIC_FRAMES} synthetic" if synth else "real only"
         extra = [f"--auxiliary {SYNTHETIC_FILE}", f"--repeat {repeat}"] if synth else []
-        params = {"max_steps": budget} if synth else {}
+        params = _params(budget, synth)
         rows.append(f"| {setting} | {label} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {len(f23)} |")
         cmds.append(f"    {command('growl', params, SEEDS, target, protocol, train, 'head', extra)}   # {seconds:.0f} s")
         log(f"synthetic {setting} {label}: {mean_std_cell(f23)} / {mean_std_cell(f1)}")
@@ -73,7 +80,7 @@ def synthetic_section(log: Callable[[str], None] = lambda m: print(m, flush=True
         [
             "## GROWL with synthetic F-formations",
             "",
-            f"GROWL `best` trained on the protocol's real training frames, and on those plus {SYNTHETIC_FRAMES} synthetic "
+            f"GROWL `{CONFIG}` (one network of `best`) trained on the protocol's real training frames, and on those plus {SYNTHETIC_FRAMES} synthetic "
             "scenes (`python -m services.grouper synthesize`, services/grouper/synthetic_formations.py): groups on rings "
             "and arcs around an empty o-space centre, vis-a-vis, L- and V-shaped pairs, people alone and onlookers, "
             "a quarter of the scenes with headings snapped to 45 or 90 degrees. The synthetic run keeps the real "
@@ -85,7 +92,7 @@ def synthetic_section(log: Callable[[str], None] = lambda m: print(m, flush=True
             f"Generated with SYNTH_SEEDS={SEEDS}" + (f" SYNTH_SETTINGS={wanted}" if wanted else "")
             + " (benchmarks/results_synthetic.py).",
             "",
-            "| setting | GROWL best trained on | F1 @2/3 | F1 @1 | seeds |",
+            f"| setting | GROWL {CONFIG} trained on | F1 @2/3 | F1 @1 | seeds |",
             "| --- | --- | --- | --- | --- |",
             *rows,
             "",
