@@ -265,7 +265,9 @@ def growl_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -
             "connected components. `best` = egocentric pair geometry in the messages (rotation/translation",
             "invariant), pair features (distance, bearings, effort angle, focal-point distances; distances capped",
             "at 6 m) in a symmetric decoder, class-balanced loss, threshold and checkpoint chosen on validation",
-            "frames, average-linkage grouping, scene augmentation, 3 m radius graph (services/grouper/growl/config.py).",
+            "frames, average-linkage grouping, scene augmentation, 3 m radius graph, and three networks trained with",
+            "different seeds merged into one whose link logit is the mean of theirs (`best-single` is one of them;",
+            "services/grouper/growl/config.py, growl/ensemble.py).",
             "Setti F1 throughout; protocols as in the grouping section.",
             "",
             f"Generated with GROWL_ABLATION_DATA={','.join(s[0] for s in ABLATION_SETTINGS)} "
