@@ -6,7 +6,7 @@ from pathlib import Path
 
 import cv2
 
-from services.grouper.plots.drawing import draw_summary, matched_slots, parse_results_table
+from services.grouper.plots.drawing import ascii_label, draw_summary, matched_slots, parse_results_table
 from tests.conftest import dataset
 
 REPO = Path(__file__).resolve().parents[1]
@@ -53,3 +53,9 @@ def test_plot_rejects_unknown_frame(tmp_path):
         cwd=REPO, capture_output=True, text=True, timeout=60,
     )
     assert proc.returncode == 2 and "nope" in proc.stderr
+
+
+def test_labels_are_spelled_in_ascii_for_the_hershey_font():
+    assert ascii_label("GCFF, fixed 70 cm / 30000 cm²") == "GCFF, fixed 70 cm / 30000 cm2"
+    assert ascii_label("SALSA → coffeebreak, 0.8 ± 0.1") == "SALSA -> coffeebreak, 0.8 +- 0.1"
+    assert ascii_label("café") == "caf?"

@@ -24,6 +24,13 @@ PALETTE = [
     (75, 86, 140), (194, 119, 227), (34, 189, 188), (207, 190, 23), (127, 127, 127),
 ]
 FONT = cv2.FONT_HERSHEY_SIMPLEX
+# Hershey fonts draw ASCII only (anything else comes out as "?"), so labels are spelled out first
+_ASCII = str.maketrans({"²": "2", "³": "3", "±": "+-", "→": "->", "θ": "theta", "°": " deg"})
+
+
+def ascii_label(text: str) -> str:
+    """``text`` as the Hershey fonts can draw it: known symbols spelled out, any other non-ASCII as '?'."""
+    return text.translate(_ASCII).encode("ascii", "replace").decode("ascii")
 
 
 def _colour_of(frame: Frame, groups: Sequence[Group], slots: Sequence[int] | None = None) -> dict[str, tuple[int, int, int]]:
@@ -107,7 +114,7 @@ def draw_scene(
     cv2.line(img, (margin, size - 12), (margin + bar, size - 12), BLACK, 2)
     cv2.putText(img, "1 m", (margin + bar + 5, size - 8), FONT, 0.4, BLACK, 1, cv2.LINE_AA)
     if title:
-        cv2.putText(img, title, (10, 20), FONT, 0.5, BLACK, 1, cv2.LINE_AA)
+        cv2.putText(img, ascii_label(title), (10, 20), FONT, 0.5, BLACK, 1, cv2.LINE_AA)
     return img
 
 
@@ -126,7 +133,7 @@ def draw_frame_comparison(
     )
     body = np.concatenate([left, np.full((size, 6, 3), 90, np.uint8), right], axis=1)
     head = np.full((30, body.shape[1], 3), 255, np.uint8)
-    cv2.putText(head, title, (10, 21), FONT, 0.6, BLACK, 1, cv2.LINE_AA)
+    cv2.putText(head, ascii_label(title), (10, 21), FONT, 0.6, BLACK, 1, cv2.LINE_AA)
     return np.concatenate([head, body], axis=0)
 
 
@@ -183,7 +190,7 @@ def draw_summary(table: dict[str, dict[str, tuple[float, float]]], width: int = 
         cv2.putText(img, f"{v:.2f}", (x - 14, height - 12), FONT, 0.4, BLACK, 1, cv2.LINE_AA)
     y = top
     for setting, rows in table.items():
-        cv2.putText(img, setting, (10, y + 10), FONT, 0.5, BLACK, 1, cv2.LINE_AA)
+        cv2.putText(img, ascii_label(setting), (10, y + 10), FONT, 0.5, BLACK, 1, cv2.LINE_AA)
         y += 18
         for m in methods:
             if m not in rows:
@@ -192,7 +199,7 @@ def draw_summary(table: dict[str, dict[str, tuple[float, float]]], width: int = 
             f23, f1 = rows[m]
             c = colours[m]
             light = tuple(int(255 - (255 - v) * 0.45) for v in c)
-            cv2.putText(img, m, (30, y + bar_h + 3), FONT, 0.4, BLACK, 1, cv2.LINE_AA)
+            cv2.putText(img, ascii_label(m), (30, y + bar_h + 3), FONT, 0.4, BLACK, 1, cv2.LINE_AA)
             cv2.rectangle(img, (x0, y), (int(x0 + f23 * plot_w), y + bar_h), c, -1)
             cv2.putText(img, f"{f23:.3f}", (int(x0 + f23 * plot_w) + 4, y + bar_h - 1), FONT, 0.35, BLACK, 1, cv2.LINE_AA)
             cv2.rectangle(img, (x0, y + bar_h), (int(x0 + f1 * plot_w), y + 2 * bar_h), light, -1)
