@@ -320,6 +320,27 @@ def as_markdown(report: dict) -> list[str]:
     return lines
 
 
+def _gain(r: dict, name: str, seed_index: int | None = None) -> float:
+    """F1 of counterfactual ``name`` minus the chain's own (``network``), mean over seeds or one seed."""
+    c, base = r["counterfactuals"][name], r["counterfactuals"]["network"]
+    if seed_index is None:
+        return c["mean_f1"] - base["mean_f1"]
+    return c["per_seed"][seed_index]["f1"] - base["per_seed"][seed_index]["f1"]
+
+
+def findings(report: dict) -> list[str]:
+    """What the table says, read off the report (so a rerun cannot leave stale prose behind)."""
+    lines = []
+    for det, r in report["detectors"].items():
+        memory = ", ".join(f"`{m}` {_gain(r, m):+.3f} (seed {report['seeds'][0]}: {_gain(r, m, 0):+.3f})"
+                           for m in ("pair-ema", "partition-vote"))
+        removed = sorted(("unflip", "true-pos", "no-fp"), key=lambda m: -_gain(r, m))
+        losses = ", ".join(f"`{m}` {_gain(r, m):+.3f}" for m in removed)
+        lines.append(f"- {det} detector: remembering earlier frames changes the mean F1 by {memory}; removing one "
+                     f"error source, largest gain first: {losses}.")
+    return lines
+
+
 def demo_losses_section() -> str:
     """The docs/RESULTS.md section: seeds 7, 0, 1, 2, depth and truth detectors."""
     report = measure([7, 0, 1, 2], ["depth", "truth"])
@@ -330,10 +351,10 @@ def demo_losses_section() -> str:
         "docstring of `benchmarks/bench_demo_losses.py`). `track-vote` is the upper bound of a temporal",
         "orientation filter (true identities, whole-scene vote): flips mostly persist through a person's",
         "scene (the pose hardly changes between frames, so the network repeats its mistake), so a vote",
-        "cannot remove them. `pair-ema` / `partition-vote` (the grouper remembering earlier frames, true",
-        "identities too) gain 0.007-0.013 on average with the depth detector (0.003-0.011 with true boxes) and lose on",
-        "seed 7. The largest single loss is the flips (`unflip`), then, about equal, the positions (`true-pos`) and the",
-        "depth detector's false positives (`no-fp`).",
+        "cannot remove them. `pair-ema` / `partition-vote` are the grouper remembering earlier frames (true",
+        "identities too).",
+        "",
+        *findings(report),
         "",
         *as_markdown(report),
         "",
