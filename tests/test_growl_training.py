@@ -6,6 +6,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+import pytest
 import torch
 
 from common.group_metric import TWO_THIRDS, score_frames
@@ -167,3 +168,15 @@ def test_unknown_checkpoint_criterion_is_named():
         assert "select_by='auc'" in str(exc)
     else:
         raise AssertionError("an unknown select_by was accepted")
+
+
+def test_threshold_window_prefers_a_plateau_to_a_spike():
+    from services.grouper.growl.training import smoothed_argmax, validation_scores
+
+    curve = [0.2, 0.9, 0.2, 0.7, 0.75, 0.7, 0.3]
+    assert smoothed_argmax(curve, 0) == 1  # the spike
+    assert smoothed_argmax(curve, 1) == 4  # the middle of the plateau
+    assert smoothed_argmax([0.5, 0.5], 3) == 0  # ties keep the first
+    frames = read_frames(dataset("coffeebreak"))[:6]
+    with pytest.raises(ValueError, match="threshold_window=-1"):
+        validation_scores(None, replace(BEST_SINGLE, threshold_window=-1), frames, (0.5,))

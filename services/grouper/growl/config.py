@@ -43,6 +43,9 @@ class GrowlConfig:
         members: networks trained with different seeds (each with its own checkpoint choice) and
             merged into one network of ``members`` times the width whose logit is the mean of theirs
             (``ensemble``); the threshold is then chosen for the merged network. 1 = one network.
+        threshold_window: validation F1 is averaged over this many neighbouring thresholds of the
+            grid on each side before the best threshold (and checkpoint) is taken; 0 = the single
+            best threshold.
     """
 
     encoding: str = "raw"
@@ -64,6 +67,7 @@ class GrowlConfig:
     min_steps: int = 0
     ema: float = 0.0
     members: int = 1
+    threshold_window: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -122,6 +126,7 @@ ABLATIONS: dict[str, tuple[str, GrowlConfig]] = {
 # section in docs/RESULTS.md; not ablations (they add something to ``best`` rather than remove it).
 VARIANTS: dict[str, tuple[str, GrowlConfig]] = {
     "best-lossckpt": ("best + checkpoint by validation loss", replace(BEST, select_by="loss")),
+    "best-thrsmooth": ("best + validation F1 smoothed over thresholds +-0.1", replace(BEST, threshold_window=2)),
     "best-single-ema": ("best-single + weight EMA (decay 0.99)", replace(BEST_SINGLE, ema=0.99)),
     "best-single-lossckpt": ("best-single + checkpoint by validation loss", replace(BEST_SINGLE, select_by="loss")),
 }

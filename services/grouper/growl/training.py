@@ -78,23 +78,39 @@ def pair_loss(logits: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor, k
     raise ValueError(f"unknown loss '{kind}'")
 
 
+def smoothed_argmax(values: Sequence[float], window: int) -> int:
+    """Index of the highest mean of ``values[i - window : i + window + 1]`` (cut at the ends), the
+    first one on ties; ``window`` = 0 is the plain argmax."""
+    smoothed = [float(np.mean(values[max(0, i - window) : i + window + 1])) for i in range(len(values))]
+    best = 0
+    for i, value in enumerate(smoothed):
+        if value > smoothed[best] + 1e-12:
+            best = i
+    return best
+
+
 def validation_scores(
     net: GROWLNet, config: GrowlConfig, frames: Sequence[Frame], thresholds: Sequence[float]
 ) -> tuple[float, dict[str, float]]:
-    """Best threshold among ``thresholds`` by mean of F1@2/3 and F1@1 on ``frames``, and its scores."""
+    """Best threshold among ``thresholds`` by mean of F1@2/3 and F1@1 on ``frames``, and its scores.
+
+    With ``config.threshold_window`` = w > 0 that mean is first averaged over the w neighbouring
+    thresholds on each side: a small validation part (CoffeeBreak folds hold about 24 frames) gives a
+    jagged curve whose highest point can be a spike beside a cliff."""
+    if config.threshold_window < 0:
+        raise ValueError(f"threshold_window={config.threshold_window}: must be >= 0 (neighbouring thresholds on each side)")
     scenes = [features.frame_arrays(f) for f in frames]
     probs = directed_probabilities(net, config, scenes)
     truths = [f.groups for f in frames]
-    best: tuple[float, float, dict[str, float]] | None = None
+    keys, scores = [], []
     for t in thresholds:
         pred = [groups_from_probabilities(f.ids, p, config, t) for f, p in zip(frames, probs)]
         f23 = score_frames(truths, pred, TWO_THIRDS).f1
         f1 = score_frames(truths, pred, 1.0).f1
-        key = 0.5 * (f23 + f1)
-        if best is None or key > best[0] + 1e-12:
-            best = (key, float(t), {"f1_t23": f23, "f1_t1": f1})
-    assert best is not None
-    return best[1], best[2]
+        keys.append(0.5 * (f23 + f1))
+        scores.append({"f1_t23": f23, "f1_t1": f1})
+    best = smoothed_argmax(keys, config.threshold_window)
+    return float(thresholds[best]), scores[best]
 
 
 @torch.no_grad()
