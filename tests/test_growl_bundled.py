@@ -7,7 +7,7 @@ import pytest
 
 from common.scene_io import read_frames
 from services.grouper.growl import checkpoint
-from services.grouper.growl.config import BEST
+from services.grouper.growl.config import BEST, GrowlConfig
 from services.grouper.methods import make_method
 from tests.conftest import dataset
 
@@ -16,7 +16,7 @@ def test_bundled_model_matches_its_manifest():
     manifest = json.loads(checkpoint.DEFAULT_MANIFEST.read_text())
     assert checkpoint.DEFAULT_MODEL.stat().st_size < 1_000_000
     assert manifest["sha256"] == checkpoint.sha256_file(checkpoint.DEFAULT_MODEL)
-    assert manifest["configuration"] == "best" and manifest["config"] == BEST.to_dict()
+    assert manifest["configuration"] == "best" and GrowlConfig.from_dict(manifest["config"]) == BEST
     assert [m["seed"] for m in manifest["members"]] == list(range(BEST.members))
     names = {d["name"] for d in manifest["data"]}
     assert names == {"salsa_ps", "salsa_cpp", "cocktail_party", "coffeebreak"}
