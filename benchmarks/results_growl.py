@@ -72,7 +72,7 @@ def _setting(data: str, protocol: str, train: str | None) -> str:
 def seed_table(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
     """Best over SEEDS seeds: per seed the protocol's mean F1 (over folds), then mean ± std over seeds
     (runs stored by ``growl_seed_runs``, so a setting already measured is not trained again)."""
-    from benchmarks.growl_seed_runs import seed_runs
+    from benchmarks.growl_seed_runs import seed_runs  # here, not at the top: that module imports this one
 
     baselines = parse_results_table(RESULTS.read_text(encoding="utf-8")) if RESULTS.is_file() else {}
     jobs = [("best", data, protocol, (train,) if train else ()) for data, protocol, train, _ in SETTINGS]
@@ -127,7 +127,7 @@ def paper_protocol(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
 def transfer_table(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
     """Train on both SALSA sessions (last 20 % of the joined file order as validation), test elsewhere.
     GROWL over SEEDS training seeds (mean ± std of the per-seed scores); the baselines are deterministic."""
-    from benchmarks.growl_seed_runs import seed_runs
+    from benchmarks.growl_seed_runs import seed_runs  # here, not at the top: that module imports this one
 
     salsa = frames("salsa_ps") + frames("salsa_cpp")
     growl_runs = dict(zip(TRANSFER_TARGETS, seed_runs([("best", t, "cross", TRANSFER_TRAIN) for t in TRANSFER_TARGETS])))

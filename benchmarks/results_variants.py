@@ -48,8 +48,8 @@ def variants_section(log: Callable[[str], None] = lambda m: print(m, flush=True)
             "seed study's settings and the cross-dataset transfer settings (train on both SALSA sessions): per seed the "
             "protocol's mean F1 (over folds), then mean ± std over seeds; all on the same splits and seeds. A candidate "
             "joins `best` only with every section that reports `best` regenerated and the bundled model retrained. "
-            "`best` adopted the seed ensemble (`best-single` merged three times) this way: it halves the seed spread "
-            "of the one network on most settings (compare the two rows of each setting), the issue's seed-stability target.",
+            "`best` adopted the seed ensemble (`best-single` merged three times) this way, for the issue's seed-stability "
+            "target: compare the spread of the two rows of each setting.",
             "",
             f"Generated with GROWL_SEEDS={SEEDS} (benchmarks/results_variants.py; runs stored by benchmarks/growl_seed_runs.py).",
             "",

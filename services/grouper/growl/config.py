@@ -83,8 +83,8 @@ class GrowlConfig:
 
 PAPER = GrowlConfig()
 
-# One network of ``best``; ``best`` itself merges three of them (``members``), which halves the seed
-# spread of the one-network model (docs/RESULTS.md, growl-variants), the seed-stability target.
+# One network of ``best``; ``best`` itself merges three of them (``members``) so that the result depends
+# less on the training seed (the seed-stability target; docs/RESULTS.md, growl-variants).
 BEST_SINGLE = GrowlConfig(
     encoding="invariant",
     decoder_pairs=True,
