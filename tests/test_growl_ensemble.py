@@ -33,7 +33,11 @@ def _randomised(config, seed: int):
     return net.eval()
 
 
-@pytest.mark.parametrize("config", [BEST_SINGLE, PAPER, replace(BEST_SINGLE, symmetric=False, decoder_pairs=False)], ids=["best", "paper", "best-plain-decoder"])
+@pytest.mark.parametrize(
+    "config",
+    [BEST_SINGLE, PAPER, replace(BEST_SINGLE, symmetric=False, decoder_pairs=False), replace(BEST_SINGLE, triplet_hidden=5)],
+    ids=["best", "paper", "best-plain-decoder", "best-triplets"],
+)
 def test_merged_logits_are_the_mean_of_member_logits(config):
     members = [_randomised(config, seed) for seed in range(3)]
     merged = merge_members(members, build_net(replace(config, members=3)))

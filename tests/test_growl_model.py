@@ -117,3 +117,52 @@ def test_growlnet_requires_pairs_for_edge_messages():
     net = GROWLNet(1, 8, features.PAIR_DIM, edge_messages=True)
     with pytest.raises(ValueError, match="pair features"):
         net(torch.ones(1, 3, 1), torch.ones(1, 3, 3), None)
+
+
+def test_triplet_context_reads_only_third_people_near_either_end():
+    torch.manual_seed(0)
+    from services.grouper.growl.model import TripletContext
+
+    ctx = TripletContext(features.PAIR_DIM, 4)
+    with torch.no_grad():
+        for p in ctx.parameters():
+            p.normal_(0.0, 0.5)
+    # people 0 and 1 stand 1 m apart; 2 is near them, 3 is 20 m away (outside the 3 m graph of both)
+    pos = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.8], [20.0, 0.0]])
+    theta = np.array([0.0, math.pi, -1.0, 0.3])
+
+    def context(p, t):
+        b = features.encode([(p, t)], "invariant", radius=3.0)
+        with torch.no_grad():
+            return ctx(b.pairs, b.adjacency)[0]
+
+    base = context(pos, theta)
+    assert base.shape == (4, 4, 8)
+    far_moved = pos.copy()
+    far_moved[3] = [25.0, 3.0]
+    # 3 is in nobody's graph: moving and turning it changes no context among the others
+    torch.testing.assert_close(context(far_moved, theta + np.array([0, 0, 0, 2.0]))[:3, :3], base[:3, :3])
+    near_moved = pos.copy()
+    near_moved[2] = [0.5, -0.8]
+    assert float((context(near_moved, theta)[0, 1] - base[0, 1]).abs().max()) > 1e-3  # 2 is heard by the pair
+    # with only two people there is no third: the pair's context is zero
+    pair = context(pos[:2], theta[:2])
+    assert float(pair[0, 1].abs().max()) == 0.0 and float(pair[1, 0].abs().max()) == 0.0
+
+
+def test_triplet_configuration_is_symmetric_invariant_and_runs_dense():
+    from dataclasses import replace
+
+    from services.grouper.growl.inference import sparse_cutoff
+
+    config = replace(BEST, triplet_hidden=6)
+    assert sparse_cutoff(config) is None and sparse_cutoff(BEST) is not None
+    torch.manual_seed(1)
+    net = build_net(config)
+    pos, theta = _scene(8, 3)
+    p1 = directed_probabilities(net, config, [(pos, theta)])[0]
+    assert np.allclose(p1, p1.T, atol=1e-6)
+    a = 0.7
+    rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    p2 = directed_probabilities(net, config, [(pos @ rot.T + 3.0, theta + a)])[0]
+    assert np.allclose(p1, p2, atol=1e-4)

@@ -46,6 +46,9 @@ class GrowlConfig:
         threshold_window: validation F1 is averaged over this many neighbouring thresholds of the
             grid on each side before the best threshold (and checkpoint) is taken; 0 = the single
             best threshold.
+        triplet_hidden: width of the third-person pair context (``model.TripletContext``): for each
+            pair, what the other nearby people look like from both of its ends, given to the decoder
+            beside the pair features; 0 = off (the decoder sees the pair and its two embeddings only).
     """
 
     encoding: str = "raw"
@@ -68,6 +71,7 @@ class GrowlConfig:
     ema: float = 0.0
     members: int = 1
     threshold_window: int = 0
+    triplet_hidden: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -127,6 +131,8 @@ ABLATIONS: dict[str, tuple[str, GrowlConfig]] = {
 VARIANTS: dict[str, tuple[str, GrowlConfig]] = {
     "best-lossckpt": ("best + checkpoint by validation loss", replace(BEST, select_by="loss")),
     "best-thrsmooth": ("best + validation F1 smoothed over thresholds +-0.1", replace(BEST, threshold_window=2)),
+    "best-triplets": ("best + third-person pair context", replace(BEST, triplet_hidden=16)),
+    "best-single-triplets": ("best-single + third-person pair context", replace(BEST_SINGLE, triplet_hidden=16)),
     "best-single-ema": ("best-single + weight EMA (decay 0.99)", replace(BEST_SINGLE, ema=0.99)),
     "best-single-lossckpt": ("best-single + checkpoint by validation loss", replace(BEST_SINGLE, select_by="loss")),
 }

@@ -46,11 +46,18 @@ def _merge_sage(members: Sequence[SAGEMean], target: SAGEMean, shared_input: boo
     target.neigh_linear.weight.copy_(rows)
 
 
-def _merge_decoder(members: Sequence[PairDecoder], target: PairDecoder) -> None:
+def _merge_decoder(members: Sequence[PairDecoder], target: PairDecoder, context: int = 0) -> None:
+    """``context``: width of each member's own third-person pair code (``TripletContext``, mean then
+    max halves), appended after the shared pair features in the decoder's pair input."""
     _block_diagonal([m.first for m in members], target.first)
     _block_diagonal([m.second for m in members], target.second)
-    if target.pair is not None:
+    if target.pair is not None and not context:
         _stack_rows([m.pair for m in members], target.pair)
+    elif target.pair is not None:
+        shared = members[0].pair.in_features - 2 * context
+        # columns: [shared pair features | K mean blocks | K max blocks]; member k reads its own blocks
+        blocks = [torch.block_diag(*[m.pair.weight[:, shared + h * context : shared + (h + 1) * context] for m in members]) for h in (0, 1)]
+        target.pair.weight.copy_(torch.cat([torch.cat([m.pair.weight[:, :shared] for m in members], dim=0), *blocks], dim=1))
     k = len(members)
     target.out.weight.copy_(torch.cat([m.out.weight for m in members], dim=1) / k)
     target.out.bias.copy_(torch.stack([m.out.bias for m in members]).mean(0))
@@ -68,5 +75,10 @@ def merge_members(members: Sequence[GROWLNet], target: GROWLNet) -> GROWLNet:
         raise ValueError("merge_members needs at least one network")
     _merge_sage([m.layer1 for m in members], target.layer1, shared_input=True)
     _merge_sage([m.layer2 for m in members], target.layer2, shared_input=False)
-    _merge_decoder([m.decoder for m in members], target.decoder)
+    context = 0
+    if target.triplets is not None:
+        _stack_rows([m.triplets.seen_by_i for m in members], target.triplets.seen_by_i)
+        _stack_rows([m.triplets.seen_by_j for m in members], target.triplets.seen_by_j)
+        context = members[0].triplets.hidden
+    _merge_decoder([m.decoder for m in members], target.decoder, context)
     return target.eval()

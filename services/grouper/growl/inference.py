@@ -40,6 +40,7 @@ def build_net(config: GrowlConfig) -> GROWLNet:
         decoder_pairs=config.decoder_pairs,
         symmetric=config.symmetric,
         edge_hidden=EDGE_HIDDEN * config.members,
+        triplet_hidden=config.triplet_hidden * config.members,
     )
 
 
@@ -56,7 +57,7 @@ def sparse_cutoff(config: GrowlConfig) -> float | None:
     features) and aggregates over a radius graph inside the cut-off; the raw-coordinate models have
     no notion of distance, so nothing says their far pairs score low.
     """
-    if config.encoding != "invariant" or not config.decoder_pairs or config.radius is None:
+    if config.encoding != "invariant" or not config.decoder_pairs or config.radius is None or config.triplet_hidden:
         return None
     if config.radius > PAIR_CUTOFF or config.radius >= features.DISTANCE_CAP:
         return None

@@ -143,6 +143,38 @@ class PairDecoder(nn.Module):
         return 0.5 * (s + torch.index_select(s, 0, reverse))
 
 
+class TripletContext(nn.Module):
+    """What third people say about a pair: ``c_ij = [mean_k ; max_k] ReLU(W_a e_ik + W_b e_jk + b)``
+    over every k != i, j in the message graph of i or of j (k as seen by i, and by j).
+
+    Node embeddings summarise each end's surroundings separately; this is the one place where the
+    decoder sees the *same* third person from both ends (is someone standing in their shared
+    o-space, or facing one of them?). The mean says what the pair's surroundings look like on the
+    whole, the max whether any single person stands somewhere telling.
+
+    Shapes: pairs ``(B, N, N, E)``, adjacency ``(B, N, N)`` -> ``(B, N, N, 2 * hidden)``.
+    """
+
+    def __init__(self, pair_dim: int, hidden: int) -> None:
+        super().__init__()
+        self.seen_by_i = nn.Linear(pair_dim, hidden)
+        self.seen_by_j = nn.Linear(pair_dim, hidden, bias=False)
+        self.hidden = hidden
+
+    def forward(self, pairs: torch.Tensor, adjacency: torch.Tensor) -> torch.Tensor:
+        a = self.seen_by_i(pairs)  # (B, N, N, H): [b, i, k]
+        b = self.seen_by_j(pairs)  # [b, j, k]
+        z = torch.relu(a.unsqueeze(2) + b.unsqueeze(1))  # (B, N, N, N, H): [b, i, j, k]
+        n = adjacency.shape[1]
+        eye = torch.eye(n, dtype=torch.bool)
+        near = adjacency > 0
+        third = (near.unsqueeze(2) | near.unsqueeze(1)) & ~eye[None, :, None, :] & ~eye[None, None, :, :]
+        w = third.to(z.dtype).unsqueeze(-1)
+        mean = (z * w).sum(3) / w.sum(3).clamp(min=1.0)
+        peak = (z * w).amax(3)
+        return torch.cat([mean, peak], dim=-1)
+
+
 class GROWLNet(nn.Module):
     """Encoder (2 x ``SAGEMean``, ReLU between, none after) + ``PairDecoder``.
 
@@ -154,6 +186,8 @@ class GROWLNet(nn.Module):
         decoder_pairs: give the decoder the pair features (distance, bearings, effort).
         symmetric: symmetric decoder.
         edge_hidden: width of the message edge code.
+        triplet_hidden: width of the third-person pair context (``TripletContext``, given to the
+            decoder after the pair features); 0 = none. Dense pass only (no ``forward_pairs``).
 
     Shapes:
         - nodes ``(B, N, F)``, adjacency ``(B, N, N)``, pairs ``(B, N, N, E)`` -> logits ``(B, N, N)``.
@@ -168,12 +202,16 @@ class GROWLNet(nn.Module):
         decoder_pairs: bool = False,
         symmetric: bool = False,
         edge_hidden: int = 16,
+        triplet_hidden: int = 0,
     ) -> None:
         super().__init__()
         e = pair_dim if edge_messages else 0
         self.layer1 = SAGEMean(node_dim, hidden, e, edge_hidden)
         self.layer2 = SAGEMean(hidden, hidden, e, edge_hidden)
-        self.decoder = PairDecoder(hidden, hidden, pair_dim if decoder_pairs else 0, symmetric)
+        self.triplets = TripletContext(pair_dim, triplet_hidden) if triplet_hidden else None
+        dec_pairs = (pair_dim if decoder_pairs else 0) + 2 * triplet_hidden
+        self.decoder = PairDecoder(hidden, hidden, dec_pairs, symmetric)
+        self.decoder_pairs = decoder_pairs
         self.uses_pairs = edge_messages or decoder_pairs
 
     def embed(self, nodes: torch.Tensor, adjacency: torch.Tensor, pairs: torch.Tensor | None) -> torch.Tensor:
@@ -182,7 +220,12 @@ class GROWLNet(nn.Module):
         return self.layer2(h, adjacency, pairs)
 
     def forward(self, nodes: torch.Tensor, adjacency: torch.Tensor, pairs: torch.Tensor | None) -> torch.Tensor:
-        return self.decoder(self.embed(nodes, adjacency, pairs), pairs)
+        h = self.embed(nodes, adjacency, pairs)
+        if self.triplets is None:
+            return self.decoder(h, pairs if self.decoder_pairs else None)
+        ctx = self.triplets(pairs, adjacency)
+        dec = torch.cat([pairs, ctx], dim=-1) if self.decoder_pairs else ctx
+        return self.decoder(h, dec)
 
     def forward_pairs(
         self,
@@ -199,6 +242,8 @@ class GROWLNet(nn.Module):
         message-passing edges (i receives from j) -> logits ``(P,)``. Equal to ``forward`` on the
         dense batch whose adjacency holds exactly those edges, at the listed pairs.
         """
+        if self.triplets is not None:
+            raise ValueError("a network with third-person pair context has no sparse pass: run it dense")
         receivers = torch.index_select(pair_index[0], 0, edges)
         senders = torch.index_select(pair_index[1], 0, edges)
         edge_pairs = torch.index_select(pairs, 0, edges) if self.layer1.edge_linear is not None else None
