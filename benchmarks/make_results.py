@@ -28,6 +28,7 @@ SECTIONS: dict[str, str] = {
     "growl-auxiliary": "benchmarks.results_auxiliary:auxiliary_section",
     "growl-synthetic": "benchmarks.results_synthetic:synthetic_section",
     "growl-variants": "benchmarks.results_variants:variants_section",
+    "cocktail-party-copies": "benchmarks.results_copies:copies_section",
     "grouping-speed": "benchmarks.bench_grouping:speed_section",
     "pipeline": "benchmarks.bench_pipeline:pipeline_section",
     "perception": "benchmarks.results_perception:perception_section",

@@ -40,3 +40,20 @@ def test_grouping_section_is_registered_and_commands_are_valid():
         "python -m services.grouper evaluate --method gcff --data ../shared/datasets/salsa_cpp/frames.jsonl "
         "--train ../shared/datasets/salsa_ps/frames.jsonl --protocol cross --set preset=cocktail_party"
     )
+
+
+def test_facing_alignment_is_one_facing_the_group_centre_and_minus_one_facing_away():
+    import math
+
+    from benchmarks.results_copies import facing_alignment
+    from common.scene import Frame, Person
+
+    def frame(turn: float) -> Frame:
+        # a and b face each other 1 m apart (the centre is between them); c stands alone, facing anywhere
+        people = (Person("a", 0.0, 0.0, 0.0 + turn), Person("b", 1.0, 0.0, math.pi + turn), Person("c", 5.0, 5.0, 1.0))
+        return Frame("f", people, (("a", "b"),))
+
+    assert abs(facing_alignment([frame(0.0)]) - 1.0) < 1e-9
+    assert abs(facing_alignment([frame(math.pi)]) + 1.0) < 1e-9
+    assert abs(facing_alignment([frame(math.pi / 2)])) < 1e-9
+    assert "cocktail-party-copies" in make_results.SECTIONS
