@@ -131,7 +131,6 @@ ABLATIONS: dict[str, tuple[str, GrowlConfig]] = {
 VARIANTS: dict[str, tuple[str, GrowlConfig]] = {
     "best-lossckpt": ("best + checkpoint by validation loss", replace(BEST, select_by="loss")),
     "best-thrsmooth": ("best + validation F1 smoothed over thresholds +-0.1", replace(BEST, threshold_window=2)),
-    "best-triplets": ("best + third-person pair context", replace(BEST, triplet_hidden=16)),
     "best-single-triplets": ("best-single + third-person pair context", replace(BEST_SINGLE, triplet_hidden=16)),
     "best-single-ema": ("best-single + weight EMA (decay 0.99)", replace(BEST_SINGLE, ema=0.99)),
     "best-single-lossckpt": ("best-single + checkpoint by validation loss", replace(BEST_SINGLE, select_by="loss")),
