@@ -150,17 +150,27 @@ def test_triplet_context_reads_only_third_people_near_either_end():
     assert float(pair[0, 1].abs().max()) == 0.0 and float(pair[1, 0].abs().max()) == 0.0
 
 
-def test_triplet_configuration_is_symmetric_invariant_and_runs_dense():
+def test_triplet_configuration_is_symmetric_invariant_and_sparse_equals_dense():
     from dataclasses import replace
 
-    from services.grouper.growl.inference import sparse_cutoff
-
     config = replace(BEST, triplet_hidden=6)
-    assert sparse_cutoff(config) is None and sparse_cutoff(BEST) is not None
     torch.manual_seed(1)
     net = build_net(config)
+    with torch.no_grad():
+        for p in net.parameters():
+            p.normal_(0.0, 0.3)
     pos, theta = _scene(8, 3)
     p1 = directed_probabilities(net, config, [(pos, theta)])[0]
+    # a spread-out crowd: pairs beyond the 6 m cut-off, third people beyond it from one end
+    crowd = (np.random.default_rng(5).uniform(0, 14, size=(40, 2)), np.random.default_rng(6).uniform(-3, 3, size=40))
+    scenes = [(pos, theta), crowd, (pos[:2], theta[:2])]
+    dense = directed_probabilities(net, config, scenes, cutoff=None)
+    sparse = directed_probabilities(net, config, scenes, cutoff=6.0)
+    for d, s, (q, _) in zip(dense, sparse, scenes):
+        dist = np.linalg.norm(q[:, None] - q[None], axis=-1)
+        within = dist <= 6.0
+        assert np.allclose(d[within], s[within], atol=1e-5) and np.all(s[~within] == 0.0)
+    assert float(np.abs(dense[1]).max()) > 0.01
     assert np.allclose(p1, p1.T, atol=1e-6)
     a = 0.7
     rot = np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])

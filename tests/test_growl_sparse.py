@@ -65,7 +65,7 @@ SPARSE_CONFIGS = [name for name, cfg in CONFIGS.items() if sparse_cutoff(cfg) is
 
 
 def test_the_sparse_path_covers_best_and_its_variants():
-    assert {"best", "best-asymmetric", "best-components"} <= set(SPARSE_CONFIGS)
+    assert {"best", "best-asymmetric", "best-components", "best-single-triplets"} <= set(SPARSE_CONFIGS)
 
 
 @pytest.mark.parametrize("name", SPARSE_CONFIGS)
@@ -74,9 +74,9 @@ def test_sparse_logits_equal_dense_logits_on_listed_pairs(name):
     torch.manual_seed(0)
     net = build_net(config).eval()
     scenes = [_scene(40, 6), _scene(7, 7), _scene(2, 8, side=1.0)]
-    sparse = features.encode_sparse(scenes, config.encoding, config.radius, cutoff=4.0)
+    sparse = features.encode_sparse(scenes, config.encoding, config.radius, cutoff=4.0, triplets=config.triplet_hidden > 0)
     with torch.inference_mode():
-        s = net.forward_pairs(sparse.nodes, sparse.pair_index, sparse.pairs, sparse.reverse, sparse.edges)
+        s = net.forward_pairs(sparse.nodes, sparse.pair_index, sparse.pairs, sparse.reverse, sparse.edges, sparse.triplets)
         idx = sparse.pair_index.numpy()
         for k, scene in enumerate(scenes):
             dense = features.encode([scene], config.encoding, config.radius)

@@ -205,6 +205,7 @@ class SparseBatch:
         edges: the candidates that are message-passing edges (within the radius), ``(E,)`` int64
             indices into the pair list; i (row 0) receives from j.
         node_offsets, pair_offsets: ``(B + 1,)`` numpy int64.
+        triplets: the third people of each candidate pair (``TripletIndex``), when asked for.
     """
 
     nodes: torch.Tensor
@@ -214,6 +215,39 @@ class SparseBatch:
     edges: torch.Tensor
     node_offsets: np.ndarray
     pair_offsets: np.ndarray
+    triplets: "TripletIndex | None" = None
+
+
+@dataclass
+class TripletIndex:
+    """For each candidate pair (i, j), every third person k != i, j within the radius of i or of j
+    (the dense ``TripletContext`` rule), as rows of a table of every ordered pair of each frame.
+
+    Attributes:
+        table: features of every ordered pair (a, b) of every frame, ``(R, PAIR_DIM)`` float32
+            (frame by frame, row-major, diagonal rows zero), R = sum of n^2.
+        pair: candidate pair of each triplet, ``(T,)`` int64 index into the pair list.
+        ik, jk: table rows of (i, k) and (j, k), ``(T,)`` int64.
+    """
+
+    table: torch.Tensor
+    pair: torch.Tensor
+    ik: torch.Tensor
+    jk: torch.Tensor
+
+
+def third_people(pf: np.ndarray, i: np.ndarray, j: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """For the pairs ``(i[p], j[p])`` of one frame with pair features ``pf`` ``(n, n, PAIR_DIM)``:
+    ``(p, k)`` index arrays of every k != i, j within ``radius`` of i or of j, ordered by p then k."""
+    n = len(pf)
+    near = pf[..., 0] <= radius
+    np.fill_diagonal(near, False)
+    third = near[i] | near[j]  # (P, n)
+    rows = np.arange(len(i))
+    third[rows, i] = False
+    third[rows, j] = False
+    p, k = np.nonzero(third)
+    return p.astype(np.int64), k.astype(np.int64)
 
 
 def candidate_pairs(pos: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
@@ -228,21 +262,34 @@ def candidate_pairs(pos: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndar
 
 
 def encode_sparse(
-    scenes: Sequence[tuple[np.ndarray, np.ndarray]], encoding: str, radius: float, cutoff: float
+    scenes: Sequence[tuple[np.ndarray, np.ndarray]], encoding: str, radius: float, cutoff: float, triplets: bool = False
 ) -> SparseBatch:
     """``scenes`` as one ``SparseBatch``: candidate pairs within ``cutoff`` metres, message edges
     within ``radius`` (the same ``pairs[..., 0] <= radius`` rule as ``encode``, so the encoder sees
-    exactly the dense batch's graph). Needs ``radius <= cutoff`` and ``radius < DISTANCE_CAP``."""
+    exactly the dense batch's graph), and with ``triplets`` each pair's third people. Needs
+    ``radius <= cutoff`` and ``radius < DISTANCE_CAP``."""
     if not (radius <= cutoff and radius < DISTANCE_CAP):
         raise ValueError(f"sparse encoding needs radius <= cutoff and radius < {DISTANCE_CAP} (got {radius}, {cutoff})")
     nodes, feats, gi, gj, rev = [], [], [], [], []
+    tables, t_pair, t_ik, t_jk, table_rows = [], [], [], [], 0
     node_offsets, pair_offsets = [0], [0]
     for pos, theta in scenes:
         n = len(pos)
         nodes.append(node_features(pos, theta, encoding))
         i, j = candidate_pairs(pos, cutoff)
         ii, jj = np.concatenate([i, j]), np.concatenate([j, i])
-        feats.append(pair_features_at(pos, theta, ii, jj))
+        if triplets:
+            # every ordered pair once: a triplet's (i, k) may lie beyond the cut-off
+            pf = pair_features(pos, theta)
+            p, k = third_people(pf, ii, jj, radius)
+            tables.append(pf.reshape(n * n, PAIR_DIM))
+            t_pair.append(pair_offsets[-1] + p)
+            t_ik.append(table_rows + ii[p] * n + k)
+            t_jk.append(table_rows + jj[p] * n + k)
+            table_rows += n * n
+            feats.append(pf[ii, jj])
+        else:
+            feats.append(pair_features_at(pos, theta, ii, jj))
         base, h = node_offsets[-1], len(i)
         gi.append(ii + base)
         gj.append(jj + base)
@@ -261,7 +308,14 @@ def encode_sparse(
         torch.from_numpy(edges),
         np.asarray(node_offsets, dtype=np.int64),
         np.asarray(pair_offsets, dtype=np.int64),
+        _triplet_index(tables, t_pair, t_ik, t_jk) if triplets else None,
     )
+
+
+def _triplet_index(tables: list, pair: list, ik: list, jk: list) -> TripletIndex:
+    cat = lambda parts: torch.from_numpy(np.concatenate(parts) if parts else np.zeros(0, np.int64))
+    table = np.concatenate(tables) if tables else np.zeros((0, PAIR_DIM), np.float32)
+    return TripletIndex(torch.from_numpy(table), cat(pair), cat(ik), cat(jk))
 
 
 def augment(pos: np.ndarray, theta: np.ndarray, rng: np.random.Generator, strength: float = 1.0) -> tuple[np.ndarray, np.ndarray]:

@@ -57,7 +57,7 @@ def sparse_cutoff(config: GrowlConfig) -> float | None:
     features) and aggregates over a radius graph inside the cut-off; the raw-coordinate models have
     no notion of distance, so nothing says their far pairs score low.
     """
-    if config.encoding != "invariant" or not config.decoder_pairs or config.radius is None or config.triplet_hidden:
+    if config.encoding != "invariant" or not config.decoder_pairs or config.radius is None:
         return None
     if config.radius > PAIR_CUTOFF or config.radius >= features.DISTANCE_CAP:
         return None
@@ -106,8 +106,8 @@ def _sparse_probabilities(
     out: list[np.ndarray] = []
     for start in range(0, len(scenes), batch_size):
         chunk = scenes[start : start + batch_size]
-        batch = features.encode_sparse(chunk, config.encoding, config.radius, cutoff)
-        logits = net.forward_pairs(batch.nodes, batch.pair_index, batch.pairs, batch.reverse, batch.edges)
+        batch = features.encode_sparse(chunk, config.encoding, config.radius, cutoff, triplets=config.triplet_hidden > 0)
+        logits = net.forward_pairs(batch.nodes, batch.pair_index, batch.pairs, batch.reverse, batch.edges, batch.triplets)
         prob = torch.sigmoid(logits).numpy().astype(np.float64)
         index = batch.pair_index.numpy()
         for k, (pos, _) in enumerate(chunk):

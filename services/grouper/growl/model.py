@@ -12,6 +12,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from services.grouper.growl.features import TripletIndex
+
 
 class SAGEMean(nn.Module):
     """GraphSAGE layer with the mean aggregator (Hamilton et al. 2017), optionally edge-conditioned.
@@ -174,6 +176,21 @@ class TripletContext(nn.Module):
         peak = (z * w).amax(3)
         return torch.cat([mean, peak], dim=-1)
 
+    def forward_triplets(
+        self, table: torch.Tensor, pair: torch.Tensor, ik: torch.Tensor, jk: torch.Tensor, n_pairs: int
+    ) -> torch.Tensor:
+        """The same context for listed pairs (``features.TripletIndex``): table ``(R, E)`` of ordered-pair
+        features, pair/ik/jk ``(T,)`` int64 -> ``(n_pairs, 2 * hidden)``. Equal to ``forward`` at
+        those pairs when the triplets are the dense rule's third people."""
+        # each ordered pair's projection once, then gathered per triplet (a pair is many triplets' (i, k))
+        z = torch.index_select(self.seen_by_i(table), 0, ik)
+        z.add_(torch.index_select(self.seen_by_j(table), 0, jk)).relu_()  # (T, H)
+        count = torch.bincount(pair, minlength=n_pairs).clamp(min=1).to(z.dtype).unsqueeze(-1)
+        mean = z.new_zeros(n_pairs, self.hidden).index_add_(0, pair, z).div_(count)
+        # z >= 0, so a zero start is the dense max over masked (zeroed) entries
+        peak = z.new_zeros(n_pairs, self.hidden).scatter_reduce_(0, pair.unsqueeze(-1).expand_as(z), z, "amax")
+        return torch.cat([mean, peak], dim=-1)
+
 
 class GROWLNet(nn.Module):
     """Encoder (2 x ``SAGEMean``, ReLU between, none after) + ``PairDecoder``.
@@ -187,7 +204,7 @@ class GROWLNet(nn.Module):
         symmetric: symmetric decoder.
         edge_hidden: width of the message edge code.
         triplet_hidden: width of the third-person pair context (``TripletContext``, given to the
-            decoder after the pair features); 0 = none. Dense pass only (no ``forward_pairs``).
+            decoder after the pair features); 0 = none. ``forward_pairs`` then needs the triplets.
 
     Shapes:
         - nodes ``(B, N, F)``, adjacency ``(B, N, N)``, pairs ``(B, N, N, E)`` -> logits ``(B, N, N)``.
@@ -234,20 +251,26 @@ class GROWLNet(nn.Module):
         pairs: torch.Tensor,
         reverse: torch.Tensor,
         edges: torch.Tensor,
+        triplets: TripletIndex | None = None,
     ) -> torch.Tensor:
         """Logits of listed pairs only, messages over listed edges: the sparse form of ``forward``.
 
         Shapes: nodes ``(V, F)`` (frames stacked); pair_index ``(2, P)`` int64; pairs ``(P, E)``;
         reverse ``(P,)`` int64 (position of (j, i)); edges ``(M,)`` int64, the pairs that are
-        message-passing edges (i receives from j) -> logits ``(P,)``. Equal to ``forward`` on the
-        dense batch whose adjacency holds exactly those edges, at the listed pairs.
+        message-passing edges (i receives from j); triplets: each pair's third people (needed with
+        ``triplet_hidden``) -> logits ``(P,)``. Equal to ``forward`` on the dense batch whose adjacency
+        holds exactly those edges, at the listed pairs.
         """
-        if self.triplets is not None:
-            raise ValueError("a network with third-person pair context has no sparse pass: run it dense")
         receivers = torch.index_select(pair_index[0], 0, edges)
         senders = torch.index_select(pair_index[1], 0, edges)
         edge_pairs = torch.index_select(pairs, 0, edges) if self.layer1.edge_linear is not None else None
         degree = torch.bincount(receivers, minlength=nodes.shape[0]).clamp(min=1).to(nodes.dtype).unsqueeze(-1)
         h = torch.relu(self.layer1.forward_edges(nodes, receivers, senders, degree, edge_pairs))
         h = self.layer2.forward_edges(h, receivers, senders, degree, edge_pairs)
-        return self.decoder.forward_pairs(h, pair_index, pairs if self.decoder.pair is not None else None, reverse)
+        dec = pairs if self.decoder_pairs else None
+        if self.triplets is not None:
+            if triplets is None:
+                raise ValueError("this network reads third-person pair context: encode_sparse(..., triplets=True)")
+            ctx = self.triplets.forward_triplets(triplets.table, triplets.pair, triplets.ik, triplets.jk, pair_index.shape[1])
+            dec = torch.cat([pairs, ctx], dim=-1) if self.decoder_pairs else ctx
+        return self.decoder.forward_pairs(h, pair_index, dec, reverse)
