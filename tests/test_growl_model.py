@@ -119,7 +119,7 @@ def test_growlnet_requires_pairs_for_edge_messages():
         net(torch.ones(1, 3, 1), torch.ones(1, 3, 3), None)
 
 
-def test_triplet_context_reads_only_third_people_near_either_end():
+def test_triplet_context_reads_only_third_people_near_both_ends():
     torch.manual_seed(0)
     from services.grouper.growl.model import TripletContext
 
@@ -127,7 +127,7 @@ def test_triplet_context_reads_only_third_people_near_either_end():
     with torch.no_grad():
         for p in ctx.parameters():
             p.normal_(0.0, 0.5)
-    # people 0 and 1 stand 1 m apart; 2 is near them, 3 is 20 m away (outside the 3 m graph of both)
+    # people 0 and 1 stand 1 m apart; 2 is near both, 3 is 20 m away (outside the 3 m graph of both)
     pos = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.8], [20.0, 0.0]])
     theta = np.array([0.0, math.pi, -1.0, 0.3])
 
@@ -145,6 +145,11 @@ def test_triplet_context_reads_only_third_people_near_either_end():
     near_moved = pos.copy()
     near_moved[2] = [0.5, -0.8]
     assert float((context(near_moved, theta)[0, 1] - base[0, 1]).abs().max()) > 1e-3  # 2 is heard by the pair
+    # someone near 0 but beyond the radius of 1 is not a third person of the pair (0, 1)
+    with_one_sided = np.vstack([pos, [[-2.5, 0.0]]]), np.append(theta, 0.5)
+    moved_one_sided = np.vstack([pos, [[-2.0, 1.5]]]), np.append(theta, -2.0)
+    torch.testing.assert_close(context(*with_one_sided)[0, 1], context(*moved_one_sided)[0, 1])
+    torch.testing.assert_close(context(*with_one_sided)[0, 1], base[0, 1])
     # with only two people there is no third: the pair's context is zero
     pair = context(pos[:2], theta[:2])
     assert float(pair[0, 1].abs().max()) == 0.0 and float(pair[1, 0].abs().max()) == 0.0

@@ -47,8 +47,8 @@ class GrowlConfig:
             grid on each side before the best threshold (and checkpoint) is taken; 0 = the single
             best threshold.
         triplet_hidden: width of the third-person pair context (``model.TripletContext``): for each
-            pair, what the other nearby people look like from both of its ends, given to the decoder
-            beside the pair features; 0 = off (the decoder sees the pair and its two embeddings only).
+            pair, how the people within the radius of both its ends look from each end, given to the
+            decoder beside the pair features; 0 = off (the decoder sees the pair and its two embeddings only).
     """
 
     encoding: str = "raw"

@@ -220,33 +220,23 @@ class SparseBatch:
 
 @dataclass
 class TripletIndex:
-    """For each candidate pair (i, j), every third person k != i, j within the radius of i or of j
-    (the dense ``TripletContext`` rule), as rows of a table of every ordered pair of each frame.
+    """For each candidate pair (i, j), every third person k within the radius of both i and j (the
+    dense ``TripletContext`` rule). (i, k) and (j, k) are then message edges, so already candidates.
 
     Attributes:
-        table: features of every ordered pair (a, b) of every frame, ``(R, PAIR_DIM)`` float32
-            (frame by frame, row-major, diagonal rows zero), R = sum of n^2.
         pair: candidate pair of each triplet, ``(T,)`` int64 index into the pair list.
-        ik, jk: table rows of (i, k) and (j, k), ``(T,)`` int64.
+        ik, jk: positions of (i, k) and (j, k) in the pair list, ``(T,)`` int64.
     """
 
-    table: torch.Tensor
     pair: torch.Tensor
     ik: torch.Tensor
     jk: torch.Tensor
 
 
-def third_people(pf: np.ndarray, i: np.ndarray, j: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """For the pairs ``(i[p], j[p])`` of one frame with pair features ``pf`` ``(n, n, PAIR_DIM)``:
-    ``(p, k)`` index arrays of every k != i, j within ``radius`` of i or of j, ordered by p then k."""
-    n = len(pf)
-    near = pf[..., 0] <= radius
-    np.fill_diagonal(near, False)
-    third = near[i] | near[j]  # (P, n)
-    rows = np.arange(len(i))
-    third[rows, i] = False
-    third[rows, j] = False
-    p, k = np.nonzero(third)
+def third_people(near: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For the pairs ``(i[p], j[p])`` of one frame with ``near`` its message graph ``(n, n)`` bool
+    (diagonal False): ``(p, k)`` index arrays of every k near both i and j, ordered by p then k."""
+    p, k = np.nonzero(near[i] & near[j])  # near[x, x] is False: k is never i or j
     return p.astype(np.int64), k.astype(np.int64)
 
 
@@ -271,25 +261,24 @@ def encode_sparse(
     if not (radius <= cutoff and radius < DISTANCE_CAP):
         raise ValueError(f"sparse encoding needs radius <= cutoff and radius < {DISTANCE_CAP} (got {radius}, {cutoff})")
     nodes, feats, gi, gj, rev = [], [], [], [], []
-    tables, t_pair, t_ik, t_jk, table_rows = [], [], [], [], 0
+    t_pair, t_ik, t_jk = [], [], []
     node_offsets, pair_offsets = [0], [0]
     for pos, theta in scenes:
         n = len(pos)
         nodes.append(node_features(pos, theta, encoding))
         i, j = candidate_pairs(pos, cutoff)
         ii, jj = np.concatenate([i, j]), np.concatenate([j, i])
+        feats.append(pair_features_at(pos, theta, ii, jj))
         if triplets:
-            # every ordered pair once: a triplet's (i, k) may lie beyond the cut-off
-            pf = pair_features(pos, theta)
-            p, k = third_people(pf, ii, jj, radius)
-            tables.append(pf.reshape(n * n, PAIR_DIM))
+            near = np.zeros((n, n), bool)
+            within = feats[-1][:, 0] <= radius
+            near[ii[within], jj[within]] = True
+            p, k = third_people(near, ii, jj)
+            slot = np.full((n, n), -1, np.int64)  # position of (a, b) in this frame's pair list
+            slot[ii, jj] = pair_offsets[-1] + np.arange(len(ii))
             t_pair.append(pair_offsets[-1] + p)
-            t_ik.append(table_rows + ii[p] * n + k)
-            t_jk.append(table_rows + jj[p] * n + k)
-            table_rows += n * n
-            feats.append(pf[ii, jj])
-        else:
-            feats.append(pair_features_at(pos, theta, ii, jj))
+            t_ik.append(slot[ii[p], k])
+            t_jk.append(slot[jj[p], k])
         base, h = node_offsets[-1], len(i)
         gi.append(ii + base)
         gj.append(jj + base)
@@ -308,14 +297,13 @@ def encode_sparse(
         torch.from_numpy(edges),
         np.asarray(node_offsets, dtype=np.int64),
         np.asarray(pair_offsets, dtype=np.int64),
-        _triplet_index(tables, t_pair, t_ik, t_jk) if triplets else None,
+        _triplet_index(t_pair, t_ik, t_jk) if triplets else None,
     )
 
 
-def _triplet_index(tables: list, pair: list, ik: list, jk: list) -> TripletIndex:
+def _triplet_index(pair: list, ik: list, jk: list) -> TripletIndex:
     cat = lambda parts: torch.from_numpy(np.concatenate(parts) if parts else np.zeros(0, np.int64))
-    table = np.concatenate(tables) if tables else np.zeros((0, PAIR_DIM), np.float32)
-    return TripletIndex(torch.from_numpy(table), cat(pair), cat(ik), cat(jk))
+    return TripletIndex(cat(pair), cat(ik), cat(jk))
 
 
 def augment(pos: np.ndarray, theta: np.ndarray, rng: np.random.Generator, strength: float = 1.0) -> tuple[np.ndarray, np.ndarray]:

@@ -147,7 +147,7 @@ class PairDecoder(nn.Module):
 
 class TripletContext(nn.Module):
     """What third people say about a pair: ``c_ij = [mean_k ; max_k] ReLU(W_a e_ik + W_b e_jk + b)``
-    over every k != i, j in the message graph of i or of j (k as seen by i, and by j).
+    over every k near both i and j in the message graph (k as seen by i, and by j); 0 without one.
 
     Node embeddings summarise each end's surroundings separately; this is the one place where the
     decoder sees the *same* third person from both ends (is someone standing in their shared
@@ -167,24 +167,19 @@ class TripletContext(nn.Module):
         a = self.seen_by_i(pairs)  # (B, N, N, H): [b, i, k]
         b = self.seen_by_j(pairs)  # [b, j, k]
         z = torch.relu(a.unsqueeze(2) + b.unsqueeze(1))  # (B, N, N, N, H): [b, i, j, k]
-        n = adjacency.shape[1]
-        eye = torch.eye(n, dtype=torch.bool)
-        near = adjacency > 0
-        third = (near.unsqueeze(2) | near.unsqueeze(1)) & ~eye[None, :, None, :] & ~eye[None, None, :, :]
-        w = third.to(z.dtype).unsqueeze(-1)
+        near = adjacency > 0  # no self-loops, so k is never i or j
+        w = (near.unsqueeze(2) & near.unsqueeze(1)).to(z.dtype).unsqueeze(-1)  # (B, N, N, N, 1)
         mean = (z * w).sum(3) / w.sum(3).clamp(min=1.0)
         peak = (z * w).amax(3)
         return torch.cat([mean, peak], dim=-1)
 
-    def forward_triplets(
-        self, table: torch.Tensor, pair: torch.Tensor, ik: torch.Tensor, jk: torch.Tensor, n_pairs: int
-    ) -> torch.Tensor:
-        """The same context for listed pairs (``features.TripletIndex``): table ``(R, E)`` of ordered-pair
-        features, pair/ik/jk ``(T,)`` int64 -> ``(n_pairs, 2 * hidden)``. Equal to ``forward`` at
-        those pairs when the triplets are the dense rule's third people."""
-        # each ordered pair's projection once, then gathered per triplet (a pair is many triplets' (i, k))
-        z = torch.index_select(self.seen_by_i(table), 0, ik)
-        z.add_(torch.index_select(self.seen_by_j(table), 0, jk)).relu_()  # (T, H)
+    def forward_triplets(self, pairs: torch.Tensor, pair: torch.Tensor, ik: torch.Tensor, jk: torch.Tensor) -> torch.Tensor:
+        """The same context for a pair list (``features.TripletIndex``): pairs ``(P, E)``, pair/ik/jk
+        ``(T,)`` int64 -> ``(P, 2 * hidden)``. Equal to ``forward`` at those pairs."""
+        # each listed pair projected once, then gathered per triplet (a pair is many triplets' (i, k))
+        z = torch.index_select(self.seen_by_i(pairs), 0, ik)
+        z.add_(torch.index_select(self.seen_by_j(pairs), 0, jk)).relu_()  # (T, H)
+        n_pairs = pairs.shape[0]
         count = torch.bincount(pair, minlength=n_pairs).clamp(min=1).to(z.dtype).unsqueeze(-1)
         mean = z.new_zeros(n_pairs, self.hidden).index_add_(0, pair, z).div_(count)
         # z >= 0, so a zero start is the dense max over masked (zeroed) entries
@@ -271,6 +266,6 @@ class GROWLNet(nn.Module):
         if self.triplets is not None:
             if triplets is None:
                 raise ValueError("this network reads third-person pair context: encode_sparse(..., triplets=True)")
-            ctx = self.triplets.forward_triplets(triplets.table, triplets.pair, triplets.ik, triplets.jk, pair_index.shape[1])
+            ctx = self.triplets.forward_triplets(pairs, triplets.pair, triplets.ik, triplets.jk)
             dec = torch.cat([pairs, ctx], dim=-1) if self.decoder_pairs else ctx
         return self.decoder.forward_pairs(h, pair_index, dec, reverse)
