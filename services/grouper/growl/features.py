@@ -233,11 +233,31 @@ class TripletIndex:
     jk: torch.Tensor
 
 
-def third_people(near: np.ndarray, i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For the pairs ``(i[p], j[p])`` of one frame with ``near`` its message graph ``(n, n)`` bool
-    (diagonal False): ``(p, k)`` index arrays of every k near both i and j, ordered by p then k."""
-    p, k = np.nonzero(near[i] & near[j])  # near[x, x] is False: k is never i or j
-    return p.astype(np.int64), k.astype(np.int64)
+def third_people(ii: np.ndarray, jj: np.ndarray, within: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The triplets of one frame's ordered pair list ``(ii[q], jj[q])`` whose message edges are
+    ``within`` (``(Q,)`` bool): for every person k and every two of k's neighbours i != j, the pair
+    (i, j) and its third person k. Returns positions in the pair list of (i, j), (i, k) and (j, k),
+    each ``(T,)`` int64, for pairs (i, j) that are in the list.
+
+    Built per k from k's neighbour block (``sum_k deg(k)^2`` work) rather than by testing every
+    person against every pair (``n * Q``), which dominated encoding at 200 people.
+    """
+    edge = np.flatnonzero(within)
+    order = np.argsort(jj[edge], kind="stable")
+    edge = edge[order]  # (i, k) edges grouped by k
+    ks, near_k = jj[edge], ii[edge]
+    degree = np.bincount(ks, minlength=n)
+    start = np.cumsum(degree) - degree
+    reps = degree[ks]
+    u = np.repeat(np.arange(len(edge)), reps)
+    v = start[ks[u]] + (np.arange(len(u)) - np.repeat(np.cumsum(reps) - reps, reps))
+    keep = u != v
+    u, v = u[keep], v[keep]
+    slot = np.full((n, n), -1, np.int64)
+    slot[ii, jj] = np.arange(len(ii))
+    pair = slot[near_k[u], near_k[v]]
+    listed = pair >= 0  # (i, j) is at most two radii apart, inside the cut-off, but rounding may differ
+    return pair[listed], edge[u[listed]], edge[v[listed]]
 
 
 def candidate_pairs(pos: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
@@ -270,15 +290,10 @@ def encode_sparse(
         ii, jj = np.concatenate([i, j]), np.concatenate([j, i])
         feats.append(pair_features_at(pos, theta, ii, jj))
         if triplets:
-            near = np.zeros((n, n), bool)
-            within = feats[-1][:, 0] <= radius
-            near[ii[within], jj[within]] = True
-            p, k = third_people(near, ii, jj)
-            slot = np.full((n, n), -1, np.int64)  # position of (a, b) in this frame's pair list
-            slot[ii, jj] = pair_offsets[-1] + np.arange(len(ii))
-            t_pair.append(pair_offsets[-1] + p)
-            t_ik.append(slot[ii[p], k])
-            t_jk.append(slot[jj[p], k])
+            pair, ik, jk = third_people(ii, jj, feats[-1][:, 0] <= radius, n)
+            t_pair.append(pair_offsets[-1] + pair)
+            t_ik.append(pair_offsets[-1] + ik)
+            t_jk.append(pair_offsets[-1] + jk)
         base, h = node_offsets[-1], len(i)
         gi.append(ii + base)
         gj.append(jj + base)

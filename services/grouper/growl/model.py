@@ -177,8 +177,8 @@ class TripletContext(nn.Module):
         """The same context for a pair list (``features.TripletIndex``): pairs ``(P, E)``, pair/ik/jk
         ``(T,)`` int64 -> ``(P, 2 * hidden)``. Equal to ``forward`` at those pairs."""
         # each listed pair projected once, then gathered per triplet (a pair is many triplets' (i, k))
-        z = torch.index_select(self.seen_by_i(pairs), 0, ik)
-        z.add_(torch.index_select(self.seen_by_j(pairs), 0, jk)).relu_()  # (T, H)
+        z = self.seen_by_i(pairs)[ik]  # (advanced indexing gathers rows faster than index_select here)
+        z.add_(self.seen_by_j(pairs)[jk]).relu_()  # (T, H)
         n_pairs = pairs.shape[0]
         count = torch.bincount(pair, minlength=n_pairs).clamp(min=1).to(z.dtype).unsqueeze(-1)
         mean = z.new_zeros(n_pairs, self.hidden).index_add_(0, pair, z).div_(count)
