@@ -51,11 +51,10 @@ def _merge_decoder(members: Sequence[PairDecoder], target: PairDecoder, context:
     max halves), appended after the shared pair features in the decoder's pair input."""
     _block_diagonal([m.first for m in members], target.first)
     _block_diagonal([m.second for m in members], target.second)
-    if target.pair is not None and not context:
-        _stack_rows([m.pair for m in members], target.pair)
-    elif target.pair is not None:
+    if target.pair is not None:  # the pair layer has no bias
         shared = members[0].pair.in_features - 2 * context
-        # columns: [shared pair features | K mean blocks | K max blocks]; member k reads its own blocks
+        # columns: [shared pair features, rows stacked | K mean blocks | K max blocks, each member's own]
+        # (with no context the blocks are empty and this is plain row stacking)
         blocks = [torch.block_diag(*[m.pair.weight[:, shared + h * context : shared + (h + 1) * context] for m in members]) for h in (0, 1)]
         target.pair.weight.copy_(torch.cat([torch.cat([m.pair.weight[:, :shared] for m in members], dim=0), *blocks], dim=1))
     k = len(members)

@@ -215,7 +215,7 @@ class SparseBatch:
     edges: torch.Tensor
     node_offsets: np.ndarray
     pair_offsets: np.ndarray
-    triplets: "TripletIndex | None" = None
+    triplets: TripletIndex | None = None
 
 
 @dataclass

@@ -169,8 +169,9 @@ class TripletContext(nn.Module):
         z = torch.relu(a.unsqueeze(2) + b.unsqueeze(1))  # (B, N, N, N, H): [b, i, j, k]
         near = adjacency > 0  # no self-loops, so k is never i or j
         w = (near.unsqueeze(2) & near.unsqueeze(1)).to(z.dtype).unsqueeze(-1)  # (B, N, N, N, 1)
-        mean = (z * w).sum(3) / w.sum(3).clamp(min=1.0)
-        peak = (z * w).amax(3)
+        z = z * w  # z >= 0, so zeroed entries do not change the max
+        mean = z.sum(3) / w.sum(3).clamp(min=1.0)
+        peak = z.amax(3)
         return torch.cat([mean, peak], dim=-1)
 
     def forward_triplets(self, pairs: torch.Tensor, pair: torch.Tensor, ik: torch.Tensor, jk: torch.Tensor) -> torch.Tensor:
@@ -233,11 +234,13 @@ class GROWLNet(nn.Module):
 
     def forward(self, nodes: torch.Tensor, adjacency: torch.Tensor, pairs: torch.Tensor | None) -> torch.Tensor:
         h = self.embed(nodes, adjacency, pairs)
-        if self.triplets is None:
-            return self.decoder(h, pairs if self.decoder_pairs else None)
-        ctx = self.triplets(pairs, adjacency)
-        dec = torch.cat([pairs, ctx], dim=-1) if self.decoder_pairs else ctx
-        return self.decoder(h, dec)
+        context = self.triplets(pairs, adjacency) if self.triplets is not None else None
+        return self.decoder(h, self._decoder_input(pairs, context))
+
+    def _decoder_input(self, pairs: torch.Tensor | None, context: torch.Tensor | None) -> torch.Tensor | None:
+        """What the decoder's pair layer reads: the pair features (if enabled), then the context."""
+        parts = ([pairs] if self.decoder_pairs else []) + ([context] if context is not None else [])
+        return torch.cat(parts, dim=-1) if len(parts) > 1 else (parts[0] if parts else None)
 
     def forward_pairs(
         self,
@@ -262,10 +265,9 @@ class GROWLNet(nn.Module):
         degree = torch.bincount(receivers, minlength=nodes.shape[0]).clamp(min=1).to(nodes.dtype).unsqueeze(-1)
         h = torch.relu(self.layer1.forward_edges(nodes, receivers, senders, degree, edge_pairs))
         h = self.layer2.forward_edges(h, receivers, senders, degree, edge_pairs)
-        dec = pairs if self.decoder_pairs else None
+        context = None
         if self.triplets is not None:
             if triplets is None:
                 raise ValueError("this network reads third-person pair context: encode_sparse(..., triplets=True)")
-            ctx = self.triplets.forward_triplets(pairs, triplets.pair, triplets.ik, triplets.jk)
-            dec = torch.cat([pairs, ctx], dim=-1) if self.decoder_pairs else ctx
-        return self.decoder.forward_pairs(h, pair_index, dec, reverse)
+            context = self.triplets.forward_triplets(pairs, triplets.pair, triplets.ik, triplets.jk)
+        return self.decoder.forward_pairs(h, pair_index, self._decoder_input(pairs, context), reverse)
