@@ -99,6 +99,27 @@ def training_rows() -> list[str]:
     return lines
 
 
+def training_section() -> str:
+    """The ``growl-training-time`` section of docs/RESULTS.md (one core, one run of each)."""
+    torch.set_num_threads(1)
+    return "\n".join(
+        [
+            "## GROWL training time",
+            "",
+            "Wall time of one `fit` on one core (OMP/BLAS threads = 1, torch threads = 1), one run each, on the",
+            "shared 2-core development machine with no other study running. The paper-protocol rows use split 0",
+            "of the paper's protocol (a random 60 % of salsa_ps, a fifth of it as validation); GCFF's time is its",
+            "stride/MDL grid on the validation frames, REFORM's its classifier and hyperparameter selection. The",
+            "last row is the shipped default model's recipe (`best` on all four datasets, the last 20 % of each",
+            "as validation; `models/growl/README.md`). `best` trains three networks (`members`), each for 40",
+            "epochs of 16-frame batches and at least 1500 optimiser steps (75 epochs on 310 frames). Measured by",
+            "`python -m benchmarks.bench_growl` (this section: `python -m benchmarks.make_results --section growl-training-time`).",
+            "",
+            *training_rows(),
+        ]
+    )
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))

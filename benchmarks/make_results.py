@@ -30,6 +30,7 @@ SECTIONS: dict[str, str] = {
     "growl-variants": "benchmarks.results_variants:variants_section",
     "cocktail-party-copies": "benchmarks.results_copies:copies_section",
     "grouping-speed": "benchmarks.bench_grouping:speed_section",
+    "growl-training-time": "benchmarks.bench_growl:training_section",
     "pipeline": "benchmarks.bench_pipeline:pipeline_section",
     "perception": "benchmarks.results_perception:perception_section",
     "demo-accuracy": "benchmarks.bench_demo_accuracy:demo_accuracy_section",
