@@ -29,8 +29,10 @@ import torch
 
 from benchmarks.bench_grouping import SHARED, random_scene
 from common.scene_io import read_frames
+from services.grouper.growl.config import get_config
 from services.grouper.growl.features import frame_arrays
 from services.grouper.growl.inference import directed_probabilities, groups_from_probabilities
+from services.grouper.growl.training import planned_epochs
 from services.grouper.methods import make_method
 from services.grouper.protocols import paper_splits, temporal_holdout
 
@@ -80,7 +82,7 @@ def _fit_seconds(method: str, train, val, **params) -> float:
 def training_rows() -> list[str]:
     ps = read_frames(SHARED / "salsa_ps" / "frames.jsonl")
     split = paper_splits(ps, seeds=1)[0]
-    lines = ["| what | frames (train + validation) | seconds |", "| --- | --- | --- |"]
+    lines = ["| what | frames (train + validation) | networks x epochs | seconds |", "| --- | --- | --- | --- |"]
     n = f"{len(split.train)} + {len(split.validation)}"
     for label, method, params in (
         ("GROWL paper configuration, one paper-protocol run", "growl", {"config": "paper"}),
@@ -88,15 +90,22 @@ def training_rows() -> list[str]:
         ("GCFF (stride/MDL grid on validation)", "gcff", {}),
         ("REFORM (classifier selection on validation)", "reform", {}),
     ):
-        lines.append(f"| {label} | {n} | {_fit_seconds(method, split.train, split.validation, **params):.1f} |")
+        plan = _plan(params["config"], len(split.train)) if method == "growl" else "-"
+        lines.append(f"| {label} | {n} | {plan} | {_fit_seconds(method, split.train, split.validation, **params):.1f} |")
     fit, val = [], []
     for name in ("salsa_ps", "salsa_cpp", "cocktail_party", "coffeebreak"):
         a, b = temporal_holdout(read_frames(SHARED / name / "frames.jsonl"))
         fit += a
         val += b
     secs = _fit_seconds("growl", fit, val, config="best")
-    lines.append(f"| GROWL shipped default model (best, 4 datasets) | {len(fit)} + {len(val)} | {secs:.1f} |")
+    lines.append(f"| GROWL shipped default model (best, 4 datasets) | {len(fit)} + {len(val)} | {_plan('best', len(fit))} | {secs:.1f} |")
     return lines
+
+
+def _plan(config_name: str, n_frames: int) -> str:
+    """``members x epochs`` that training runs for configuration ``config_name`` on ``n_frames`` frames."""
+    config = get_config(config_name)
+    return f"{config.members} x {planned_epochs(config, n_frames)}"
 
 
 def training_section() -> str:
@@ -107,12 +116,13 @@ def training_section() -> str:
             "## GROWL training time",
             "",
             "Wall time of one `fit` on one core (OMP/BLAS threads = 1, torch threads = 1), one run each, on the",
-            "shared 2-core development machine with no other study running. The paper-protocol rows use split 0",
+            "shared 2-core development machine. The paper-protocol rows use split 0",
             "of the paper's protocol (a random 60 % of salsa_ps, a fifth of it as validation); GCFF's time is its",
             "stride/MDL grid on the validation frames, REFORM's its classifier and hyperparameter selection. The",
             "last row is the shipped default model's recipe (`best` on all four datasets, the last 20 % of each",
-            "as validation; `models/growl/README.md`). `best` trains three networks (`members`), each for 40",
-            "epochs of 16-frame batches and at least 1500 optimiser steps (75 epochs on 310 frames). Measured by",
+            "as validation; `models/growl/README.md`). \"networks x epochs\" is what GROWL trains: `members` networks,",
+            "each for the configuration's epochs, raised until it has run `min_steps` optimiser steps",
+            "(`training.planned_epochs`). Measured by",
             "`python -m benchmarks.bench_growl` (this section: `python -m benchmarks.make_results --section growl-training-time`).",
             "",
             *training_rows(),
