@@ -59,6 +59,14 @@ class GroupEstimator(ABC):
         """Same-group probability per pair, shape (n, n), symmetric, or ``None`` if not available."""
         return None
 
+    def predict_with_probabilities(self, frame: Frame) -> tuple[tuple[Group, ...], np.ndarray | None]:
+        """The groups and the pair probabilities of ``frame`` from one computation.
+
+        A service publishes both per frame; methods whose groups come from the same scores
+        (GROWL) override this so the scoring runs once. The default calls both methods.
+        """
+        return self.predict(frame), self.pair_probabilities(frame)
+
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
         return f"{type(self).__name__}({args})"

@@ -121,16 +121,29 @@ class GROWL(GroupEstimator):
         n = len(frame)
         if n < 2:
             return np.zeros((n, n))
+        return _symmetric(self._directed([frame])[0])
+
+    def predict_with_probabilities(self, frame: Frame) -> tuple[tuple[Group, ...], np.ndarray]:
+        """Groups and symmetric pair probabilities from one network pass (a service publishes both)."""
+        n = len(frame)
+        if n < 2:
+            return (), np.zeros((n, n))
         d = self._directed([frame])[0]
-        p = 0.5 * (d + d.T)
-        np.fill_diagonal(p, 0.0)
-        return p
+        groups = groups_from_probabilities(frame.ids, d, self.growl_config, self.threshold_used)
+        return groups, _symmetric(d)
 
     def link_probabilities(self, frame: Frame) -> np.ndarray:
         """The symmetric matrix the grouping step thresholds (see ``inference.link_matrix``)."""
         if len(frame) < 2:
             return np.zeros((len(frame), len(frame)))
         return link_matrix(self._directed([frame])[0], self.growl_config)
+
+
+def _symmetric(directed: np.ndarray) -> np.ndarray:
+    """Mean of both scoring orders, diagonal 0: the published same-group probability."""
+    p = 0.5 * (directed + directed.T)
+    np.fill_diagonal(p, 0.0)
+    return p
 
 
 class _threads:
