@@ -11,7 +11,10 @@ from typing import Any
 
 from common.keys import Keys
 from common.messages import camera_frame, detections
+from common.messages.camera_frame import CameraFrame
+from common.messages.detections import Detections
 from common.runtime.service import ServiceRuntime
+from common.runtime.step_loop import StepLoop
 from common.runtime.zenoh_config import ZenohSettings
 from services.detector.backends import make_backend
 from services.detector.step_payload import DetectorStep
@@ -31,20 +34,13 @@ def run_detector(keys: Keys, settings: ZenohSettings, backend_name: str, options
         pub = rt.publisher(keys.detections, detections.SCHEMA, "DATA_HIGH")
         described = {k: v for k, v in backend.describe().items() if isinstance(v, (str, int, float, bool))}
         rt.ready({"id": step.model_id, "sha256": step.sha256, **described, "backend": backend.name})
-        while rt.running:
-            items = rt.inbox.wait(0.5)
-            if not items:
-                continue
-            newest = rt.latest_valid(items, lambda data: camera_frame.decode(data, with_rgb=step.needs_rgb))
-            if newest is None:
-                continue
-            item, frame = newest
-            try:
-                out = step(frame, item.received_ns)
-            except ValueError as exc:  # a frame the camera model or the backend rejects
-                rt.reject(item, exc)
-                continue
-            rt.count("processed")
+
+        def decode(data: bytes) -> CameraFrame:
+            return camera_frame.decode(data, with_rgb=step.needs_rgb)
+
+        def publish(out: Detections) -> None:
             pub.put(detections.encode(out))
-            rt.published()
+
+        # ValueError: a frame the camera model or the backend rejects (the frame is rejected, not the service)
+        StepLoop(rt, decode, step, publish, failures=(ValueError,)).run()
     return 0

@@ -14,7 +14,10 @@ from typing import Any
 
 from common.keys import Keys
 from common.messages import ENCODINGS, groups, people
+from common.messages.groups import Groups
+from common.messages.people import People
 from common.runtime.service import ServiceRuntime
+from common.runtime.step_loop import StepLoop
 from common.runtime.zenoh_config import ZenohSettings
 from common.scene import Frame, Person
 from services.grouper.history import GroupsHistory, QueryError, parse_query
@@ -67,26 +70,20 @@ def run_grouper(keys: Keys, settings: ZenohSettings, method: str, params: dict[s
 
         rt.serve_queries(keys.groups, answer)
         rt.ready({"id": step.model.model_id, "sha256": step.model.sha256, "method": method})
-        last_groups = None
-        while rt.running:
-            items = rt.inbox.wait(0.5)
-            if not items:
-                continue
-            newest = rt.latest_valid(items, people.decode)
-            if newest is None:
-                continue
-            item, msg = newest
-            try:
-                out = step(msg, item.received_ns)
-            except Exception as exc:  # a method failing on one odd frame must not stop the service
-                rt.reject(item, RuntimeError(f"{method} failed on seq {msg.seq}: {exc}"))
-                continue
-            rt.count("processed")
+        last_groups: tuple[tuple[str, ...], ...] | None = None
+
+        def publish(out: Groups) -> None:
+            nonlocal last_groups
             data = groups.encode(out)
             history.add(data)  # before the put: whoever got the sample can already query it
             pub.put(data)
-            rt.published()
             if out.member_groups() != last_groups:
                 last_groups = out.member_groups()
                 log.debug("seq %d: groups %s", out.seq, last_groups)
+
+        def explain(msg: People, exc: Exception) -> Exception:
+            return RuntimeError(f"{method} failed on seq {msg.seq}: {exc}")
+
+        # any Exception: a method failing on one odd frame must not stop the service
+        StepLoop(rt, people.decode, step, publish, failures=(Exception,), explain=explain).run()
     return 0
