@@ -103,3 +103,22 @@ def test_latest_valid_skips_newer_garbage_and_counts_older_as_dropped():
     assert msg.seq == 2 and item.received_ns == 2
     assert rt.counters["rejected"] == 2 and rt.counters["dropped"] == 1
     assert rt.latest_valid([Item("k", b"junk", 5)], people.decode) is None and rt.counters["rejected"] == 3
+
+
+def test_reject_input_counts_and_names_the_joined_input(caplog):
+    from common.runtime.service import ServiceRuntime
+
+    rt = ServiceRuntime("orientation", Keys("t", "r"), ZenohSettings())
+    with caplog.at_level(logging.WARNING, logger="growl.orientation"):
+        rt.reject_input("t/r/detections", "seq 12", ValueError("box outside the depth image"))
+    assert rt.counters["rejected"] == 1 and rt.counters["processed"] == 0
+    assert rt.last_rejection == "t/r/detections: seq 12: box outside the depth image"
+    assert "orientation: seq 12 on t/r/detections rejected: box outside the depth image" in caplog.text
+
+
+def test_declaring_outside_the_with_block_says_so():
+    from common.runtime.service import ServiceRuntime
+
+    rt = ServiceRuntime("detector", Keys("t", "r"), ZenohSettings())
+    with pytest.raises(RuntimeError, match="inside its `with` block"):
+        rt.subscribe("t/r/camera/rgbd")

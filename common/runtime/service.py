@@ -17,7 +17,8 @@ import signal
 import socket
 import threading
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 from common.keys import Keys
 from common.messages import ENCODINGS, service_info
@@ -26,6 +27,9 @@ from common.runtime.inbox import Inbox, Item
 from common.runtime.rate_log import RateLimitedLog
 from common.runtime.versions import software_versions
 from common.runtime.zenoh_config import ZenohSettings, open_session
+
+if TYPE_CHECKING:
+    import zenoh
 
 QueryHandler = Callable[[Any], None]
 
@@ -66,13 +70,14 @@ class ServiceRuntime:
         self._inputs: list[str] = []
         self._queryables: list[tuple[Any, QueryHandler]] = []
         self._subscribers: list[Any] = []
-        self._token = None
+        self._token: zenoh.LivelinessToken | None = None
+        self._stats_pub: zenoh.Publisher | None = None
         self._thread: threading.Thread | None = None
         self.inbox = Inbox(on_receive=lambda: self.count("received"), on_drop=lambda: self.count("dropped"))
-        self.session = None
+        self.session: zenoh.Session | None = None
 
     # -- lifecycle ---------------------------------------------------------------------------
-    def __enter__(self) -> "ServiceRuntime":
+    def __enter__(self) -> ServiceRuntime:
         self._old_handlers = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGTERM, signal.SIGINT)}
         self.session = open_session(self.settings)
         self._thread = threading.Thread(target=self._serve, name=f"{self.name}-queries", daemon=True)
@@ -90,7 +95,8 @@ class ServiceRuntime:
             sub.undeclare()
         for q, _ in self._queryables:
             q.undeclare()
-        self.session.close()
+        if self.session is not None:
+            self.session.close()
         for sig, handler in self._old_handlers.items():
             signal.signal(sig, handler)
         self.log.info("%s stopped (counters %s)", self.name, self.counters)
@@ -104,22 +110,29 @@ class ServiceRuntime:
     def running(self) -> bool:
         return not self.stop.is_set()
 
+    @property
+    def _live_session(self) -> zenoh.Session:
+        """The session; declarations before ``__enter__`` (or after ``__exit__``) fail here, by name."""
+        if self.session is None:
+            raise RuntimeError(f"{self.name}: no Zenoh session: use the ServiceRuntime inside its `with` block")
+        return self.session
+
     # -- declarations --------------------------------------------------------------------------
     def subscribe(self, key: str, capacity: int = 1) -> None:
         callback = self.inbox.add(key, capacity)
-        self._subscribers.append(self.session.declare_subscriber(key, callback))
+        self._subscribers.append(self._live_session.declare_subscriber(key, callback))
         self._inputs.append(key)
 
-    def publisher(self, key: str, schema: str, priority: str = "DATA"):
+    def publisher(self, key: str, schema: str, priority: str = "DATA") -> zenoh.Publisher:
         import zenoh
 
-        return self.session.declare_publisher(
+        return self._live_session.declare_publisher(
             key, encoding=zenoh.Encoding(ENCODINGS[schema]),
             congestion_control=zenoh.CongestionControl.DROP, priority=getattr(zenoh.Priority, priority))
 
     def serve_queries(self, key: str, handler: QueryHandler) -> None:
         """Answer queries on ``key`` with ``handler(query)`` from the runtime's query thread."""
-        self._queryables.append((self.session.declare_queryable(key, complete=True), handler))
+        self._queryables.append((self._live_session.declare_queryable(key, complete=True), handler))
 
     def ready(self, model: dict[str, Any]) -> None:
         """The model is loaded and publishers exist: declare the info queryable, the liveliness
@@ -128,7 +141,7 @@ class ServiceRuntime:
             k: v for k, v in model.items() if k not in ("id", "sha256") and isinstance(v, (str, int, float, bool))}
         self.serve_queries(self.keys.info(self.name), self._answer_info)
         self._stats_pub = self.publisher(self.keys.stats(self.name), service_info.SCHEMA, "BACKGROUND")
-        self._token = self.session.liveliness().declare_token(self.keys.alive(self.name))
+        self._token = self._live_session.liveliness().declare_token(self.keys.alive(self.name))
         self.status = "ok"
         self._last_publish = time.monotonic()
         self.log.info("%s ready: model %s (sha256 %s), keys under %s", self.name, self.model["id"],
@@ -166,6 +179,13 @@ class ServiceRuntime:
                 self.count("dropped", index)
             return items[index], msg
         return None
+
+    def reject_input(self, key: str, what: str, error: Exception) -> None:
+        """Like ``reject`` for an input the step fails on after it was decoded and joined (so there
+        is no one raw payload to name): ``what`` says which, e.g. ``"seq 12"``."""
+        self.count("rejected")
+        self.last_rejection = f"{key}: {what}: {error}"
+        self.rate_log.warning("step", f"{self.name}: {what} on {key} rejected: {error}")
 
     def unmatched(self, reason: str) -> None:
         """An input that could not be used (no partner); ``reason`` explains it."""
@@ -217,7 +237,7 @@ class ServiceRuntime:
                 except Exception as exc:  # a bad query must not end the thread
                     self.rate_log.warning("query", f"{self.name}: query {query.selector} failed: {exc}")
             now = time.monotonic()
-            if self._token is not None and now >= next_stats:
+            if self._token is not None and self._stats_pub is not None and now >= next_stats:
                 next_stats = now + 1.0
                 if now - self._last_publish > self.idle_after_s:
                     self.status = f"idle: {self._why_idle()}"

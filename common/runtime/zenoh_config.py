@@ -23,6 +23,10 @@ import json
 import os
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import zenoh
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
 MODES = ("peer", "client", "router")
@@ -74,7 +78,7 @@ def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
                          config_file=args.zenoh_config, extra=tuple(extra))
 
 
-def build_config(settings: ZenohSettings):
+def build_config(settings: ZenohSettings) -> zenoh.Config:
     """The ``zenoh.Config`` for ``settings`` (zenoh imported here so tools without it stay light)."""
     import zenoh
 
@@ -101,7 +105,7 @@ def build_config(settings: ZenohSettings):
     return cfg
 
 
-def open_session(settings: ZenohSettings, timeout_s: float = 10.0):
+def open_session(settings: ZenohSettings, timeout_s: float = 10.0) -> zenoh.Session:
     """Open a session; a client retries until ``timeout_s`` because it fails at once if the router
     is not up yet (peers retry by themselves)."""
     import zenoh

@@ -21,6 +21,7 @@ from common.runtime.step_loop import StepLoop
 from common.runtime.zenoh_config import ZenohSettings
 from common.scene import Frame, Person
 from services.grouper.history import GroupsHistory, QueryError, parse_query
+from services.grouper.estimator import GroupEstimator
 from services.grouper.methods import make_method
 from services.grouper.step_payload import GrouperStep
 
@@ -32,7 +33,7 @@ def default_method() -> str:
     return "growl" if importlib.util.find_spec("services.grouper.growl.estimator") else "proximity"
 
 
-def load_method(method: str, params: dict[str, Any], model: str | None):
+def load_method(method: str, params: dict[str, Any], model: str | None) -> GroupEstimator:
     """Build the method and run it once on a tiny frame, so lazily loaded weights are in memory
     (and the model id known) before the service declares itself alive."""
     if model:

@@ -57,9 +57,7 @@ def run_orientation(keys: Keys, settings: ZenohSettings, model: str | None, mode
                     try:
                         out = step(dets, depth, received_ns)
                     except ValueError as exc:  # e.g. boxes outside the depth image
-                        rt.count("rejected")
-                        rt.last_rejection = f"{keys.detections}: seq {dets.seq}: {exc}"
-                        rt.rate_log.warning("step", f"orientation: detections seq {dets.seq} rejected: {exc}")
+                        rt.reject_input(keys.detections, f"seq {dets.seq}", exc)
                         continue
                     rt.count("processed")
                     pub.put(people.encode(out))
