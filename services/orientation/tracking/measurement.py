@@ -1,0 +1,91 @@
+"""The measured people a tracker reads per frame, and the checks that keep bad ones out.
+
+A measurement is a person found in one frame: floor position (m), facing (rad CCW from +x),
+optionally a confidence in [0, 1] and an id from whoever measured it. The trackers never raise on a
+bad measurement: ``screen`` drops what cannot be used and says why, one reason string each, so that
+a service logs the cause and keeps running.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class MeasuredPerson:
+    """One person measured in one frame (coordinates in the frame the tracker runs in)."""
+
+    x: float
+    y: float
+    theta: float
+    confidence: float | None = None
+    external_id: str | None = None
+
+
+@dataclass(frozen=True)
+class ScreenedMeasurement:
+    """A usable measurement: its index in the frame's list, and what of it may be used."""
+
+    index: int
+    x: float
+    y: float
+    theta: float | None  # None: not finite, the position is still used
+    confidence: float  # 1.0 when the measurement gave none
+    external_id: str | None
+
+
+def _finite(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def screen(people: object, stamp_ns: int) -> tuple[list[ScreenedMeasurement], list[str]]:
+    """Usable measurements of one frame and a reason for each one dropped or degraded.
+
+    - position (x or y) not a finite number: dropped;
+    - theta not finite: kept for the position, facing not used;
+    - confidence not a number in [0, 1]: dropped (a tracker cannot guess what was meant);
+    - external id that is not a string, or repeated within the frame: every copy loses its id (the
+      measurements are kept: which copy the id belongs to cannot be known).
+    """
+    reasons: list[str] = []
+    try:
+        items = list(people)  # type: ignore[call-overload]
+    except TypeError:
+        return [], [f"frame {stamp_ns}: people must be a sequence of MeasuredPerson, got {type(people).__name__}: frame treated as empty"]
+    kept: list[ScreenedMeasurement] = []
+    for i, p in enumerate(items):
+        where = f"frame {stamp_ns} measurement {i}"
+        if not isinstance(p, MeasuredPerson):
+            reasons.append(f"{where}: not a MeasuredPerson ({type(p).__name__}): dropped")
+            continue
+        if not (_finite(p.x) and _finite(p.y)):
+            reasons.append(f"{where}: position ({p.x!r}, {p.y!r}) is not finite: dropped")
+            continue
+        theta: float | None = float(p.theta) if _finite(p.theta) else None
+        if theta is None:
+            reasons.append(f"{where}: theta {p.theta!r} is not finite: position used, facing ignored")
+        confidence = 1.0
+        if p.confidence is not None:
+            if not (_finite(p.confidence) and 0.0 <= p.confidence <= 1.0):
+                reasons.append(f"{where}: confidence {p.confidence!r} is not in [0, 1]: dropped")
+                continue
+            confidence = float(p.confidence)
+        ext = p.external_id
+        if ext is not None and not isinstance(ext, str):
+            reasons.append(f"{where}: external id {ext!r} is not a string: id ignored")
+            ext = None
+        kept.append(ScreenedMeasurement(i, float(p.x), float(p.y), theta, confidence, ext))
+    counts: dict[str, int] = {}
+    for m in kept:
+        if m.external_id is not None:
+            counts[m.external_id] = counts.get(m.external_id, 0) + 1
+    duplicated = sorted(k for k, c in counts.items() if c > 1)
+    if duplicated:
+        for ext in duplicated:
+            idx = [m.index for m in kept if m.external_id == ext]
+            reasons.append(f"frame {stamp_ns}: external id {ext!r} appears in measurements {idx}: id ignored on all of them")
+        dup = set(duplicated)
+        kept = [ScreenedMeasurement(m.index, m.x, m.y, m.theta, m.confidence, None) if m.external_id in dup else m
+                for m in kept]
+    return kept, reasons

@@ -1,0 +1,89 @@
+"""Every number the person trackers use, in one frozen dataclass with its unit.
+
+The defaults are starting points chosen from the physics of walking people and a 10 fps camera,
+not tuned: the tracking benchmark of the next session chooses them on validation streams only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+
+@dataclass(frozen=True)
+class TrackerParams:
+    """Parameters of ``PersonTracker`` and ``ExternalIdTracker`` (units in each name or comment).
+
+    Motion model (constant velocity on the floor plane, see ``kalman.py``):
+
+    - ``acceleration_psd``: spectral density of the white-noise acceleration that drives the
+      velocity, m^2/s^3. Over dt the velocity's variance grows by ``acceleration_psd * dt``; 0.5
+      lets a walker change speed by about 0.7 m/s within one second (1 sigma).
+    - ``measurement_std_m``: standard deviation of a measured floor position, m, per axis (the
+      depth placement is within about 0.15 m at 3 m).
+    - ``initial_velocity_std_mps``: standard deviation of the velocity of a newborn track, m/s
+      (people walk at up to about 1.5 m/s).
+
+    Association (``association.py``):
+
+    - ``gate_chi2``: squared Mahalanobis distance of a measurement from a track's predicted
+      position beyond which they are never paired; 9.21 is the 99 % quantile of chi-square with 2
+      degrees of freedom.
+    - ``gate_max_distance_m``: Euclidean cap on the same pairing, m, so that a track whose
+      covariance has grown while coasting cannot take a measurement from across the room.
+
+    Life cycle (``person_tracker.py``):
+
+    - ``min_hits``: measurements a track needs before it is confirmed (sticky once reached).
+    - ``tentative_max_misses``: frames a track that is not yet confirmed may go unmeasured before
+      it is deleted (0: deleted at its first miss, so a one-frame false detection never lingers).
+    - ``max_age_s``: seconds a confirmed track may coast unmeasured (occlusion) before it expires.
+    - ``max_time_jump_s``: a frame newer than the last one by more than this resets every track
+      (the stream was paused or replayed; predictions over such a gap mean nothing).
+
+    Orientation (``orientation_smoothing.py``):
+
+    - ``orientation_time_constant_s``: time constant of the exponential smoothing of each track's
+      facing on the unit circle, s; the weight of a new measurement is ``1 - exp(-dt / tau)``
+      (times its confidence), so the smoothing does not depend on the frame rate. 0 disables it.
+    - ``fuse_heading``: also pull the facing toward the track's direction of motion while it
+      walks. Off by default: whether it helps is for a measurement to say (people sometimes walk
+      sideways or backwards, and the velocity of a slow track is mostly noise).
+    - ``heading_fusion_min_speed_mps``: speed above which the heading is fused, m/s.
+    - ``heading_fusion_weight``: weight in [0, 1] of the heading against the measured facing.
+    """
+
+    acceleration_psd: float = 0.5
+    measurement_std_m: float = 0.15
+    initial_velocity_std_mps: float = 1.0
+    gate_chi2: float = 9.21
+    gate_max_distance_m: float = 1.5
+    min_hits: int = 3
+    tentative_max_misses: int = 0
+    max_age_s: float = 1.5
+    max_time_jump_s: float = 2.0
+    orientation_time_constant_s: float = 0.2
+    fuse_heading: bool = False
+    heading_fusion_min_speed_mps: float = 0.5
+    heading_fusion_weight: float = 0.5
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.type in ("float", float) and not (isinstance(value, (int, float)) and math.isfinite(value)):
+                raise ValueError(f"TrackerParams.{f.name}: must be a finite number, got {value!r}")
+        positive = ("measurement_std_m", "initial_velocity_std_mps", "gate_chi2", "gate_max_distance_m",
+                    "max_age_s", "max_time_jump_s")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ValueError(f"TrackerParams.{name}: must be > 0, got {getattr(self, name)!r}")
+        for name in ("acceleration_psd", "orientation_time_constant_s", "heading_fusion_min_speed_mps"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"TrackerParams.{name}: must be >= 0, got {getattr(self, name)!r}")
+        if not isinstance(self.min_hits, int) or self.min_hits < 1:
+            raise ValueError(f"TrackerParams.min_hits: must be an integer >= 1, got {self.min_hits!r}")
+        if not isinstance(self.tentative_max_misses, int) or self.tentative_max_misses < 0:
+            raise ValueError(
+                f"TrackerParams.tentative_max_misses: must be an integer >= 0, got {self.tentative_max_misses!r}")
+        if not 0.0 <= self.heading_fusion_weight <= 1.0:
+            raise ValueError(f"TrackerParams.heading_fusion_weight: must be in [0, 1], got {self.heading_fusion_weight!r}")

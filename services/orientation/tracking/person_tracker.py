@@ -1,0 +1,105 @@
+"""Person tracks on the floor plane: ids that stay with a person across frames and short occlusions.
+
+Per frame (``update``): check the stamp (``frame_clock``), screen the measurements
+(``measurement.screen``), move every track to the frame's time with its constant-velocity Kalman
+filter, pair tracks with measurements by gated assignment (``association``), correct the paired
+tracks, smooth their facing, let the unpaired ones coast, remove those that coasted too long and
+start a tentative track for each unpaired measurement. A track is confirmed after ``min_hits``
+measurements; a service publishes confirmed tracks (``TrackingResult.confirmed``).
+
+Nothing in a frame makes ``update`` raise: an unusable frame or measurement is skipped or dropped
+and the cause comes back in ``TrackingResult.reasons``.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+
+import numpy as np
+
+from services.orientation.tracking.association import assign
+from services.orientation.tracking.frame_clock import NS_PER_S, FrameClock
+from services.orientation.tracking.measurement import MeasuredPerson, screen
+from services.orientation.tracking.params import TrackerParams
+from services.orientation.tracking.result import TrackedPerson, TrackingResult
+from services.orientation.tracking.track_table import TrackTable
+
+# One counter for the whole process: two trackers in one process (two robots) never hand out the
+# same id, and a reset tracker never gives an old id to a new person.
+_TRACK_NUMBERS = itertools.count(1)
+
+
+def new_track_id() -> str:
+    """A track id never handed out before in this process ("t1", "t2", ...)."""
+    return f"t{next(_TRACK_NUMBERS)}"
+
+
+class PersonTracker:
+    """Tracks people from per-frame measurements; see the module docstring for one frame's steps."""
+
+    def __init__(self, params: TrackerParams | None = None) -> None:
+        self.params = params or TrackerParams()
+        self._table = TrackTable(self.params)
+        self._clock = FrameClock(self.params.max_time_jump_s)
+        self._last_tracks: tuple[TrackedPerson, ...] = ()
+
+    @property
+    def tracks(self) -> tuple[TrackedPerson, ...]:
+        """The tracks as of the last accepted frame."""
+        return self._last_tracks
+
+    def reset(self, reason: str) -> TrackingResult:
+        """End every track (e.g. on a pose jump the caller detected); the next frame starts afresh."""
+        ended = tuple(self._table.clear())
+        self._last_tracks = ()
+        return TrackingResult(self._clock.last_stamp_ns, (), ended, (f"{reason}: tracks reset",), skipped=False)
+
+    def update(self, stamp_ns: int, people: Sequence[MeasuredPerson]) -> TrackingResult:
+        """Advance the tracks to ``stamp_ns`` (ns) with this frame's measured people."""
+        verdict = self._clock.advance(stamp_ns)
+        reasons: list[str] = [verdict.reason] if verdict.reason else []
+        if verdict.action == "skip":
+            return TrackingResult(stamp_ns, self._last_tracks, (), tuple(reasons), skipped=True)
+        assert isinstance(stamp_ns, int)
+        table = self._table
+        ended: list[str] = table.clear() if verdict.action == "reset" else []
+        kept, bad = screen(people, stamp_ns)
+        reasons.extend(bad)
+
+        table.predict(verdict.dt_s)
+        z = np.array([[m.x, m.y] for m in kept], dtype=np.float64).reshape(-1, 2)
+        prm = self.params
+        a = assign(table.state[:, :2], table.innovation_covariance(), z, prm.gate_chi2, prm.gate_max_distance_m)
+
+        rows = np.array([r for r, _ in a.matches], dtype=np.int64)
+        cols = [c for _, c in a.matches]
+        table.correct(rows, z[cols], stamp_ns)
+        for r in range(len(table)):
+            table.measured_index[r] = None
+        for r, c in a.matches:
+            table.measured_index[r] = kept[c].index
+            table.external_ids[r] = kept[c].external_id
+        with_facing = [(r, kept[c]) for r, c in a.matches if kept[c].theta is not None]
+        if with_facing:
+            table.update_facing(np.array([r for r, _ in with_facing]), np.array([m.theta for _, m in with_facing]),
+                                np.array([m.confidence for _, m in with_facing]), stamp_ns)
+
+        if a.unmatched_tracks:
+            table.misses[list(a.unmatched_tracks)] += 1
+        unseen_s = (stamp_ns - table.last_hit_ns) / NS_PER_S
+        alive = (unseen_s <= prm.max_age_s) & (table.confirmed | (table.misses <= prm.tentative_max_misses))
+        ended.extend(table.keep(alive))
+
+        born = [kept[c] for c in a.unmatched_measurements]
+        new_rows = table.add([new_track_id() for _ in born], z[list(a.unmatched_measurements)], stamp_ns,
+                             [m.external_id for m in born])
+        for r, m in zip(new_rows.tolist(), born):
+            table.measured_index[r] = m.index
+        born_facing = [(r, m) for r, m in zip(new_rows.tolist(), born) if m.theta is not None]
+        if born_facing:
+            table.update_facing(np.array([r for r, _ in born_facing]), np.array([m.theta for _, m in born_facing]),
+                                np.array([m.confidence for _, m in born_facing]), stamp_ns)
+
+        self._last_tracks = table.snapshot(stamp_ns)
+        return TrackingResult(stamp_ns, self._last_tracks, tuple(ended), tuple(reasons))

@@ -1,0 +1,135 @@
+"""The live tracks of one tracker as parallel arrays (one row per track).
+
+Both trackers keep their tracks here: the Kalman state and covariance as stacked arrays (so that a
+frame is a few batched numpy calls), the life-cycle counters, the smoothed facing and the ids. Rows
+are kept in order of birth; removing tracks keeps the order of the rest.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from services.orientation.tracking import kalman
+from services.orientation.tracking.frame_clock import NS_PER_S
+from services.orientation.tracking.orientation_smoothing import angles, fuse_heading, measurement_weight, smooth, unit_vectors
+from services.orientation.tracking.params import TrackerParams
+from services.orientation.tracking.result import TrackedPerson
+
+
+class TrackTable:
+    """Arrays of every live track; the trackers decide who is matched, born and removed."""
+
+    def __init__(self, params: TrackerParams) -> None:
+        self.params = params
+        self.ids: list[str] = []
+        self.external_ids: list[str | None] = []
+        self.state = np.zeros((0, kalman.STATE_DIM))
+        self.cov = np.zeros((0, kalman.STATE_DIM, kalman.STATE_DIM))
+        self.born_ns = np.zeros(0, dtype=np.int64)
+        self.last_hit_ns = np.zeros(0, dtype=np.int64)
+        self.facing_ns = np.zeros(0, dtype=np.int64)
+        self.hits = np.zeros(0, dtype=np.int64)
+        self.misses = np.zeros(0, dtype=np.int64)
+        self.confirmed = np.zeros(0, dtype=bool)
+        self.facing = np.zeros((0, 2))
+        self.has_facing = np.zeros(0, dtype=bool)
+        self.measured_index: list[int | None] = []
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def predict(self, dt_s: float) -> None:
+        if len(self) and dt_s > 0:
+            self.state, self.cov = kalman.predict(self.state, self.cov, dt_s, self.params.acceleration_psd)
+
+    def innovation_covariance(self) -> np.ndarray:
+        return kalman.innovation_covariance(self.cov, self.params.measurement_std_m**2)
+
+    def correct(self, rows: np.ndarray, z: np.ndarray, stamp_ns: int) -> None:
+        """Kalman-update the tracks at ``rows`` with positions ``z`` and count a hit for each."""
+        if len(rows) == 0:
+            return
+        x, p = kalman.update(self.state[rows], self.cov[rows], z, self.params.measurement_std_m**2)
+        self.state[rows] = x
+        self.cov[rows] = p
+        self.hits[rows] += 1
+        self.misses[rows] = 0
+        self.last_hit_ns[rows] = stamp_ns
+        self.confirmed[rows] |= self.hits[rows] >= self.params.min_hits
+
+    def update_facing(self, rows: np.ndarray, theta: np.ndarray, confidence: np.ndarray, stamp_ns: int) -> None:
+        """Pull the facing of the tracks at ``rows`` toward measured angles ``theta`` (weights scaled by ``confidence``).
+
+        Call after ``correct``, so that heading fusion sees the updated velocity. The weight of each
+        measurement follows the time since that track's facing was last updated, not the frame
+        interval: after an occlusion the old facing is stale and the new one counts more.
+        """
+        if len(rows) == 0:
+            return
+        prm = self.params
+        measured = unit_vectors(theta)
+        if prm.fuse_heading:
+            measured = fuse_heading(measured, self.state[rows, 2:], prm.heading_fusion_min_speed_mps,
+                                    prm.heading_fusion_weight)
+        dt = (stamp_ns - self.facing_ns[rows]) / NS_PER_S
+        weight = np.array([measurement_weight(d, prm.orientation_time_constant_s) for d in dt.tolist()]) * confidence
+        self.facing[rows] = smooth(self.facing[rows], self.has_facing[rows], measured, weight)
+        self.has_facing[rows] = True
+        self.facing_ns[rows] = stamp_ns
+
+    def add(self, ids: list[str], z: np.ndarray, stamp_ns: int, external_ids: list[str | None]) -> np.ndarray:
+        """Append newborn tracks at positions ``z`` (one hit each); returns their rows."""
+        n = len(ids)
+        if n == 0:
+            return np.zeros(0, dtype=np.int64)
+        start = len(self)
+        x, p = kalman.initial_state(z, self.params.measurement_std_m, self.params.initial_velocity_std_mps)
+        self.ids.extend(ids)
+        self.external_ids.extend(external_ids)
+        self.measured_index.extend([None] * n)
+        self.state = np.concatenate([self.state, x])
+        self.cov = np.concatenate([self.cov, p])
+        stamps = np.full(n, stamp_ns, dtype=np.int64)
+        self.born_ns = np.concatenate([self.born_ns, stamps])
+        self.last_hit_ns = np.concatenate([self.last_hit_ns, stamps])
+        self.facing_ns = np.concatenate([self.facing_ns, stamps])
+        self.hits = np.concatenate([self.hits, np.ones(n, dtype=np.int64)])
+        self.misses = np.concatenate([self.misses, np.zeros(n, dtype=np.int64)])
+        self.confirmed = np.concatenate([self.confirmed, np.full(n, self.params.min_hits <= 1)])
+        self.facing = np.concatenate([self.facing, np.zeros((n, 2))])
+        self.has_facing = np.concatenate([self.has_facing, np.zeros(n, dtype=bool)])
+        return np.arange(start, start + n)
+
+    def keep(self, mask: np.ndarray) -> list[str]:
+        """Keep the rows where ``mask`` is True; returns the ids removed."""
+        if mask.all():
+            return []
+        removed = [i for i, k in zip(self.ids, mask) if not k]
+        self.ids = [i for i, k in zip(self.ids, mask) if k]
+        self.external_ids = [e for e, k in zip(self.external_ids, mask) if k]
+        self.measured_index = [e for e, k in zip(self.measured_index, mask) if k]
+        for name in ("state", "cov", "born_ns", "last_hit_ns", "facing_ns", "hits", "misses", "confirmed", "facing",
+                     "has_facing"):
+            setattr(self, name, getattr(self, name)[mask])
+        return removed
+
+    def clear(self) -> list[str]:
+        return self.keep(np.zeros(len(self), dtype=bool))
+
+    def snapshot(self, stamp_ns: int, positions: np.ndarray | None = None) -> tuple[TrackedPerson, ...]:
+        """The tracks as output records; ``positions`` (n, 2) overrides the filtered positions."""
+        if not len(self):
+            return ()
+        pos = (self.state[:, :2] if positions is None else positions).tolist()
+        vel = self.state[:, 2:].tolist()
+        theta = angles(self.facing).tolist()
+        age = ((stamp_ns - self.born_ns) / NS_PER_S).tolist()
+        since = ((stamp_ns - self.last_hit_ns) / NS_PER_S).tolist()
+        hits = self.hits.tolist()
+        confirmed = self.confirmed.tolist()
+        has_facing = self.has_facing.tolist()
+        return tuple(
+            TrackedPerson(self.ids[i], pos[i][0], pos[i][1], vel[i][0], vel[i][1], theta[i] if has_facing[i] else None,
+                          age[i], hits[i], confirmed[i], since[i], self.measured_index[i], self.external_ids[i])
+            for i in range(len(self))
+        )
