@@ -22,6 +22,7 @@ def _same_probabilities(a: np.ndarray | None, b: np.ndarray | None) -> bool:
     return a.shape == b.shape and np.array_equal(a, b)
 
 
+@pytest.mark.shared_data
 @pytest.mark.parametrize("name", ["proximity", "one-group", "growl"])
 def test_predict_with_probabilities_equals_predict_and_pair_probabilities(name: str) -> None:
     est = make_method(name)
@@ -40,11 +41,12 @@ def _counting(calls: list[int], fn: Callable[..., Any]) -> Callable[..., Any]:
     return wrapped
 
 
+@pytest.mark.shared_data
 def test_growl_runs_its_network_once_per_predict_with_probabilities(monkeypatch: pytest.MonkeyPatch) -> None:
     est = make_method("growl")
     frame = _frames("salsa_ps", 1)[0]
     est.predict(frame)  # load the model
-    net = est._net
+    net = est.network_
     calls: list[int] = []
     # the dense pass calls net(...) -> forward, the sparse pass forward_pairs: count both
     monkeypatch.setattr(net, "forward", _counting(calls, net.forward))

@@ -61,7 +61,7 @@ def test_metres_are_converted_to_centimetres():
     """A facing pair 1 m apart plus a far walker: one dyad at the Cocktail Party setting."""
     frame = Frame("f", (_person("a", 0, 0, 0), _person("b", 1.0, 0, 180), _person("c", 8.0, 8.0, 90)))
     est = make_method("gcff", preset="cocktail_party")
-    assert est.stride_cm == 70.0 and est.mdl_cm2 == 30000.0
+    assert est.setting() == (70.0, 30000.0)  # unfitted, the preset is the model
     assert [set(g) for g in est.predict(frame)] == [{"a", "b"}]
     # back to back, the o-space centres are 2.4 m apart: no group
     apart = Frame("g", (_person("a", 0, 0, 180), _person("b", 1.0, 0, 0)))
@@ -73,7 +73,11 @@ def test_unknown_preset_and_model_id():
         make_method("gcff", preset="nope")
     est = make_method("gcff", stride_cm="55", mdl_cm2="9000", tune="false")
     assert est.stride_cm == 55.0 and est.tune is False
-    assert est.model_id.startswith("gcff(") and "stride_cm=55.0" in est.model_id and est.sha256 == ""
+    assert est.model_id == "gcff(mdl_cm2=9000.0, stride_cm=55.0)" and est.sha256 == ""
+    # a preset names the model it predicts with; the parameters keep what was given
+    preset = make_method("gcff", preset="coffeebreak_seq2").fit([])
+    assert preset.model_id == "gcff(mdl_cm2=7000.0, preset='coffeebreak_seq2', stride_cm=20.0)"
+    assert (preset.stride_cm, preset.mdl_cm2) == (70.0, 30000.0)
 
 
 def _score(frames, stride, mdl):
@@ -83,12 +87,14 @@ def _score(frames, stride, mdl):
     return score_frames(truths, preds, TWO_THIRDS).f1, score_frames(truths, preds, 1.0).f1
 
 
+@pytest.mark.shared_data
 def test_regression_cocktail_party():
     f1, f1_all = _score(read_frames(dataset("cocktail_party")), 70, 30000)
     assert f1 == pytest.approx(0.848, abs=0.02)
     assert f1_all == pytest.approx(0.640, abs=0.02)
 
 
+@pytest.mark.shared_data
 def test_regression_coffeebreak():
     frames = read_frames(dataset("coffeebreak"))
     seq1 = [f for f in frames if f.frame.startswith("seq1_")]
@@ -98,18 +104,21 @@ def test_regression_coffeebreak():
     assert _score(seq2, 20, 7000)[0] == pytest.approx(0.944, abs=0.02)
 
 
+@pytest.mark.shared_data
 def test_fit_tunes_on_validation_only():
     frames = read_frames(dataset("coffeebreak"))
     seq2 = [f for f in frames if f.frame.startswith("seq2_")]
     ungrouped_training = [f.with_groups(()) for f in seq2[:10]]  # training frames carry no usable signal
     est = make_method("gcff").fit(ungrouped_training, validation=seq2[::4])
-    chosen = (est.stride_cm, est.mdl_cm2)
+    chosen = (est.stride_cm_, est.mdl_cm2_)
+    assert (est.stride_cm, est.mdl_cm2) == (70.0, 30000.0)  # the parameters are not overwritten
+    assert est.model_id == f"gcff(mdl_cm2={chosen[1]!r}, stride_cm={chosen[0]!r})"
     assert chosen in set(itertools.product(gcff.STRIDE_GRID_CM, gcff.MDL_GRID_CM2))
     assert _score(seq2[::4], *chosen)[0] >= _score(seq2[::4], 70, 30000)[0]
     assert _score(seq2[::4], *chosen)[0] > 0.9
     # a preset switches tuning off
     fixed = make_method("gcff", preset="coffeebreak_seq1").fit(ungrouped_training, validation=seq2[::4])
-    assert (fixed.stride_cm, fixed.mdl_cm2) == (50.0, 8000.0)
+    assert (fixed.stride_cm_, fixed.mdl_cm2_) == (50.0, 8000.0)
 
 
 def test_handles_empty_and_single_person_frames():

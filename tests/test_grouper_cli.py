@@ -157,7 +157,8 @@ def test_evaluate_gcff_preset(scene, capsys):
     )
     assert code == 0
     run = json.loads(out)["runs"][0]
-    assert run["fitted_params"]["stride_cm"] == 70.0 and run["model_id"].startswith("gcff(")
+    assert run["fitted"]["stride_cm_"] == 70.0 and run["params"]["preset"] == "cocktail_party"
+    assert run["model_id"] == "gcff(mdl_cm2=30000.0, preset='cocktail_party', stride_cm=70.0)"
 
 
 def test_evaluate_repeats_seeded_methods(scene, capsys):

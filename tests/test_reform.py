@@ -1,4 +1,4 @@
-"""REFORM: pair features, the numpy classifiers, greedy reconstruction and validation-only selection."""
+"""REFORM: pair features, its scikit-learn classifiers, greedy reconstruction and validation-only selection."""
 
 import math
 
@@ -8,8 +8,7 @@ import pytest
 from common.group_metric import score_frames
 from common.scene import Frame, Person
 from common.scene_io import read_frames
-from services.grouper.baselines.classifiers import BaggedTrees, DecisionTree, LogisticRegression, WeightedKNN
-from services.grouper.baselines.classifiers.bagged_trees import Binner
+from services.grouper.baselines import reform
 from services.grouper.baselines.reform import greedy_groups, pair_features
 from services.grouper.methods import make_method
 from tests.conftest import dataset
@@ -49,66 +48,54 @@ def test_greedy_reconstruction():
     assert [set(g) for g in greedy_groups(list("abc"), chain)] == [{"a", "b", "c"}]
 
 
-def test_logistic_regression_reaches_the_regularised_optimum():
-    rng = np.random.default_rng(0)
-    X = rng.normal(size=(400, 2))
-    y = (X @ [1.5, -2.0] + 0.3 + rng.normal(scale=0.8, size=400) > 0).astype(float)
-    for C in (1e-3, 1.0, 1e7):
-        m = LogisticRegression(C=C).fit(X, y)
-        Z = np.hstack([(X - m.mean_) / m.scale_, np.ones((400, 1))])
-        p = m.predict_proba(X)
-        grad = C * Z.T @ (p - y) + np.r_[m.coef_[:-1], 0.0]
-        assert np.abs(grad).max() < 1e-6 * max(1.0, C)
-    assert ((LogisticRegression(1.0).fit(X, y).predict_proba(X) >= 0.5) == y).mean() > 0.8
+def _pairs(seed: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(0, 1, size=(n, 2)) * [4.0, 2 * math.pi]  # metres, radians: different scales
+    y = ((X[:, 0] < 1.5) & (X[:, 1] < 2.5)).astype(float)
+    return X, y
 
 
-def test_knn_matches_brute_force_and_weights_by_inverse_distance():
-    rng = np.random.default_rng(1)
-    X = rng.normal(size=(300, 2))
-    y = (rng.random(300) < 0.4).astype(float)
-    Q = rng.normal(size=(50, 2))
-    m = WeightedKNN(k=4).fit(X, y)
-    Zx, Zq = (X - m.mean_) / m.scale_, (Q - m.mean_) / m.scale_
-    d = np.linalg.norm(Zq[:, None] - Zx[None], axis=-1)
-    idx = np.argsort(d, axis=1)[:, :4]
-    w = 1 / np.take_along_axis(d, idx, 1)
-    expected = (w * y[idx]).sum(1) / w.sum(1)
-    assert m.predict_proba(Q) == pytest.approx(expected, abs=1e-4)
-    assert m.predict_proba(X[:5]) == pytest.approx(y[:5])  # a query on a training point copies its label
-    grid = m.predict_proba_grid(Q, [1, 4])
-    assert grid[4] == pytest.approx(expected, abs=1e-4)
+def test_classifiers_see_the_given_hyperparameter_and_learn_pairs():
+    X, y = _pairs(0, 3000)
+    Q, yq = _pairs(1, 500)
+    for kind, value in (("logistic", 10.0), ("knn", 4), ("trees", 8)):
+        model = reform.fit_classifier(kind, value, 0, X, y)
+        assert model.get_params()[{"logistic": "logisticregression__C", "knn": "kneighborsclassifier__n_neighbors",
+                                   "trees": "n_estimators"}[kind]] == value
+        p = reform.positive_probability(model, Q)
+        assert p.shape == (500,) and p.min() >= 0 and p.max() <= 1
+        assert ((p >= 0.5) == yq).mean() > 0.9, kind
+    with pytest.raises(ValueError, match="unknown reform classifier 'svm'"):
+        reform.build_classifier("svm", 1.0, 0)
 
 
-def test_pruned_knn_search_is_exact():
-    """Many training points and queries, some far outside the training range: pruning must not change kNN."""
-    rng = np.random.default_rng(4)
-    X = rng.normal(size=(4000, 2)) * [3, 1] + [5, 2]
-    m = WeightedKNN(k=6).fit(X, (rng.random(4000) < 0.3).astype(float))
-    Q = np.vstack([rng.normal(size=(600, 2)) * [3, 1] + [5, 2], rng.uniform(-30, 40, (200, 2))])
-    dist, _ = m.neighbours(Q, 6)
-    Zx, Zq = (X - m.mean_) / m.scale_, (Q - m.mean_) / m.scale_
-    ref = np.sort(np.linalg.norm(Zq[:, None] - Zx[None], axis=-1), axis=1)[:, :6]
-    assert dist == pytest.approx(ref, abs=2e-3)
+def test_knn_is_fitted_on_a_seeded_sample_of_large_training_sets():
+    X, y = _pairs(2, reform.KNN_MAX_TRAIN + 500)
+    model = reform.fit_classifier("knn", 3, 0, X, y)
+    assert model[-1].n_samples_fit_ == reform.KNN_MAX_TRAIN
+    again = reform.fit_classifier("knn", 3, 0, X, y)
+    Q, _ = _pairs(3, 50)
+    assert np.array_equal(reform.positive_probability(model, Q), reform.positive_probability(again, Q))
 
 
-def test_tree_fits_a_step_and_bagging_averages_prefixes():
-    rng = np.random.default_rng(2)
-    X = rng.uniform(0, 1, size=(2000, 2))
-    y = ((X[:, 0] > 0.3) & (X[:, 1] < 0.6)).astype(float)
-    binner = Binner(64).fit(X)
-    B = binner.transform(X)
-    tree = DecisionTree(max_depth=8).fit_binned(B, y, np.ones(len(y)), 64)
-    assert ((tree.predict_binned(B) >= 0.5) == y).mean() > 0.98
-    bag = BaggedTrees(n_estimators=7, seed=3).fit(X, y)
-    Q = rng.uniform(0, 1, size=(500, 2))
-    grid = bag.predict_proba_grid(Q, [1, 7])
-    assert grid[7] == pytest.approx(bag.predict_proba(Q))
-    qb = bag.binner_.transform(Q)
-    assert grid[1] == pytest.approx(bag.trees_[0].predict_binned(qb))
-    yq = ((Q[:, 0] > 0.3) & (Q[:, 1] < 0.6)).astype(float)
-    assert ((grid[7] >= 0.5) == yq).mean() > 0.95
+def test_the_tree_grid_equals_ensembles_fitted_at_each_size():
+    """The warm-started grid gives the probabilities of a fresh ensemble of each size."""
+    X, y = _pairs(4, 1500)
+    Q, _ = _pairs(5, 200)
+    grid = reform.grid_probabilities("trees", 7, X, y, Q)
+    assert sorted(grid) == list(reform.TREES_GRID)
+    for m in (reform.TREES_GRID[0], reform.TREES_GRID[3], reform.TREES_GRID[-1]):
+        fresh = reform.fit_classifier("trees", m, 7, X, y)
+        assert np.allclose(grid[m], reform.positive_probability(fresh, Q))
 
 
+def test_a_training_set_without_positives_scores_zero():
+    X, _ = _pairs(6, 200)
+    model = reform.fit_classifier("trees", 5, 0, X, np.zeros(200))
+    assert np.array_equal(reform.positive_probability(model, X[:10]), np.zeros(10))
+
+
+@pytest.mark.shared_data
 def test_reform_learns_cocktail_party_and_selects_on_validation():
     frames = read_frames(dataset("cocktail_party"))
     train, val, test = frames[:160], frames[160:224], frames[256:]
@@ -117,6 +104,9 @@ def test_reform_learns_cocktail_party_and_selects_on_validation():
     assert kinds == {"logistic", "knn", "trees"} and len(est.selection_) == 12 + 9 + 12
     best = max(c["val_f1_T1"] for c in est.selection_)
     assert est.classifier_kind_ in est.model_id and best > 0.4
+    chosen = max(est.selection_, key=lambda c: c["val_f1_T1"])
+    assert (est.classifier_kind_, float(est.classifier_value_)) == (chosen["classifier"], chosen["value"])
+    assert (est.C, est.k, est.n_estimators) == (1.0, 5, 20)  # the parameters are not overwritten
     truths = [f.groups for f in test]
     f1 = score_frames(truths, [est.predict(f) for f in test]).f1
     one_group = score_frames(truths, [[f.ids] for f in test]).f1
@@ -126,6 +116,7 @@ def test_reform_learns_cocktail_party_and_selects_on_validation():
     assert probs.min() >= 0 and probs.max() <= 1 and np.all(np.diag(probs) == 0)
 
 
+@pytest.mark.shared_data
 def test_reform_fixed_classifier_and_errors():
     frames = read_frames(dataset("cocktail_party"))[:40]
     est = make_method("reform", classifier="knn", k="3", tune="false").fit(frames)

@@ -1,47 +1,87 @@
 """The interface every grouping method implements, so methods are easy to swap and compare.
 
-scikit-learn style: ``fit`` learns from annotated frames and returns the estimator; ``predict``
-returns the groups of one frame (tuples of person ids, groups of >= 2 only). Methods that score
-pairs also expose ``pair_probabilities`` so services can publish them.
+"Estimator" here means one thing: a fit/predict grouping object, a ``GroupEstimator``. They follow
+scikit-learn's rules, so ``sklearn.base.clone`` gives an unfitted copy with the same parameters:
+
+* every parameter is an explicit keyword of the subclass's ``__init__``, stored unchanged under its
+  own name; ``get_params`` / ``set_params`` come from ``sklearn.base.BaseEstimator``;
+* ``fit`` learns from annotated frames, returns the estimator, never writes a parameter, and
+  starts from scratch each time (nothing of an earlier fit survives); what it learns lives in
+  attributes whose names end in ``_`` (``stride_cm_``, ``classifier_``, ``threshold_``);
+* ``predict`` returns the groups of one frame (tuples of person ids, groups of >= 2 only). A method
+  whose parameters alone define a model (GCFF, proximity, GROWL's bundled model) predicts unfitted
+  with them; one that must learn first (REFORM) raises ``sklearn.exceptions.NotFittedError``;
+* methods that score pairs also expose ``pair_probabilities``, and ``predict_with_probabilities``
+  returns both from one computation (a service publishes both per frame).
+
+Command-line values arrive as strings (``--set key=value``): ``coerce_params`` converts them to
+the type of each parameter's default before the estimator is built.
 """
 
 from __future__ import annotations
 
+import inspect
 from abc import ABC, abstractmethod
 from typing import Any, Sequence
 
 import numpy as np
+from sklearn.base import BaseEstimator
 
 from common.scene import Frame, Group
 
 
-class GroupEstimator(ABC):
-    """Base class of grouping methods.
-
-    Subclasses declare their tunable parameters in ``params`` (name -> default) and read them as
-    attributes; ``set_params`` checks names and coerces types so a CLI ``--set key=value`` works.
-    """
+class GroupEstimator(BaseEstimator, ABC):
+    """Base class of grouping methods (subclasses declare their parameters in ``__init__``)."""
 
     name: str = "estimator"
-    params: dict[str, Any] = {}
 
-    def __init__(self, **kwargs: Any) -> None:
-        for key, default in self.params.items():
-            setattr(self, key, default)
-        self.set_params(**kwargs)
+    # -- parameters ----------------------------------------------------------------------------
+    @classmethod
+    def param_defaults(cls) -> dict[str, Any]:
+        """Parameter name -> default, read from the subclass's ``__init__`` signature."""
+        return {name: cls._default_of(name) for name in cls._get_param_names()}
 
-    def set_params(self, **kwargs: Any) -> "GroupEstimator":
-        for key, value in kwargs.items():
-            if key not in self.params:
-                known = ", ".join(sorted(self.params)) or "none"
-                raise ValueError(f"method '{self.name}' has no parameter '{key}' (known: {known})")
-            default = self.params[key]
-            setattr(self, key, _coerce(value, default, key))
+    @classmethod
+    def _default_of(cls, name: str) -> Any:
+        return inspect.signature(cls.__init__).parameters[name].default
+
+    @classmethod
+    def coerce_params(cls, params: dict[str, Any]) -> dict[str, Any]:
+        """``params`` with unknown names rejected and strings converted to each default's type."""
+        defaults = cls.param_defaults()
+        out = {}
+        for key, value in params.items():
+            if key not in defaults:
+                known = ", ".join(sorted(defaults)) or "none"
+                raise ValueError(f"method '{cls.name}' has no parameter '{key}' (known: {known})")
+            out[key] = _coerce(value, defaults[key], key)
+        return out
+
+    def set_params(self, **params: Any) -> "GroupEstimator":
+        """scikit-learn's ``set_params`` after ``coerce_params`` (names checked, strings converted)."""
+        super().set_params(**self.coerce_params(params))
+        self.check_params()
         return self
 
-    def get_params(self) -> dict[str, Any]:
-        return {key: getattr(self, key) for key in self.params}
+    def check_params(self) -> None:
+        """Raise ``ValueError`` naming a parameter whose value the method cannot use.
 
+        Called by ``methods.make_method`` (fail before reading any file) and at the start of
+        ``fit``; the base class accepts everything.
+        """
+
+    def fitted_attributes(self) -> dict[str, Any]:
+        """What ``fit`` learnt that can be written as JSON: the scalar ``_`` attributes."""
+        out: dict[str, Any] = {}
+        for key, value in vars(self).items():
+            if key.endswith("_") and not key.startswith("_"):
+                if isinstance(value, np.generic):
+                    value = value.item()
+                if value is None or isinstance(value, (bool, int, float, str)):
+                    out[key] = value
+        return out
+
+    # -- learning and prediction ---------------------------------------------------------------
     def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> "GroupEstimator":
         """Learn from annotated frames; methods without training return ``self`` unchanged.
 
@@ -49,6 +89,7 @@ class GroupEstimator(ABC):
         thresholds or checkpoints. Without them a method that needs to choose holds out the last
         contiguous 20 % of ``frames`` (``protocols.temporal_holdout``), never random frames.
         """
+        self.check_params()
         return self
 
     @abstractmethod
@@ -67,8 +108,8 @@ class GroupEstimator(ABC):
         """
         return self.predict(frame), self.pair_probabilities(frame)
 
-    def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
+    def __repr__(self, N_CHAR_MAX: int = 700) -> str:  # signature of BaseEstimator.__repr__
+        args = ", ".join(f"{k}={v!r}" for k, v in self.get_params(deep=False).items())
         return f"{type(self).__name__}({args})"
 
 

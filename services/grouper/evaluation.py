@@ -53,7 +53,8 @@ def run_split(
         "n_test": len(split.test),
         "model_id": getattr(estimator, "model_id", repr(estimator)),
         "sha256": getattr(estimator, "sha256", ""),
-        "fitted_params": _jsonable(estimator.get_params()),
+        "params": _jsonable(estimator.get_params()),
+        "fitted": _jsonable(estimator.fitted_attributes()),
         "fit_s": fit_s,
         "predict_ms_per_frame": 1000.0 * predict_s / max(1, len(split.test)),
         "scores": score_predictions(split.test, predictions),
@@ -96,7 +97,7 @@ def evaluate(
     if auxiliary or repeat != 1:
         splits = with_auxiliary_training(splits, auxiliary, repeat)
     runs_per_split: list[tuple[Split, dict[str, Any]]] = []
-    has_seed = "seed" in probe.params
+    has_seed = "seed" in probe.get_params()
     n_seeds = 1 if protocol == "paper" or not has_seed else max(1, seeds or 1)
     base_seed = int(probe.get_params().get("seed", 0) or 0) if has_seed else 0
     for index, split in enumerate(splits):

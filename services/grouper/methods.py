@@ -25,10 +25,21 @@ def method_names() -> list[str]:
     return sorted(METHODS)
 
 
-def make_method(name: str, **params: Any) -> GroupEstimator:
-    """Build a method by name; ``ValueError`` names the unknown method or parameter."""
+def method_class(name: str) -> type[GroupEstimator]:
+    """The estimator class registered as ``name``; ``ValueError`` names an unknown method."""
     if name not in METHODS:
         raise ValueError(f"unknown method '{name}' (known: {', '.join(method_names())})")
     module_name, class_name = METHODS[name].split(":")
-    cls = getattr(importlib.import_module(module_name), class_name)
-    return cls(**params)
+    cls: type[GroupEstimator] = getattr(importlib.import_module(module_name), class_name)
+    return cls
+
+
+def make_method(name: str, **params: Any) -> GroupEstimator:
+    """Build a method by name from parameters that may be command-line strings (``--set k=v``).
+
+    ``ValueError`` names the unknown method, the unknown parameter or the unusable value.
+    """
+    cls = method_class(name)
+    estimator = cls(**cls.coerce_params(params))
+    estimator.check_params()
+    return estimator

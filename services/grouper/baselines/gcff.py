@@ -30,7 +30,7 @@ instead and disables tuning.
 from __future__ import annotations
 
 import itertools
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -168,29 +168,59 @@ def _same_partition(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 class GCFF(Baseline):
-    name = "gcff"
-    params = {"stride_cm": 70.0, "mdl_cm2": 30000.0, "preset": "", "tune": True}
+    """GCFF with stride ``stride_cm`` and MDL ``mdl_cm2``, or a published ``preset`` (which wins).
 
-    def set_params(self, **kwargs):
-        super().set_params(**kwargs)
-        if kwargs.get("preset"):
-            if self.preset not in PRESETS:
-                raise ValueError(f"unknown gcff preset '{self.preset}' (known: {', '.join(sorted(PRESETS))})")
-            self.stride_cm, self.mdl_cm2 = PRESETS[self.preset]
-        return self
+    ``fit`` sets ``stride_cm_`` and ``mdl_cm2_``: the preset's values, the parameters' own with
+    ``tune=false``, else the grid search's choice. Unfitted, ``predict`` uses the preset or the
+    parameters (a complete published setting), so a service can run GCFF without training.
+    """
+
+    name = "gcff"
+
+    def __init__(self, stride_cm: float = 70.0, mdl_cm2: float = 30000.0, preset: str = "", tune: bool = True) -> None:
+        self.stride_cm = stride_cm
+        self.mdl_cm2 = mdl_cm2
+        self.preset = preset
+        self.tune = tune
+
+    def check_params(self) -> None:
+        if self.preset and self.preset not in PRESETS:
+            raise ValueError(f"unknown gcff preset '{self.preset}' (known: {', '.join(sorted(PRESETS))})")
+
+    def _given_setting(self) -> tuple[float, float]:
+        """(stride cm, MDL cm²) of the preset when one is named, else of the parameters."""
+        if self.preset:
+            return PRESETS[self.preset]
+        return float(self.stride_cm), float(self.mdl_cm2)
 
     def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> "GCFF":
-        """Grid-search stride and MDL by Setti F1 at T = 2/3 on validation frames (no-op with a preset)."""
-        if not self.tune or self.preset:
-            return self
-        tune_on = list(validation) if validation else temporal_holdout(frames)[1]
-        if not tune_on:
-            return self
-        self.stride_cm, self.mdl_cm2 = grid_search(tune_on)
+        """Grid-search stride and MDL by Setti F1 at T = 2/3 on validation frames (none with a preset
+        or ``tune=false``, or when there is nothing to tune on)."""
+        self.check_params()
+        stride, mdl = self._given_setting()
+        if self.tune and not self.preset:
+            tune_on = list(validation) if validation else temporal_holdout(frames)[1]
+            if tune_on:
+                stride, mdl = grid_search(tune_on)
+        self.stride_cm_, self.mdl_cm2_ = stride, mdl
         return self
 
+    def setting(self) -> tuple[float, float]:
+        """(stride cm, MDL cm²) that ``predict`` uses: the fitted one, else the given one."""
+        if hasattr(self, "stride_cm_"):
+            return self.stride_cm_, self.mdl_cm2_
+        return self._given_setting()
+
+    def model_settings(self) -> dict[str, Any]:
+        stride, mdl = self.setting()
+        out: dict[str, Any] = {"stride_cm": stride, "mdl_cm2": mdl}
+        if self.preset:
+            out["preset"] = self.preset
+        return out
+
     def predict(self, frame: Frame) -> tuple[Group, ...]:
-        labels = gcff_labels(frame.positions(), frame.orientations(), self.stride_cm, self.mdl_cm2)
+        stride, mdl = self.setting()
+        labels = gcff_labels(frame.positions(), frame.orientations(), stride, mdl)
         return groups_from_labels(frame.ids, labels)
 
 

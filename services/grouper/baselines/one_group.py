@@ -11,8 +11,9 @@ from services.grouper.baselines.base import Baseline
 
 
 class OneGroup(Baseline):
+    """No parameters and nothing to learn: ``fit`` only returns the estimator."""
+
     name = "one-group"
-    params: dict = {}
 
     def predict(self, frame: Frame) -> tuple[Group, ...]:
         return (tuple(frame.ids),) if len(frame) >= 2 else ()

@@ -7,7 +7,7 @@ else is learned, so the training frames are a fair place to tune it).
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -20,10 +20,17 @@ DISTANCE_GRID_M = tuple(np.round(np.arange(0.5, 3.01, 0.1), 2))
 
 
 class Proximity(Baseline):
-    name = "proximity"
-    params = {"distance_m": 1.5, "tune": True}
+    """People closer than ``distance_m`` are linked. ``fit`` sets ``distance_m_`` (the grid's choice,
+    or ``distance_m`` itself with ``tune=false``); unfitted, ``predict`` uses ``distance_m``."""
 
-    def _adjacency(self, frame: Frame, distance_m: float) -> np.ndarray:
+    name = "proximity"
+
+    def __init__(self, distance_m: float = 1.5, tune: bool = True) -> None:
+        self.distance_m = distance_m
+        self.tune = tune
+
+    @staticmethod
+    def _adjacency(frame: Frame, distance_m: float) -> np.ndarray:
         pos = frame.positions()
         dist = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=-1)
         adj = dist < distance_m
@@ -31,24 +38,32 @@ class Proximity(Baseline):
         return adj
 
     def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> "Proximity":
-        if not self.tune:
-            return self
+        self.check_params()
         tune_on = list(validation) if validation else list(frames)
-        if not tune_on:
+        self.distance_m_ = float(self.distance_m)
+        if not self.tune or not tune_on:
             return self
         truths = [f.groups for f in tune_on]
-        best = None
+        best: tuple[float, float] | None = None
         for d in DISTANCE_GRID_M:
             preds = [groups_from_adjacency(f.ids, self._adjacency(f, d)) for f in tune_on]
             f1 = score_frames(truths, preds, TWO_THIRDS).f1
             if best is None or f1 > best[0]:
                 best = (f1, float(d))
-        self.distance_m = best[1]
+        assert best is not None  # the grid is not empty
+        self.distance_m_ = best[1]
         return self
 
+    def distance(self) -> float:
+        """The link distance ``predict`` uses: the fitted one, else ``distance_m``."""
+        return float(getattr(self, "distance_m_", self.distance_m))
+
+    def model_settings(self) -> dict[str, Any]:
+        return {"distance_m": self.distance()}
+
     def predict(self, frame: Frame) -> tuple[Group, ...]:
-        return groups_from_adjacency(frame.ids, self._adjacency(frame, self.distance_m))
+        return groups_from_adjacency(frame.ids, self._adjacency(frame, self.distance()))
 
     def pair_probabilities(self, frame: Frame) -> np.ndarray:
-        """1.0 for pairs closer than ``distance_m``, else 0.0 (a hard decision, not calibrated)."""
-        return self._adjacency(frame, self.distance_m).astype(np.float64)
+        """1.0 for pairs closer than the link distance, else 0.0 (a hard decision, not calibrated)."""
+        return self._adjacency(frame, self.distance()).astype(np.float64)

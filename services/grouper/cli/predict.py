@@ -16,7 +16,7 @@ import argparse
 from common.cli import UserError
 from common.scene_io import read_frames, write_frames
 from services.grouper.cli.common_args import add_method_arguments, parse_settings, read_many
-from services.grouper.methods import make_method
+from services.grouper.methods import make_method, method_class
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -30,10 +30,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     params = parse_settings(args.settings)
     if args.model is not None:
+        if "model" not in method_class(args.method).param_defaults():
+            raise UserError(f"method '{args.method}' takes no --model")
         params["model"] = args.model
     estimator = make_method(args.method, **params)
-    if args.model is not None and "model" not in estimator.params:
-        raise UserError(f"method '{args.method}' takes no --model")
     frames = read_frames(args.data)  # as stored; the method may see body orientation instead
     if args.train:
         estimator.fit(read_many(args.train, args.orientation))

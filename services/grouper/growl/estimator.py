@@ -8,10 +8,11 @@ configuration, replacing any loaded model, so protocols never score the bundled 
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
 import torch
+from sklearn.exceptions import NotFittedError
 
 from common.scene import Frame, Group
 from services.grouper.estimator import GroupEstimator
@@ -19,7 +20,6 @@ from services.grouper.growl import checkpoint
 from services.grouper.growl.config import GrowlConfig, get_config
 from services.grouper.growl.features import frame_arrays
 from services.grouper.growl.inference import directed_probabilities, groups_from_probabilities, link_matrix
-from services.grouper.growl.model import GROWLNet
 from services.grouper.protocols import temporal_holdout
 
 
@@ -35,45 +35,72 @@ class GROWL(GroupEstimator):
         threshold: link threshold override (negative = the model's own, chosen on validation).
         threads: torch intra-op threads while this estimator runs (1 = one core).
         progress: show a training progress bar.
+
+    The model, trained by ``fit`` or loaded from ``model`` on first use, lives in ``network_``,
+    ``growl_config_`` and ``threshold_`` (the link threshold chosen on validation frames), with
+    ``model_id_`` and ``sha256_`` naming it and ``training_`` (after ``fit``) its training report.
     """
 
     name = "growl"
-    params = {"model": "", "config": "best", "seed": 0, "epochs": 0, "max_steps": 0, "threshold": -1.0, "threads": 1, "progress": False}
 
-    def __init__(self, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self._net: GROWLNet | None = None
-        self._config: GrowlConfig | None = None
-        self._threshold = 0.5
-        self.model_id = ""
-        self.sha256 = ""
-        self.training: dict[str, Any] = {}
-        get_config(self.config)  # fail early on an unknown name
+    def __init__(
+        self,
+        model: str = "",
+        config: str = "best",
+        seed: int = 0,
+        epochs: int = 0,
+        max_steps: int = 0,
+        threshold: float = -1.0,
+        threads: int = 1,
+        progress: bool = False,
+    ) -> None:
+        self.model = model
+        self.config = config
+        self.seed = seed
+        self.epochs = epochs
+        self.max_steps = max_steps
+        self.threshold = threshold
+        self.threads = threads
+        self.progress = progress
+
+    def check_params(self) -> None:
+        get_config(self.config)  # names the unknown configuration
 
     # -- model state ---------------------------------------------------------------------------
     def _ensure_model(self) -> None:
-        if self._net is not None:
+        if hasattr(self, "network_"):
             return
         path = self.model or str(checkpoint.DEFAULT_MODEL)
         loaded = checkpoint.load(path)
-        self._net, self._config, self._threshold = loaded.net, loaded.config, loaded.threshold
-        self.sha256 = loaded.sha256
-        self.model_id = str(loaded.meta.get("model_id") or f"growl:{path}")
+        self.network_, self.growl_config_, self.threshold_ = loaded.net, loaded.config, loaded.threshold
+        self.sha256_ = loaded.sha256
+        self.model_id_ = str(loaded.meta.get("model_id") or f"growl:{path}")
+
+    @property
+    def model_id(self) -> str:
+        """The loaded or fitted model's id ("" before either; reading it loads nothing)."""
+        return getattr(self, "model_id_", "")
+
+    @property
+    def sha256(self) -> str:
+        """SHA-256 of the loaded or fitted model's bytes ("" before either)."""
+        return getattr(self, "sha256_", "")
 
     @property
     def threshold_used(self) -> float:
         self._ensure_model()
-        return self._threshold if self.threshold < 0 else float(self.threshold)
+        return self.threshold_ if self.threshold < 0 else float(self.threshold)
 
     @property
     def growl_config(self) -> GrowlConfig:
         self._ensure_model()
-        assert self._config is not None
-        return self._config
+        return self.growl_config_
 
     def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> "GROWL":
+        """Train a fresh network of ``config`` (whatever was loaded or fitted before is dropped)."""
         from services.grouper.growl.training import train  # training code is not needed to predict
 
+        self.check_params()
         frames = list(frames)
         if validation is None:
             frames, validation = temporal_holdout(frames)
@@ -83,10 +110,10 @@ class GROWL(GroupEstimator):
                 config, frames, validation, seed=self.seed, progress=self.progress, epochs=self.epochs or None,
                 max_steps=self.max_steps,
             )
-        self._net, self._config, self._threshold = result.net, config, result.threshold
-        self.sha256 = checkpoint.sha256_bytes(checkpoint.to_bytes(result.net, config, result.threshold))
-        self.model_id = f"growl-{self.config}-seed{self.seed}-fitted"
-        self.training = {
+        self.network_, self.growl_config_, self.threshold_ = result.net, config, result.threshold
+        self.sha256_ = checkpoint.sha256_bytes(checkpoint.to_bytes(result.net, config, result.threshold))
+        self.model_id_ = f"growl-{self.config}-seed{self.seed}-fitted"
+        self.training_ = {
             "epoch": result.epoch,
             "threshold": result.threshold,
             "validation": result.validation,
@@ -97,9 +124,8 @@ class GROWL(GroupEstimator):
     # -- inference -----------------------------------------------------------------------------
     def _directed(self, frames: Sequence[Frame]) -> list[np.ndarray]:
         self._ensure_model()
-        assert self._net is not None and self._config is not None
         with _threads(self.threads):
-            return directed_probabilities(self._net, self._config, [frame_arrays(f) for f in frames])
+            return directed_probabilities(self.network_, self.growl_config_, [frame_arrays(f) for f in frames])
 
     def predict(self, frame: Frame) -> tuple[Group, ...]:
         return self.predict_many([frame])[0]
@@ -167,9 +193,21 @@ class GROWLPaper(GROWL):
     first, or pass ``model=`` a file trained with ``train --config paper``."""
 
     name = "growl-paper"
-    params = {**GROWL.params, "config": "paper"}
+
+    def __init__(
+        self,
+        model: str = "",
+        config: str = "paper",
+        seed: int = 0,
+        epochs: int = 0,
+        max_steps: int = 0,
+        threshold: float = -1.0,
+        threads: int = 1,
+        progress: bool = False,
+    ) -> None:
+        super().__init__(model, config, seed, epochs, max_steps, threshold, threads, progress)
 
     def _ensure_model(self) -> None:
-        if self._net is None and not self.model:
-            raise ValueError("growl-paper has no bundled model: fit it under a protocol or pass model=FILE")
+        if not hasattr(self, "network_") and not self.model:
+            raise NotFittedError("growl-paper has no bundled model: fit it under a protocol or pass model=FILE")
         super()._ensure_model()
