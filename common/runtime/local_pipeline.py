@@ -2,12 +2,15 @@
 own namespace and robot id; used by the integration test and the pipeline benchmark.
 
 Readiness is the services' liveliness tokens (``common.health.wait_alive``), never a sleep. Every
-process is stopped by its own pid (SIGTERM, then SIGKILL after 10 s).
+process is stopped by its own pid (SIGTERM, then SIGKILL after 10 s). The processes run in the log
+folder and import the same copy of the code as the caller, checkout or installed package
+(:func:`code_path`).
 """
 
 from __future__ import annotations
 
 import os
+import site
 import socket
 import subprocess
 import sys
@@ -16,10 +19,19 @@ import uuid
 from pathlib import Path
 
 from common.keys import Keys
+from common.paths import code_root
 from common.runtime.zenoh_config import ZenohSettings, open_session
 
-ROOT = Path(__file__).resolve().parents[2]
 SERVICES = ("detector", "orientation", "grouper")
+
+
+def code_path() -> str:
+    """``PYTHONPATH`` for the child processes: the caller's, with the folder holding this copy of the
+    code first unless it is a site-packages folder (found anyway, and not to be put before the
+    standard library)."""
+    root = str(code_root())
+    rest = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p and p != root]
+    return os.pathsep.join(rest if root in site.getsitepackages() else [root, *rest])
 
 
 def free_port() -> int:
@@ -40,7 +52,9 @@ class LocalPipeline:
         self.keys = Keys(f"{prefix}{uuid.uuid4().hex[:8]}", f"r{uuid.uuid4().hex[:6]}")
         self.endpoint = f"tcp/127.0.0.1:{self.port}"
         self.env = {**os.environ, "GROWL_CONNECT": self.endpoint, "GROWL_NS": self.keys.namespace,
-                    "GROWL_ROBOT": self.keys.robot, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1", **(env or {})}
+                    "GROWL_ROBOT": self.keys.robot, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1",
+                    "PYTHONPATH": code_path(),
+                    **(env or {})}
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, Path] = {}
         self.session = None
@@ -52,7 +66,7 @@ class LocalPipeline:
         log = self.log_dir / f"{self._n:02d}-{name}.log"
         self.logs[name] = log
         with log.open("w") as out:
-            proc = subprocess.Popen([sys.executable, *args], cwd=ROOT, env=self.env, stdout=out, stderr=subprocess.STDOUT)
+            proc = subprocess.Popen([sys.executable, *args], cwd=self.log_dir, env=self.env, stdout=out, stderr=subprocess.STDOUT)
         self.procs[name] = proc
         return proc
 

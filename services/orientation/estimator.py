@@ -17,10 +17,11 @@ from typing import Any, Sequence
 import numpy as np
 import torch
 
+from common.paths import bundled_model_dir, portable_command
 from services.orientation.network import BiternionEnsemble, BiternionNet, angle
 from services.orientation.preprocess import CROP_SIZE, crop_depth, net_input
 
-DEFAULT_MODEL_DIR = Path(__file__).resolve().parents[2] / "models" / "orientation"
+DEFAULT_MODEL_DIR = bundled_model_dir("orientation")
 WEIGHTS_NAME = "biternion.pt"
 ONNX_NAME = "biternion.onnx"
 MANIFEST_NAME = "manifest.json"
@@ -64,7 +65,7 @@ def save_half_weights(model: torch.nn.Module, out_dir: Path) -> Path:
 def model_files_manifest(model: BiternionNet | BiternionEnsemble, out_dir: Path, command: str) -> dict[str, Any]:
     """Export the loaded ``model`` (read back from the fp16 weights in ``out_dir``) as ONNX beside them,
     and the manifest fields that describe the two files and the ``python -m services.orientation
-    COMMAND ...`` line that made them."""
+    COMMAND ...`` line that made them (its paths made relative: ``common.paths.portable_command``)."""
     weights = Path(out_dir) / WEIGHTS_NAME
     onnx_info = export_onnx_beside(model, out_dir)
     args = sys.argv[2:] if sys.argv[1:2] == [command] else sys.argv[1:]
@@ -75,7 +76,7 @@ def model_files_manifest(model: BiternionNet | BiternionEnsemble, out_dir: Path,
         "weights": WEIGHTS_NAME,
         "sha256": hashlib.sha256(weights.read_bytes()).hexdigest(),
         "bytes": weights.stat().st_size,
-        "made_by": f"python -m services.orientation {command} " + " ".join(args),
+        "made_by": f"python -m services.orientation {command} " + portable_command(args),
     }
 
 

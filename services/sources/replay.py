@@ -13,17 +13,19 @@ from pathlib import Path
 
 from common.messages.people import People, PersonEntry
 from common.messages.trace import Stage
+from common.paths import datasets_dir
 from common.scene import Frame
 
 
 def dataset_path(name_or_path: str) -> Path:
-    """A dataset name under ``$GROWL_DATASETS`` (default: ``../shared/datasets`` beside the repo), or a file path."""
+    """A dataset name under :func:`common.paths.datasets_dir` (``$GROWL_DATASETS``, else ``../shared/datasets``),
+    or a file path."""
     p = Path(name_or_path)
     if p.suffix == ".jsonl" or p.is_file():
         if not p.is_file():
             raise FileNotFoundError(f"dataset file not found: {p}")
         return p
-    root = Path(os.environ.get("GROWL_DATASETS", Path(__file__).resolve().parents[3] / "shared" / "datasets"))
+    root = datasets_dir()
     path = root / name_or_path / "frames.jsonl"
     if not path.is_file():
         known = sorted(d.name for d in root.iterdir() if (d / "frames.jsonl").is_file()) if root.is_dir() else []

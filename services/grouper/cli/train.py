@@ -8,7 +8,8 @@
 split in time: its first 80 % of frames train, its last 20 % are validation, the only frames used to
 choose the checkpoint and the link threshold. ``--search`` first picks the embedding width and epochs
 over the paper's grid by contiguous cross-validation on the training part alone (``growl.search``). The manifest (``OUT`` with ``.json``) records the data,
-protocol, configuration, hyperparameters, validation scores per file, git commit and sha256.
+protocol, configuration, hyperparameters, validation scores per file, git commit and sha256; its paths are
+relative (``common.paths.portable_path``), so it names no folder of the machine that trained.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import torch
 
 from common.cli import UserError
 from common.group_metric import TWO_THIRDS, score_frames
+from common.paths import code_root, dataset_file, datasets_dir, portable_command, portable_path
 from common.scene_io import read_frames
 from services.grouper.growl import checkpoint
 from services.grouper.growl.config import CONFIGS, get_config
@@ -32,9 +34,6 @@ from services.grouper.growl.inference import predict_groups
 from services.grouper.growl.search import PAPER_EPOCHS, PAPER_WIDTHS, grid_search
 from services.grouper.growl.training import train
 from services.grouper.protocols import temporal_holdout
-
-SHARED_DATASETS = checkpoint.REPO_ROOT.parent / "shared" / "datasets"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default="best", choices=sorted(CONFIGS), help="GROWL configuration")
@@ -57,16 +56,17 @@ def resolve_data(arg: str) -> Path:
     path = Path(arg)
     if path.is_file():
         return path
-    named = SHARED_DATASETS / arg / "frames.jsonl"
+    named = dataset_file(arg)
     if named.is_file():
         return named
-    raise UserError(f"--data {arg!r}: neither a file nor a dataset in {SHARED_DATASETS}")
+    raise UserError(f"--data {arg!r}: neither a file nor a dataset in {datasets_dir()}")
 
 
 def git_commit() -> str:
+    """The commit of the checkout the code runs from; ``unknown`` for an installed copy (no git there)."""
     try:
         out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=checkpoint.REPO_ROOT, capture_output=True, text=True, check=True
+            ["git", "rev-parse", "HEAD"], cwd=code_root(), capture_output=True, text=True, check=True
         )
         return out.stdout.strip()
     except (OSError, subprocess.CalledProcessError):
@@ -139,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
         "search": search_record,
         "orientation": args.orientation,
         "data": [
-            {"name": arg, "path": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+            {"name": arg, "path": portable_path(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
              "frames_train": len(fit), "frames_validation": len(val),
              "train_frames": [fit[0].frame, fit[-1].frame] if fit else [],
              "validation_frames": [val[0].frame, val[-1].frame] if val else []}
@@ -154,7 +154,8 @@ def run(args: argparse.Namespace) -> int:
         "training_seconds": round(result.seconds, 1),
         "git_commit": git_commit(),
         "torch": torch.__version__,
-        "command": "python -m services.grouper train " + " ".join(sys.argv[2:] if sys.argv[1:2] == ["train"] else sys.argv[1:]),
+        "command": "python -m services.grouper train "
+        + portable_command(sys.argv[2:] if sys.argv[1:2] == ["train"] else sys.argv[1:]),
         "created": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
     }
     manifest_path = out.with_suffix(".json")

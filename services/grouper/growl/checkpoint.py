@@ -14,13 +14,13 @@ from typing import Any
 
 import torch
 
+from common.paths import bundled_model_dir
 from services.grouper.growl.config import GrowlConfig
 from services.grouper.growl.inference import build_net
 from services.grouper.growl.model import GROWLNet
 
 FORMAT = "growl-model-v1"
-REPO_ROOT = Path(__file__).resolve().parents[3]
-DEFAULT_MODEL = REPO_ROOT / "models" / "growl" / "default.pt"
+DEFAULT_MODEL = bundled_model_dir("growl") / "default.pt"
 DEFAULT_MANIFEST = DEFAULT_MODEL.with_suffix(".json")
 
 

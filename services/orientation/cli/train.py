@@ -1,5 +1,8 @@
 """``python -m services.orientation train``: render synthetic crops, train the biternion network,
-write the weights and a manifest (data, recipe, scores, sha256) to ``--out``."""
+write the weights and a manifest (data, recipe, scores, sha256) to ``--out``.
+
+``--out`` is required: the bundled model lives in the installed package (``models/orientation``), which
+a training run must not overwrite unasked; to replace it, pass that folder explicitly."""
 
 from __future__ import annotations
 
@@ -14,11 +17,12 @@ import numpy as np
 import torch
 
 from common.cli import UserError
-from services.orientation.estimator import DEFAULT_MODEL_DIR, MANIFEST_NAME, model_files_manifest, save_half_weights
+from common.paths import fixtures_dir
+from services.orientation.estimator import MANIFEST_NAME, model_files_manifest, save_half_weights
 from services.orientation.training import Recipe, progress_bar, train_network
 from services.orientation.metrics import orientation_scores
 
-NICR_DEFAULT = Path(__file__).resolve().parents[3].parent / "shared" / "fixtures" / "nicr_orientation_examples"
+NICR_DEFAULT = fixtures_dir() / "nicr_orientation_examples"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -30,7 +34,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="data and training seed (validation uses seed + 1)")
     p.add_argument("--workers", type=int, default=2, help="processes rendering crops")
     p.add_argument("--threads", type=int, default=2, help="torch threads (at most 2 on shared machines)")
-    p.add_argument("--out", default=str(DEFAULT_MODEL_DIR), help="output folder for weights + manifest")
+    p.add_argument("--out", required=True, help="output folder for weights + manifest (models/orientation to replace the bundled one)")
     p.add_argument("--cache", default=None, help="optional .npz to reuse/save the rendered crops")
     p.add_argument("--nicr", default=str(NICR_DEFAULT), help="NICR-layout crop folder to report on (not used for selection)")
     p.add_argument("--crop-mode", choices=["stretch", "aspect"], default="aspect",
