@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from common.camera import DEFAULT_CAMERA
+from common.detection import Detection
 from common.synthetic import render, synthetic_scene
 from common.synthetic.layout import Props, Wall
-from services.detector.backends import Detection, make_backend
+from services.detector.backends import make_backend
 from services.detector.evaluation import evaluate_backend, evaluation_scenes, match_frame
 from services.detector.step import detect_people
 
@@ -76,7 +77,7 @@ def _facing_camera(pid: str, x: float, y: float):
 
 
 def _best_iou(dets, box) -> float:
-    from common.truth_match import box_iou
+    from common.detection import box_iou
     return max((box_iou(d.box, box) for d in dets), default=0.0)
 
 

@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from common.camera import DEFAULT_CAMERA
+from common.detection import Detection
 from common.messages import camera_frame, detections
 from common.messages.camera_frame import CameraFrame, FrameTruth
-from common.messages.detections import BoxDetection, Detections
+from common.messages.detections import Detections
 from services.orientation.step_payload import Joiner
 
 
@@ -16,7 +17,7 @@ def frame(seq: int, depth=None, truth=None) -> CameraFrame:
 
 
 def dets(seq: int) -> Detections:
-    return Detections("r1", seq, 1000 + seq, DEFAULT_CAMERA.to_dict(), (BoxDetection((10, 10, 50, 200), 0.9),))
+    return Detections("r1", seq, 1000 + seq, DEFAULT_CAMERA.to_dict(), (Detection((10, 10, 50, 200), 0.9),))
 
 
 def test_joiner_pairs_by_sequence_number():
@@ -66,9 +67,9 @@ def test_detector_step_truth_backend_returns_the_truth_boxes():
 
 
 def test_detector_step_depth_backend_finds_the_synthetic_people():
+    from common.detection import box_iou
     from common.synthetic import synthetic_scene
     from services.detector.backends import make_backend
-    from services.detector.backends.base import box_iou
     from services.detector.step_payload import DetectorStep
 
     sf = synthetic_scene(3)
@@ -127,6 +128,20 @@ def test_orientation_step_places_detections_on_the_floor():
         assert abs(person.x - actor.x) < 0.5 and abs(person.y - actor.y) < 0.5  # placed near the true position
         # facing the camera = facing back along the ray towards the robot
         assert np.cos(person.theta - np.arctan2(-person.y, -person.x)) > 0.99
-        assert person.score == 1.0 or person.score is not None
+        assert person.detection in dets.detections  # box and score are the detector's, not looked up
     with pytest.raises(ValueError, match="does not match"):
         OrientationStep(FacingCamera())(dets, frame(6), 0)
+
+
+def test_orientation_step_keeps_scores_of_detections_with_equal_boxes():
+    """Two detections with the same box but different scores keep their own score (no lookup by box)."""
+    from common.synthetic import synthetic_scene
+    from services.orientation.step_payload import OrientationStep
+
+    sf = synthetic_scene(3)
+    box = next(iter(sf.boxes.values()))
+    cam = CameraFrame("r1", 2, 7, DEFAULT_CAMERA.to_dict(), sf.depth_mm)
+    found = (Detection(box, 0.9, (2.0, 0.1)), Detection(box, 0.3))
+    out = OrientationStep(FacingCamera())(Detections("r1", 2, 7, DEFAULT_CAMERA.to_dict(), found), cam, 0)
+    assert [p.detection for p in out.people] == list(found)
+    assert [p.score for p in out.people] == [0.9, 0.3]

@@ -73,6 +73,26 @@ def test_step_refuses_wrongly_shaped_probabilities():
         GrouperStep("bad", Bad())(people_msg([(0, 0, 0), (0.5, 0, 0)]), 0)
 
 
+def test_step_asks_the_method_once_per_frame_for_groups_and_probabilities():
+    """GROWL scores a frame once for both; the step must not call predict and pair_probabilities apart."""
+    calls = []
+
+    class OnePass(PairsBelow):
+        def predict(self, frame):
+            raise AssertionError("the step called predict separately")
+
+        def pair_probabilities(self, frame):
+            raise AssertionError("the step called pair_probabilities separately")
+
+        def predict_with_probabilities(self, frame):
+            calls.append(frame.ids)
+            return PairsBelow.predict(self, frame), PairsBelow.pair_probabilities(self, frame)
+
+    out = GrouperStep("one-pass", OnePass())(people_msg([(0.0, 0.0, 0.0), (0.5, 0.0, 3.1), (3.0, 3.0, 0.0)]), 0)
+    assert calls == [["p0", "p1", "p2"]]
+    assert out.member_groups() == (("p0", "p1"),) and out.groups[0].confidence == pytest.approx(0.8)
+
+
 def test_history_keeps_the_most_recent():
     h = GroupsHistory(3)
     for i in range(5):

@@ -4,9 +4,10 @@ import msgpack
 import numpy as np
 import pytest
 
+from common.detection import Detection
 from common.messages import MessageError, camera_frame, detections, groups, people, service_info
 from common.messages.camera_frame import CameraFrame, FrameTruth
-from common.messages.detections import BoxDetection, Detections
+from common.messages.detections import Detections
 from common.messages.groups import GroupEntry, GroupModel, Groups
 from common.messages.people import People, PersonEntry
 from common.messages.service_info import ServiceInfo
@@ -106,9 +107,9 @@ def test_truncated_payloads_never_decode():
 
 
 def test_detections_round_trip_and_validation():
-    msg = Detections("r1", 3, 99, dict(CAMERA), (BoxDetection((1, 2, 3, 4), 0.9), BoxDetection((0, 0, 5, 5), 0.4)), (STAGE,))
+    msg = Detections("r1", 3, 99, dict(CAMERA), (Detection((1, 2, 3, 4), 0.9), Detection((0, 0, 5, 5), 0.4)), (STAGE,))
     back = detections.decode(detections.encode(msg))
-    assert back == Detections("r1", 3, 99, back.camera, (BoxDetection((1.0, 2.0, 3.0, 4.0), 0.9), BoxDetection((0.0, 0.0, 5.0, 5.0), 0.4)), (STAGE,))
+    assert back == Detections("r1", 3, 99, back.camera, (Detection((1.0, 2.0, 3.0, 4.0), 0.9), Detection((0.0, 0.0, 5.0, 5.0), 0.4)), (STAGE,))
     with pytest.raises(MessageError, match=r"detections\[0\].box: a box needs 4"):
         detections.decode(_mutate(detections.encode(msg), ["detections", 0, "box"], [1, 2, 3]))
     with pytest.raises(MessageError, match=r"trace\[0\]: missing field 'sha256'"):
@@ -116,7 +117,7 @@ def test_detections_round_trip_and_validation():
 
 
 def test_people_round_trip_to_frame_and_duplicate_ids():
-    msg = People("r1", 4, 5, (PersonEntry("p0", 1.0, 2.0, 0.5, (1, 2, 3, 4), 0.8, 2.2), PersonEntry("p1", 1.5, 2.0, -0.5)),
+    msg = People("r1", 4, 5, (PersonEntry("p0", 1.0, 2.0, 0.5, Detection((1, 2, 3, 4), 0.8), 2.2), PersonEntry("p1", 1.5, 2.0, -0.5)),
                  frame_id="robot", source="orientation", trace=(STAGE,))
     back = people.decode(people.encode(msg))
     assert back == msg
@@ -124,6 +125,18 @@ def test_people_round_trip_to_frame_and_duplicate_ids():
     assert frame.ids == ["p0", "p1"] and frame.people[0].theta == 0.5
     with pytest.raises(MessageError, match="duplicate person id 'p0'"):
         people.decode(_mutate(people.encode(msg), ["people", 1, "id"], "p0"))
+
+
+def test_a_person_carries_its_detection_whole_or_none():
+    msg = People("r1", 4, 5, (PersonEntry("p0", 1.0, 2.0, 0.5, Detection((1, 2, 3, 4), 0.8), 2.2), PersonEntry("p1", 1.5, 2.0, -0.5)))
+    back = people.decode(people.encode(msg))
+    assert back.people[0].detection == Detection((1.0, 2.0, 3.0, 4.0), 0.8)
+    assert back.people[0].box == (1.0, 2.0, 3.0, 4.0) and back.people[0].score == 0.8
+    assert back.people[1].detection is None and back.people[1].box is None and back.people[1].score is None
+    with pytest.raises(MessageError, match=r"people\[0\].score: nil while box is given"):
+        people.decode(_mutate(people.encode(msg), ["people", 0, "score"], None))
+    with pytest.raises(MessageError, match=r"people\[1\].box: nil while score is given"):
+        people.decode(_mutate(people.encode(msg), ["people", 1, "score"], 0.5))
 
 
 def make_groups() -> Groups:

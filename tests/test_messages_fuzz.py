@@ -6,11 +6,12 @@ import random
 import msgpack
 import pytest
 
+from common.detection import Detection
 from common.messages import MessageError, camera_frame, detections, groups, people, service_info
-from tests.test_messages import STAGE, CAMERA, make_frame, make_groups
-from common.messages.detections import BoxDetection, Detections
+from common.messages.detections import Detections
 from common.messages.people import People, PersonEntry
 from common.messages.service_info import ServiceInfo
+from tests.test_messages import CAMERA, STAGE, make_frame, make_groups
 
 
 def samples() -> dict:
@@ -18,8 +19,8 @@ def samples() -> dict:
                        {"received": 5, "processed": 4, "published": 4, "dropped": 1, "rejected": 0, "unmatched": 0})
     return {
         camera_frame: camera_frame.encode(make_frame(), depth_format="png"),
-        detections: detections.encode(Detections("r1", 3, 99, dict(CAMERA), (BoxDetection((1, 2, 3, 4), 0.9, (1.0, 2.0)),), (STAGE,))),
-        people: people.encode(People("r1", 4, 5, (PersonEntry("p0", 1.0, 2.0, 0.5, (1, 2, 3, 4), 0.8, 2.2),), trace=(STAGE,))),
+        detections: detections.encode(Detections("r1", 3, 99, dict(CAMERA), (Detection((1, 2, 3, 4), 0.9, (1.0, 2.0)),), (STAGE,))),
+        people: people.encode(People("r1", 4, 5, (PersonEntry("p0", 1.0, 2.0, 0.5, Detection((1, 2, 3, 4), 0.8), 2.2),), trace=(STAGE,))),
         groups: groups.encode(make_groups()),
         service_info: service_info.encode(info),
     }

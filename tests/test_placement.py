@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from common.camera import DEFAULT_CAMERA, angular_error, ray_relative_from_world
+from common.detection import Detection
 from common.synthetic import SceneActor, render
-from services.detector.backends import Detection
 from services.orientation.placement import place, robust_depth_m
 from services.orientation.step import orient_and_place
 
@@ -22,6 +22,17 @@ def test_metric_placement_recovers_position_and_orientation(x, y, theta):
     # the orientation uses the bearing of the *estimated* position: tiny error only
     assert angular_error(p.theta, theta) < math.radians(3)
     assert p.depth_m == pytest.approx(DEFAULT_CAMERA.robot_to_camera(np.array([[x, y, 1.1]]))[0, 2], abs=0.3)
+
+
+def test_placement_keeps_each_detection_whole():
+    """Box, score and floor position leave placement exactly as the detector gave them."""
+    f = render([SceneActor("p0", 3.0, 0.5, 0.0), SceneActor("p1", 4.0, -1.0, 1.0)], DEFAULT_CAMERA, np.random.default_rng(0))
+    dets = [Detection(f.boxes["p0"], 0.73, (3.0, 0.5)), Detection(f.boxes["p1"], 0.41)]
+    placed = place(f.depth_mm, dets, DEFAULT_CAMERA, [0.0, 0.0])
+    assert [p.detection for p in placed] == dets
+    assert [p.score for p in placed] == [0.73, 0.41] and placed[1].box == dets[1].box
+    with pytest.raises(ValueError, match="detection 0 must be a common.detection.Detection"):
+        place(f.depth_mm, [f.boxes["p0"]], DEFAULT_CAMERA, [0.0])
 
 
 def test_robust_depth_ignores_holes_and_background():

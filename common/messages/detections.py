@@ -4,13 +4,15 @@ Fields: ``schema``, ``v`` (1), ``robot``, ``seq`` and ``stamp_ns`` (copied from 
 ``camera`` (the frame's camera map, so consumers need not have seen the frame),
 ``detections`` (list of ``{"box": [x0, y0, x1, y1] pixels, "score": float, "position": [x, y] | nil}``;
 ``position`` is the floor position in the robot frame, metres, where the backend measures it), ``trace`` (trace.py).
-An empty ``detections`` list is a valid result (nobody seen) and is still published.
+An empty ``detections`` list is a valid result (nobody seen) and is still published. Each entry
+decodes to a ``common.detection.Detection``, the type the detector backends return.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from common.detection import Detection
 from common.messages import codec
 from common.messages.camera_frame import decode_camera
 from common.messages.trace import Stage, decode_trace, encode_trace
@@ -20,19 +22,12 @@ VERSION = 1
 
 
 @dataclass(frozen=True)
-class BoxDetection:
-    box: tuple[float, float, float, float]  # x0, y0, x1, y1 in pixels
-    score: float
-    position: tuple[float, float] | None = None  # floor (x, y), robot frame, metres
-
-
-@dataclass(frozen=True)
 class Detections:
     robot: str
     seq: int
     stamp_ns: int
     camera: dict[str, float]
-    detections: tuple[BoxDetection, ...]
+    detections: tuple[Detection, ...]
     trace: tuple[Stage, ...] = ()
 
 
@@ -62,7 +57,7 @@ def decode(data: bytes) -> Detections:
             if len(xy) != 2:
                 raise codec.MessageError(f"{dw}.position: must be [x, y], got {len(xy)} numbers")
             position = (codec.as_float(xy[0], f"{dw}.position[0]"), codec.as_float(xy[1], f"{dw}.position[1]"))
-        dets.append(BoxDetection(codec.as_box(codec.field(m, "box", dw), f"{dw}.box"),
+        dets.append(Detection(codec.as_box(codec.field(m, "box", dw), f"{dw}.box"),
                                  codec.as_float(codec.field(m, "score", dw), f"{dw}.score"), position))
     return Detections(
         robot=codec.as_str(codec.field(obj, "robot", w), f"{w}.robot"),

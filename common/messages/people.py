@@ -8,6 +8,12 @@ Fields: ``schema``, ``v`` (1), ``robot``, ``seq``, ``stamp_ns`` (capture time of
 external tracker uses, e.g. ``"salsa_ps"``), ``source`` (str), ``people`` (list of person maps:
 ``{"id": str, "x": m, "y": m, "theta": rad CCW from +x, "box": [x0,y0,x1,y1] | nil,
 "score": float | nil, "depth_m": float | nil}``; ids unique in the frame), ``trace`` (trace.py).
+
+In Python a person's ``box`` and ``score`` are one ``common.detection.Detection`` (``PersonEntry.detection``):
+the detection the person was placed from, carried unchanged from the detector. So on the wire ``box``
+and ``score`` are both given (a detected person) or both nil (a person from an external tracker); a
+payload with only one of them is rejected, naming the person. The detection's floor ``position``
+is not on this wire (``x`` and ``y`` are the placed position), so it decodes as ``None``.
 """
 
 from __future__ import annotations
@@ -15,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from common.detection import BoxXYXY, Detection
 from common.messages import codec
 from common.messages.codec import MessageError
 from common.messages.trace import Stage, decode_trace, encode_trace
@@ -26,13 +33,26 @@ VERSION = 1
 
 @dataclass(frozen=True)
 class PersonEntry:
+    """One person on the floor plane: ``x``, ``y`` metres in ``People.frame_id``, ``theta`` radians
+    CCW from +x; ``detection`` is what the detector found (``None`` for an external tracker's
+    people) and ``depth_m`` the depth the placement measured in its box (metres, or ``None``)."""
+
     id: str
     x: float
     y: float
     theta: float
-    box: tuple[float, float, float, float] | None = None
-    score: float | None = None
+    detection: Detection | None = None
     depth_m: float | None = None
+
+    @property
+    def box(self) -> BoxXYXY | None:
+        """The detection's pixel box, if the person was detected."""
+        return None if self.detection is None else self.detection.box
+
+    @property
+    def score(self) -> float | None:
+        """The detection's score, if the person was detected."""
+        return None if self.detection is None else self.detection.score
 
 
 @dataclass(frozen=True)
@@ -67,17 +87,26 @@ def decode_people_list(value: Any, where: str) -> tuple[PersonEntry, ...]:
         if pid in seen:
             raise MessageError(f"{w}.id: duplicate person id {pid!r}")
         seen.add(pid)
-        box = m.get("box")
         out.append(PersonEntry(
             id=pid,
             x=codec.as_float(codec.field(m, "x", w), f"{w}.x"),
             y=codec.as_float(codec.field(m, "y", w), f"{w}.y"),
             theta=codec.as_float(codec.field(m, "theta", w), f"{w}.theta"),
-            box=None if box is None else codec.as_box(box, f"{w}.box"),
-            score=codec.as_opt_float(m.get("score"), f"{w}.score"),
+            detection=_decode_detection(m, w),
             depth_m=codec.as_opt_float(m.get("depth_m"), f"{w}.depth_m"),
         ))
     return tuple(out)
+
+
+def _decode_detection(m: dict[str, Any], where: str) -> Detection | None:
+    """The person's detection from its ``box`` and ``score`` fields (both or neither)."""
+    box, score = m.get("box"), m.get("score")
+    if box is None and score is None:
+        return None
+    if box is None or score is None:
+        given, missing = ("score", "box") if box is None else ("box", "score")
+        raise MessageError(f"{where}.{missing}: nil while {given} is given (box and score are one detection: both or neither)")
+    return Detection(codec.as_box(box, f"{where}.box"), codec.as_float(score, f"{where}.score"))
 
 
 def encode(msg: People) -> bytes:

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Iterable
+from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
+from common.detection import Detection, box_iou
 from common.synthetic import SyntheticFrame, synthetic_scene
 from common.synthetic.render import render
-from services.detector.backends.base import DetectorBackend, box_iou
+from services.detector.backends.base import DetectorBackend
 from services.detector.step import detect_people
 
 
@@ -51,7 +52,8 @@ class DetectionScore:
                 "ms_per_frame": round(self.ms_per_frame, 2)}
 
 
-def match_frame(detections, truth: dict, ignore: list, iou: float) -> tuple[int, int, int, list[tuple[int, str]]]:
+def match_frame(detections: Sequence[Detection], truth: Mapping[str, Sequence[float]], ignore: Sequence[Sequence[float]],
+                iou: float) -> tuple[int, int, int, list[tuple[int, str]]]:
     """(tp, fp, fn, matches as (detection index, truth id)) for one frame."""
     order = sorted(range(len(detections)), key=lambda i: -detections[i].score)
     free = dict(truth)

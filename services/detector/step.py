@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from common.camera import CameraModel
-from services.detector.backends.base import Detection, DetectorBackend, TruthBoxes
+from common.detection import Detection
+from services.detector.backends.base import DetectorBackend, TruthBoxes
 
 
 def detect_people(backend: DetectorBackend, rgb: np.ndarray | None, depth_mm: np.ndarray | None,
@@ -15,5 +16,5 @@ def detect_people(backend: DetectorBackend, rgb: np.ndarray | None, depth_mm: np
     if not isinstance(camera, CameraModel):
         raise ValueError(f"camera must be a CameraModel, got {type(camera).__name__}")
     detections = backend.detect(rgb, depth_mm, camera, truth_boxes=truth_boxes)
-    kept = [d for d in detections if d.box[2] > d.box[0] and d.box[3] > d.box[1]]
+    kept = [d for d in detections if not d.is_empty]
     return sorted(kept, key=lambda d: -d.score)

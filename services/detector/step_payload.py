@@ -11,7 +11,7 @@ from typing import Callable
 
 from common.camera import CameraModel
 from common.messages.camera_frame import CameraFrame
-from common.messages.detections import BoxDetection, Detections
+from common.messages.detections import Detections
 from common.messages.trace import Stage
 from services.detector.backends.base import DetectorBackend
 from services.detector.step import detect_people
@@ -46,8 +46,6 @@ class DetectorStep:
         stage = Stage("detector", self.model_id, self.sha256, self.incarnation, received_ns, self.clock())
         return Detections(
             robot=frame.robot, seq=frame.seq, stamp_ns=frame.stamp_ns, camera=camera_map,
-            detections=tuple(BoxDetection(tuple(float(v) for v in d.box), float(d.score),
-                                          None if d.position is None else (float(d.position[0]), float(d.position[1])))
-                             for d in found),
+            detections=tuple(found),
             trace=(stage,),
         )

@@ -20,7 +20,7 @@ from services.grouper.estimator import GroupEstimator
 
 def describe_estimator(method: str, estimator: GroupEstimator) -> GroupModel:
     """Model identity of a grouping method: GROWL has a model id and weights hash, baselines a
-    name-plus-parameters id and an empty hash (CONTRACTS.md)."""
+    name-plus-parameters id and an empty hash."""
     return GroupModel(method=method, model_id=str(getattr(estimator, "model_id", repr(estimator))),
                       sha256=str(getattr(estimator, "sha256", "")))
 
@@ -40,9 +40,8 @@ class GrouperStep:
     def __call__(self, msg: People, received_ns: int) -> Groups:
         frame = msg.to_frame()
         n = len(frame)
-        if n >= 2:
-            members = self.estimator.predict(frame)
-            probs = self.estimator.pair_probabilities(frame)
+        if n >= 2:  # one call: GROWL's groups and probabilities come from one network pass
+            members, probs = self.estimator.predict_with_probabilities(frame)
         else:  # nobody or one person: no group is possible, and some methods dislike empty graphs
             members, probs = (), None
         if probs is not None:

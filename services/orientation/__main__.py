@@ -9,7 +9,6 @@ COMMANDS = {
     "train": ("services.orientation.cli.train", "train the depth orientation network"),
     "evaluate": ("services.orientation.cli.evaluate", "score the orientation network on crops"),
     "ensemble": ("services.orientation.cli.ensemble", "join trained orientation models into one ensemble"),
-    "pipeline-eval": ("services.orientation.cli.pipeline_eval", "synthetic scenes -> detector -> orientation -> groups, scored"),
 }
 
 if __name__ == "__main__":

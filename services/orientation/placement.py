@@ -22,6 +22,7 @@ from typing import Sequence
 import numpy as np
 
 from common.camera import CameraModel, bearing, world_from_ray_relative
+from common.detection import BoxXYXY, Detection
 
 MODES = ("metric", "normalised")
 NORMALISED_DEPTH_M = 8.0
@@ -30,13 +31,22 @@ NORMALISED_DEPTH_M = 8.0
 @dataclass(frozen=True)
 class PlacedPerson:
     """A person on the top-down plane: (x, y) metres (or normalised units), theta radians CCW
-    from +x of that plane, the robust depth used (metres) and the detection box."""
+    from +x of that plane, the robust depth used (metres) and the detection it was placed from,
+    unchanged (so its box and score reach the ``growl.people`` message as the detector gave them)."""
 
     x: float
     y: float
     theta: float
     depth_m: float | None
-    box: tuple[float, float, float, float]
+    detection: Detection
+
+    @property
+    def box(self) -> BoxXYXY:
+        return self.detection.box
+
+    @property
+    def score(self) -> float:
+        return self.detection.score
 
 
 def _core_readings(depth_mm: np.ndarray, box: Sequence[float], core=((0.2, 0.55), (0.3, 0.7)),
@@ -115,10 +125,11 @@ def assign_depths(depth_mm: np.ndarray, boxes: Sequence[Sequence[float]], camera
     return chosen
 
 
-def place(depth_mm: np.ndarray, detections: Sequence, camera: CameraModel, ray_relative_theta: Sequence[float] | np.ndarray,
-          mode: str = "metric", surface_offset_m: float = 0.1) -> list[PlacedPerson]:
-    """Place each detection (anything with ``.box``); detections without any valid depth are
-    left out. ``ray_relative_theta`` holds one angle per detection (radians, NICR convention)."""
+def place(depth_mm: np.ndarray, detections: Sequence[Detection], camera: CameraModel,
+          ray_relative_theta: Sequence[float] | np.ndarray, mode: str = "metric",
+          surface_offset_m: float = 0.1) -> list[PlacedPerson]:
+    """Place each detection; detections without any valid depth are left out, the others keep
+    their order. ``ray_relative_theta`` holds one angle per detection (radians, NICR convention)."""
     if mode not in MODES:
         raise ValueError(f"placement mode must be one of {MODES}, got {mode!r}")
     if not isinstance(depth_mm, np.ndarray) or depth_mm.ndim != 2:
@@ -127,9 +138,12 @@ def place(depth_mm: np.ndarray, detections: Sequence, camera: CameraModel, ray_r
     if len(phis) != len(detections):
         raise ValueError(f"need one orientation per detection: {len(phis)} angles for {len(detections)} detections")
     out: list[PlacedPerson] = []
-    boxes = [tuple(float(v) for v in det.box) for det in detections]
+    for i, det in enumerate(detections):
+        if not isinstance(det, Detection):
+            raise ValueError(f"detection {i} must be a common.detection.Detection, got {type(det).__name__}")
+    boxes = [det.box for det in detections]
     depths = assign_depths(depth_mm, boxes, camera)
-    for box, z, phi in zip(boxes, depths, phis):
+    for det, box, z, phi in zip(detections, boxes, depths, phis):
         if z is None:
             continue
         u = 0.5 * (box[0] + box[2])
@@ -139,8 +153,8 @@ def place(depth_mm: np.ndarray, detections: Sequence, camera: CameraModel, ray_r
         x, y = p[0] + surface_offset_m * math.cos(b), p[1] + surface_offset_m * math.sin(b)
         theta = float(world_from_ray_relative(phi, b))
         if mode == "metric":
-            out.append(PlacedPerson(float(x), float(y), theta, z, box))
+            out.append(PlacedPerson(float(x), float(y), theta, z, det))
         else:
             out.append(PlacedPerson(u / camera.width, z / NORMALISED_DEPTH_M,
-                                    float(world_from_ray_relative(phi + math.pi / 2, b)), z, box))
+                                    float(world_from_ray_relative(phi + math.pi / 2, b)), z, det))
     return out

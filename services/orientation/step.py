@@ -7,13 +7,15 @@ from typing import Sequence
 import numpy as np
 
 from common.camera import CameraModel
+from common.detection import Detection
 from services.orientation.placement import PlacedPerson, place
 
 
-def orient_and_place(depth_mm: np.ndarray, detections: Sequence, camera: CameraModel, estimator,
+def orient_and_place(depth_mm: np.ndarray, detections: Sequence[Detection], camera: CameraModel, estimator,
                      mode: str = "metric") -> list[PlacedPerson]:
     """Estimate each detection's ray-relative orientation from its depth crop (``estimator``:
-    an ``OrientationEstimator``) and place it (``placement.place``)."""
+    an ``OrientationEstimator``) and place it (``placement.place``); each placed person holds its
+    detection unchanged."""
     if not isinstance(depth_mm, np.ndarray) or depth_mm.shape != (camera.height, camera.width):
         shape = getattr(depth_mm, "shape", None)
         raise ValueError(f"depth image shape {shape} does not match the camera ({camera.height}, {camera.width})")

@@ -2,7 +2,8 @@
 ``growl.people`` out.
 
 Wraps the perception step ``services.orientation.step.orient_and_place`` (biternion CNN on depth
-crops, then placement on the floor plane); no Zenoh here. ``Joiner`` pairs detections with depth
+crops, then placement on the floor plane); each person carries the detection it was placed from,
+so its box and score are the detector's. No Zenoh here. ``Joiner`` pairs detections with depth
 frames by sequence number.
 """
 
@@ -17,7 +18,6 @@ from common.messages.camera_frame import CameraFrame
 from common.messages.detections import Detections
 from common.messages.people import People, PersonEntry
 from common.messages.trace import Stage
-from services.detector.backends.base import Detection
 from services.orientation.depth_buffer import DepthBuffer
 
 
@@ -39,12 +39,10 @@ class OrientationStep:
         if depth.seq != dets.seq:
             raise ValueError(f"depth frame seq {depth.seq} does not match detections seq {dets.seq}")
         camera = CameraModel.from_dict({**depth.camera, **self.camera_pose})
-        found = [Detection(d.box, d.score, d.position) for d in dets.detections]
+        found = list(dets.detections)
         placed = orient_and_place(depth.depth_mm, found, camera, self.estimator, mode=self.mode) if found else []
-        score_of = {tuple(d.box): d.score for d in dets.detections}
         people = tuple(
-            PersonEntry(id=f"p{i}", x=float(p.x), y=float(p.y), theta=float(p.theta),
-                        box=tuple(float(v) for v in p.box), score=score_of.get(tuple(float(v) for v in p.box)),
+            PersonEntry(id=f"p{i}", x=float(p.x), y=float(p.y), theta=float(p.theta), detection=p.detection,
                         depth_m=None if p.depth_m is None else float(p.depth_m))
             for i, p in enumerate(placed)
         )

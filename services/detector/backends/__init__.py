@@ -13,7 +13,8 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from services.detector.backends.base import Detection, DetectorBackend
+from common.detection import Detection
+from services.detector.backends.base import DetectorBackend
 
 BACKENDS: dict[str, str] = {
     "depth": "services.detector.backends.depth:DepthBlobDetector",

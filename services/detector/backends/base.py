@@ -1,33 +1,15 @@
-"""The detector interface: ``DetectorBackend.detect(rgb, depth_mm, camera, truth_boxes=None)``."""
+"""The detector interface: ``DetectorBackend.detect(rgb, depth_mm, camera, truth_boxes=None)`` returns
+``common.detection.Detection``s (the one detection type every service shares)."""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from common.camera import CameraModel
-
-BoxXYXY = tuple[float, float, float, float]
-
-
-@dataclass(frozen=True)
-class Detection:
-    """One detected person.
-
-    Args:
-        box: (x0, y0, x1, y1) in pixels of the full frame, x1/y1 exclusive edges.
-        score: confidence in [0, 1] (backend-specific meaning; higher = surer).
-        position: floor position (x, y) in the robot frame, metres, where the backend measures it
-            (``depth``), else ``None``.
-    """
-
-    box: BoxXYXY
-    score: float
-    position: tuple[float, float] | None = None
-
+from common.detection import BoxXYXY, Detection, box_iou
 
 TruthBoxes = Mapping[str, Sequence[float]] | Sequence[Sequence[float]] | None
 
@@ -64,15 +46,6 @@ def check_image(name: str, image: np.ndarray | None, camera: CameraModel, channe
 def clip_box(box: Sequence[float], camera: CameraModel) -> BoxXYXY:
     x0, y0, x1, y1 = (float(v) for v in box)
     return (max(0.0, x0), max(0.0, y0), min(float(camera.width), x1), min(float(camera.height), y1))
-
-
-def box_iou(a: Sequence[float], b: Sequence[float]) -> float:
-    """Intersection over union of two (x0, y0, x1, y1) boxes."""
-    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
-    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
-    inter = ix * iy
-    union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter
-    return inter / union if union > 0 else 0.0
 
 
 def nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> list[int]:

@@ -25,8 +25,9 @@ import cv2
 import numpy as np
 
 from common.camera import CameraModel
+from common.detection import Detection
 from common.synthetic.sensor import kinect_sigma_m
-from services.detector.backends.base import Detection, DetectorBackend, TruthBoxes, check_image, clip_box
+from services.detector.backends.base import DetectorBackend, TruthBoxes, check_image, clip_box
 
 
 @lru_cache(maxsize=8)

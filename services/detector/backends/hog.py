@@ -13,7 +13,8 @@ import cv2
 import numpy as np
 
 from common.camera import CameraModel
-from services.detector.backends.base import Detection, DetectorBackend, TruthBoxes, check_image, clip_box, nms
+from common.detection import Detection
+from services.detector.backends.base import DetectorBackend, TruthBoxes, check_image, clip_box, nms
 
 
 class HogDetector(DetectorBackend):

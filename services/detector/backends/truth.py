@@ -7,7 +7,8 @@ from collections.abc import Mapping
 import numpy as np
 
 from common.camera import CameraModel
-from services.detector.backends.base import Detection, DetectorBackend, TruthBoxes, clip_box
+from common.detection import Detection
+from services.detector.backends.base import DetectorBackend, TruthBoxes, clip_box
 
 
 class TruthDetector(DetectorBackend):

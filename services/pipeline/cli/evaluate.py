@@ -1,6 +1,7 @@
-"""``python -m services.orientation pipeline-eval``: synthetic scenes -> detector -> orientation ->
-placement -> grouping method, scored with Setti F1 against the scenes' true groups, per detector
-backend, with "detected people only" and "all people" scoring (see services.orientation.pipeline)."""
+"""``python -m services.pipeline evaluate``: synthetic scenes -> detector -> orientation ->
+placement -> grouping method (the offline chain, ``services.pipeline.chain``), scored with Setti F1
+against the scenes' true groups, per detector backend, with "detected people only" and "all
+people" scoring (see ``services.pipeline.scoring``)."""
 
 from __future__ import annotations
 
@@ -31,13 +32,15 @@ PRETRAINED = ("growl", "growl-paper")
 
 
 def should_fit(method: str, policy: str) -> bool:
+    """Whether ``method`` is fitted on the validation scenes under ``--fit policy``."""
     return policy == "yes" or (policy == "auto" and method not in PRETRAINED)
 
 
 def run(args: argparse.Namespace) -> int:
     from services.grouper.methods import make_method
+    from services.grouper.step_payload import GrouperStep
     from services.orientation.estimator import OrientationEstimator
-    from services.orientation.pipeline import perceive_scenes, score_pipeline
+    from services.pipeline.scoring import perceive_scenes, score_pipeline
 
     if args.scenes < 1 or args.val_scenes < 0:
         raise UserError("--scenes must be >= 1 and --val-scenes >= 0")
@@ -59,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
             val = [f.perceived for f in perceive_scenes(val_seeds, backend, estimator, args.mode)]
             method.fit(val, validation=val)
         frames = perceive_scenes(test_seeds, backend, estimator, args.mode)
-        results["backends"][name] = score_pipeline(frames, method)
+        results["backends"][name] = score_pipeline(frames, GrouperStep(args.method, method))
         if not args.json:
             r = results["backends"][name]
             print(f"{name:>6}: F1 detected-only {r['detected_T2/3']['f1']:.3f} (T=1 {r['detected_T1']['f1']:.3f}), "
