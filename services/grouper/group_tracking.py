@@ -1,0 +1,236 @@
+"""Group tracks: a group keeps its id across frames, brief misses and a change of some members.
+
+Each frame's groups (tuples of member track ids, from the grouping step run on tracked people) are
+matched to the live group tracks by the Jaccard overlap of their members, |a & b| / |a | b|, with
+the Hungarian solver (``scipy.optimize.linear_sum_assignment`` on 1 - Jaccard); a pair below
+``min_jaccard`` is never matched. A matched track takes the frame's members (so a group of four
+that loses one keeps its id: Jaccard 3/4), an unmatched group starts a new track with a new id, and
+a track unseen for more than ``dropout_s`` dissolves. A track is confirmed once it has been seen
+over ``confirm_s`` (first to last sighting), so that a one-frame grouping error is never published
+as a group.
+
+Like the person trackers, ``update`` never raises on a frame: a stamp not newer than the last is
+skipped, a jump of more than ``max_time_jump_s`` resets the tracks, and malformed groups (fewer than
+two distinct members, a member already in another group of the frame) are dropped, each with a
+reason. The stamp checks mirror ``services.orientation.tracking.frame_clock``; they are repeated
+here because a service does not import another service's modules.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+NS_PER_S = 1_000_000_000
+_FORBIDDEN = 1.0e9  # cost of a pair below min_jaccard: finite, so the solver accepts the matrix
+
+# One counter per process: a group id is never handed out twice, even across trackers or resets.
+_GROUP_NUMBERS = itertools.count(1)
+
+
+def new_group_id() -> str:
+    """A group id never handed out before in this process ("g1", "g2", ...)."""
+    return f"g{next(_GROUP_NUMBERS)}"
+
+
+@dataclass(frozen=True)
+class GroupTrackerParams:
+    """Parameters of ``GroupTracker``; starting points, not tuned (the next session chooses them on validation streams).
+
+    - ``min_jaccard``: least member overlap, in [0, 1], for a frame's group to continue a track
+      (0.5: a group of three that swaps one member, 2/4, still continues; a pair that swaps one,
+      1/3, does not).
+    - ``confirm_s``: seconds from a track's first to its last sighting before it is confirmed.
+    - ``dropout_s``: seconds a track may go unseen before it dissolves.
+    - ``max_time_jump_s``: a frame newer than the last by more than this resets every track.
+    """
+
+    min_jaccard: float = 0.5
+    confirm_s: float = 1.0
+    dropout_s: float = 1.0
+    max_time_jump_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"GroupTrackerParams.{f.name}: must be a finite number >= 0, got {v!r}")
+        if not 0.0 < self.min_jaccard <= 1.0:
+            raise ValueError(f"GroupTrackerParams.min_jaccard: must be in (0, 1], got {self.min_jaccard!r}")
+        if self.max_time_jump_s == 0:
+            raise ValueError("GroupTrackerParams.max_time_jump_s: must be > 0, got 0")
+
+
+@dataclass(frozen=True)
+class GroupTrack:
+    """One live group track after a frame.
+
+    ``members`` are those of its last sighting; ``input_index`` is the index of the frame's group
+    that continued it, or None when it was not seen in this frame.
+    """
+
+    group_id: str
+    members: tuple[str, ...]
+    first_seen_ns: int
+    last_seen_ns: int
+    age_s: float
+    confirmed: bool
+    input_index: int | None
+
+    @property
+    def seen_now(self) -> bool:
+        return self.input_index is not None
+
+
+@dataclass(frozen=True)
+class GroupTrackingResult:
+    """The group tracks after one frame, the ids dissolved in it, and one reason line per unusual event."""
+
+    stamp_ns: object
+    groups: tuple[GroupTrack, ...]
+    dissolved: tuple[str, ...]
+    reasons: tuple[str, ...]
+    skipped: bool = False
+
+    def confirmed(self) -> tuple[GroupTrack, ...]:
+        return tuple(g for g in self.groups if g.confirmed)
+
+
+@dataclass
+class _Track:
+    group_id: str
+    members: tuple[str, ...]
+    first_seen_ns: int
+    last_seen_ns: int
+    confirmed: bool
+
+
+def jaccard_matrix(a: Sequence[frozenset[str]], b: Sequence[frozenset[str]]) -> np.ndarray:
+    """(len(a), len(b)) Jaccard overlaps, from member incidence matrices (one matrix product, not a loop of set operations)."""
+    universe = {m: k for k, m in enumerate(sorted(set().union(*a, *b)))}
+    ia = np.zeros((len(a), len(universe)))
+    ib = np.zeros((len(b), len(universe)))
+    for row, s in enumerate(a):
+        ia[row, [universe[m] for m in s]] = 1.0
+    for row, s in enumerate(b):
+        ib[row, [universe[m] for m in s]] = 1.0
+    inter = ia @ ib.T
+    union = ia.sum(1)[:, None] + ib.sum(1)[None, :] - inter
+    return inter / np.maximum(union, 1.0)
+
+
+def screen_groups(groups: object, stamp_ns: int) -> tuple[list[tuple[int, tuple[str, ...]]], list[str]]:
+    """The frame's usable groups as (index, sorted distinct members), and a reason for each one dropped."""
+    try:
+        items = list(groups)  # type: ignore[call-overload]
+    except TypeError:
+        return [], [f"frame {stamp_ns}: groups must be a sequence of member-id sequences, got {type(groups).__name__}: "
+                    "frame treated as empty"]
+    reasons: list[str] = []
+    kept: list[tuple[int, tuple[str, ...]]] = []
+    owner: dict[str, int] = {}
+    for i, g in enumerate(items):
+        where = f"frame {stamp_ns} group {i}"
+        if isinstance(g, (str, bytes)) or not isinstance(g, Sequence | set | frozenset):
+            reasons.append(f"{where}: not a sequence of member ids ({type(g).__name__}): dropped")
+            continue
+        if not all(isinstance(m, str) for m in g):
+            reasons.append(f"{where}: member ids must be strings, got {list(g)!r}: dropped")
+            continue
+        members = tuple(sorted(set(g)))
+        if len(members) < len(g):
+            reasons.append(f"{where}: repeated member ids in {list(g)!r}: counted once")
+        if len(members) < 2:
+            reasons.append(f"{where}: fewer than two distinct members {list(members)!r}: dropped")
+            continue
+        shared = [m for m in members if m in owner]
+        if shared:
+            reasons.append(f"{where}: member(s) {shared} already in group {owner[shared[0]]}: dropped")
+            continue
+        for m in members:
+            owner[m] = i
+        kept.append((i, members))
+    return kept, reasons
+
+
+class GroupTracker:
+    """Stable group ids over time; see the module docstring."""
+
+    def __init__(self, params: GroupTrackerParams | None = None) -> None:
+        self.params = params or GroupTrackerParams()
+        self._tracks: list[_Track] = []
+        self._last_stamp_ns: int | None = None
+        self._last_groups: tuple[GroupTrack, ...] = ()
+
+    def reset(self, reason: str) -> GroupTrackingResult:
+        dissolved = tuple(t.group_id for t in self._tracks)
+        self._tracks = []
+        self._last_groups = ()
+        return GroupTrackingResult(self._last_stamp_ns, (), dissolved, (f"{reason}: group tracks reset",))
+
+    def _check_stamp(self, stamp_ns: object) -> tuple[str, str | None]:
+        """``("skip" | "reset" | "step", reason)`` for this stamp; records it unless skipped."""
+        if not isinstance(stamp_ns, int) or isinstance(stamp_ns, bool):
+            return "skip", f"frame stamp {stamp_ns!r} is not an integer (ns): frame skipped"
+        last = self._last_stamp_ns
+        if last is not None and stamp_ns <= last:
+            what = "repeats" if stamp_ns == last else f"is {(last - stamp_ns) / NS_PER_S:.3f} s older than"
+            return "skip", f"frame stamp {stamp_ns} {what} the last frame's ({last}): frame skipped"
+        self._last_stamp_ns = stamp_ns
+        if last is not None and (stamp_ns - last) / NS_PER_S > self.params.max_time_jump_s:
+            return "reset", (f"frame stamp {stamp_ns} is {(stamp_ns - last) / NS_PER_S:.3f} s after the last frame's "
+                             f"({last}), more than max_time_jump_s={self.params.max_time_jump_s:g}: group tracks reset")
+        return "step", None
+
+    def update(self, stamp_ns: int, groups: Sequence[Sequence[str]]) -> GroupTrackingResult:
+        """Advance the group tracks to ``stamp_ns`` (ns) with this frame's groups of member track ids."""
+        action, why = self._check_stamp(stamp_ns)
+        reasons = [why] if why else []
+        if action == "skip":
+            return GroupTrackingResult(stamp_ns, self._last_groups, (), tuple(reasons), skipped=True)
+        assert isinstance(stamp_ns, int)
+        dissolved: list[str] = []
+        if action == "reset":
+            dissolved.extend(t.group_id for t in self._tracks)
+            self._tracks = []
+        kept, bad = screen_groups(groups, stamp_ns)
+        reasons.extend(bad)
+        prm = self.params
+
+        matched_track_of: dict[int, int] = {}  # position in kept -> track row
+        if kept and self._tracks:
+            j = jaccard_matrix([frozenset(t.members) for t in self._tracks], [frozenset(m) for _, m in kept])
+            allowed = j >= prm.min_jaccard - 1e-12
+            rows, cols = linear_sum_assignment(np.where(allowed, 1.0 - j, _FORBIDDEN))
+            matched_track_of = {int(c): int(r) for r, c in zip(rows, cols) if allowed[r, c]}
+        seen_rows: dict[int, int] = {}  # track row -> input index
+        for k, (index, members) in enumerate(kept):
+            row = matched_track_of.get(k)
+            if row is None:
+                continue
+            t = self._tracks[row]
+            t.members, t.last_seen_ns = members, stamp_ns
+            t.confirmed = t.confirmed or (stamp_ns - t.first_seen_ns) / NS_PER_S >= prm.confirm_s
+            seen_rows[row] = index
+
+        survivors: list[tuple[_Track, int | None]] = []
+        for row, t in enumerate(self._tracks):
+            if row in seen_rows or (stamp_ns - t.last_seen_ns) / NS_PER_S <= prm.dropout_s:
+                survivors.append((t, seen_rows.get(row)))
+            else:
+                dissolved.append(t.group_id)
+        for k, (index, members) in enumerate(kept):
+            if k not in matched_track_of:
+                survivors.append((_Track(new_group_id(), members, stamp_ns, stamp_ns, prm.confirm_s <= 0), index))
+        self._tracks = [t for t, _ in survivors]
+        self._last_groups = tuple(
+            GroupTrack(t.group_id, t.members, t.first_seen_ns, t.last_seen_ns, (stamp_ns - t.first_seen_ns) / NS_PER_S,
+                       t.confirmed, index)
+            for t, index in survivors
+        )
+        return GroupTrackingResult(stamp_ns, self._last_groups, tuple(dissolved), tuple(reasons))
