@@ -3,7 +3,6 @@ and one in-process service runtime (info queryable, liveliness, rejection counti
 
 import json
 import logging
-import threading
 import time
 
 import pytest
@@ -39,8 +38,10 @@ def test_bad_settings_are_refused():
 
 def test_inbox_keeps_the_latest_and_counts_drops():
     counts = {"received": 0, "dropped": 0}
-    inbox = Inbox(on_receive=lambda: counts.__setitem__("received", counts["received"] + 1),
-                  on_drop=lambda: counts.__setitem__("dropped", counts["dropped"] + 1))
+    inbox = Inbox(
+        on_receive=lambda: counts.__setitem__("received", counts["received"] + 1),
+        on_drop=lambda: counts.__setitem__("dropped", counts["dropped"] + 1),
+    )
     inbox.add("a", 1)
     inbox.add("b", 3)
     for i in range(5):
@@ -61,7 +62,11 @@ def test_rate_limited_log_suppresses_and_reports(caplog):
         assert log.warning("y", "other category")
         time.sleep(0.25)
         assert log.warning("x", "third")
-    assert [r.getMessage() for r in caplog.records] == ["first", "other category", "third (1 similar suppressed in the last 0.2 s)"]
+    assert [r.getMessage() for r in caplog.records] == [
+        "first",
+        "other category",
+        "third (1 similar suppressed in the last 0.2 s)",
+    ]
 
 
 def test_service_runtime_answers_info_and_counts_rejections():

@@ -55,8 +55,15 @@ def test_a_step_failure_rejects_that_input_and_the_loop_goes_on(caplog):
             raise ValueError("boxes outside the image")
         return seq_step(msg, received_ns)
 
-    loop = StepLoop(rt, people.decode, step, published.append, failures=(ValueError,),
-                    explain=lambda msg, exc: RuntimeError(f"seq {msg.seq}: {exc}"), wait_s=0.0)
+    loop = StepLoop(
+        rt,
+        people.decode,
+        step,
+        published.append,
+        failures=(ValueError,),
+        explain=lambda msg, exc: RuntimeError(f"seq {msg.seq}: {exc}"),
+        wait_s=0.0,
+    )
     rt.inbox.push(KEY, payload(7))
     with caplog.at_level(logging.WARNING, logger="growl.grouper"):
         assert loop.run_once() is None

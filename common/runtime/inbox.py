@@ -1,10 +1,10 @@
 """Bounded, latest-only input queues fed by Zenoh subscriber callbacks.
 
 Each key gets a deque of ``capacity`` payloads. A new sample pushes out the oldest unprocessed
-one, which is counted as *dropped*: a slow stage skips frames instead of building a backlog
-(ZENOH.md §7). Services keep a few (3) and process only the newest valid one
-(``ServiceRuntime.latest_valid``), so a malformed payload cannot push out the last valid input. The callback only copies the bytes and appends (no decoding, no
-Zenoh calls); the service's worker loop takes items with ``wait``.
+one, which is counted as *dropped*: a slow stage skips frames instead of building a backlog.
+Services keep a few (3) and process only the newest valid one (``ServiceRuntime.latest_valid``),
+so a malformed payload cannot push out the last valid input. The callback only copies the bytes and
+appends (no decoding, no Zenoh calls); the service's worker loop takes items with ``wait``.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from __future__ import annotations
 import collections
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 
 @dataclass(frozen=True)

@@ -37,16 +37,23 @@ QueryHandler = Callable[[Any], None]
 class ServiceRuntime:
     """Use as a context manager::
 
-        with ServiceRuntime("detector", keys, settings, config) as rt:
-            rt.subscribe(keys.camera_frame)
-            pub = rt.publisher(keys.detections, "growl.detections")
-            rt.ready({"id": backend.name, "sha256": ""})
-            while rt.running:
-                for item in rt.inbox.wait(0.5): ...
+    with ServiceRuntime("detector", keys, settings, config) as rt:
+        rt.subscribe(keys.camera_frame)
+        pub = rt.publisher(keys.detections, "growl.detections")
+        rt.ready({"id": backend.name, "sha256": ""})
+        while rt.running:
+            for item in rt.inbox.wait(0.5): ...
     """
 
-    def __init__(self, name: str, keys: Keys, settings: ZenohSettings, config: dict[str, Any] | None = None,
-                 idle_after_s: float = 3.0, logger: logging.Logger | None = None) -> None:
+    def __init__(
+        self,
+        name: str,
+        keys: Keys,
+        settings: ZenohSettings,
+        config: dict[str, Any] | None = None,
+        idle_after_s: float = 3.0,
+        logger: logging.Logger | None = None,
+    ) -> None:
         self.name = name
         self.keys = keys
         self.settings = settings
@@ -55,7 +62,7 @@ class ServiceRuntime:
         self.rate_log = RateLimitedLog(self.log, interval_s=5.0)
         self.idle_log = RateLimitedLog(self.log, interval_s=30.0)  # "why nothing is published" repeats slowly
         self.stop = threading.Event()
-        self.counters = {k: 0 for k in COUNTERS}
+        self.counters = dict.fromkeys(COUNTERS, 0)
         self._lock = threading.Lock()
         self.started_ns = time.time_ns()
         self.host = socket.gethostname()
@@ -127,8 +134,11 @@ class ServiceRuntime:
         import zenoh
 
         return self._live_session.declare_publisher(
-            key, encoding=zenoh.Encoding(ENCODINGS[schema]),
-            congestion_control=zenoh.CongestionControl.DROP, priority=getattr(zenoh.Priority, priority))
+            key,
+            encoding=zenoh.Encoding(ENCODINGS[schema]),
+            congestion_control=zenoh.CongestionControl.DROP,
+            priority=getattr(zenoh.Priority, priority),
+        )
 
     def serve_queries(self, key: str, handler: QueryHandler) -> None:
         """Answer queries on ``key`` with ``handler(query)`` from the runtime's query thread."""
@@ -138,14 +148,20 @@ class ServiceRuntime:
         """The model is loaded and publishers exist: declare the info queryable, the liveliness
         token and start publishing stats."""
         self.model = {"id": str(model.get("id", "")), "sha256": str(model.get("sha256", ""))} | {
-            k: v for k, v in model.items() if k not in ("id", "sha256") and isinstance(v, (str, int, float, bool))}
+            k: v for k, v in model.items() if k not in ("id", "sha256") and isinstance(v, (str, int, float, bool))
+        }
         self.serve_queries(self.keys.info(self.name), self._answer_info)
         self._stats_pub = self.publisher(self.keys.stats(self.name), service_info.SCHEMA, "BACKGROUND")
         self._token = self._live_session.liveliness().declare_token(self.keys.alive(self.name))
         self.status = "ok"
         self._last_publish = time.monotonic()
-        self.log.info("%s ready: model %s (sha256 %s), keys under %s", self.name, self.model["id"],
-                      self.model["sha256"][:12] or "-", self.keys.base)
+        self.log.info(
+            "%s ready: model %s (sha256 %s), keys under %s",
+            self.name,
+            self.model["id"],
+            self.model["sha256"][:12] or "-",
+            self.keys.base,
+        )
 
     # -- bookkeeping -------------------------------------------------------------------------
     def count(self, counter: str, n: int = 1) -> None:
@@ -197,9 +213,19 @@ class ServiceRuntime:
         with self._lock:
             counters = dict(self.counters)
         return ServiceInfo(
-            service=self.name, robot=self.keys.robot, namespace=self.keys.namespace, incarnation=self.incarnation,
-            pid=os.getpid(), host=self.host, started_ns=self.started_ns, now_ns=time.time_ns(), model=self.model,
-            versions=self.versions, counters=counters, status=self.status, last_rejection=self.last_rejection,
+            service=self.name,
+            robot=self.keys.robot,
+            namespace=self.keys.namespace,
+            incarnation=self.incarnation,
+            pid=os.getpid(),
+            host=self.host,
+            started_ns=self.started_ns,
+            now_ns=time.time_ns(),
+            model=self.model,
+            versions=self.versions,
+            counters=counters,
+            status=self.status,
+            last_rejection=self.last_rejection,
             config={k: v for k, v in self.config.items() if v is None or isinstance(v, (str, int, float, bool))},
         )
 
@@ -219,8 +245,7 @@ class ServiceRuntime:
 
     # -- the query / stats thread ---------------------------------------------------------------
     def _answer_info(self, query: Any) -> None:
-        query.reply(self.keys.info(self.name), service_info.encode(self.info_payload()),
-                    encoding=ENCODINGS[service_info.SCHEMA])
+        query.reply(self.keys.info(self.name), service_info.encode(self.info_payload()), encoding=ENCODINGS[service_info.SCHEMA])
 
     def _serve(self) -> None:
         next_stats = time.monotonic() + 1.0
@@ -241,7 +266,9 @@ class ServiceRuntime:
                 next_stats = now + 1.0
                 if now - self._last_publish > self.idle_after_s:
                     self.status = f"idle: {self._why_idle()}"
-                    self.idle_log.info("idle", f"{self.name}: nothing published for {now - self._last_publish:.0f} s: {self._why_idle()}")
+                    self.idle_log.info(
+                        "idle", f"{self.name}: nothing published for {now - self._last_publish:.0f} s: {self._why_idle()}"
+                    )
                 else:
                     self.status = "ok"
                 try:
@@ -253,5 +280,6 @@ class ServiceRuntime:
 
 
 def setup_logging(level: str = "INFO") -> None:
-    logging.basicConfig(level=getattr(logging, level.upper(), logging.INFO),
-                        format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    logging.basicConfig(
+        level=getattr(logging, level.upper(), logging.INFO), format="%(asctime)s %(name)s %(levelname)s %(message)s"
+    )

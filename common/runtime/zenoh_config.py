@@ -1,6 +1,6 @@
 """Build the Zenoh config every process uses: explicit endpoints, multicast scouting off.
 
-Defaults (see /work/shared/docs/ZENOH.md §4, §10.5): services are ``peer`` processes connecting to
+Defaults (docs/PROTOCOL.md, Connecting): services are ``peer`` processes connecting to
 the router on ``tcp/127.0.0.1:7447`` and listening on loopback only; tools are ``client``s. Queries
 and replies stay off shared memory (upstream zenoh#2628: SHM replies can be dropped under CPU
 stalls). Every setting has a flag and an environment override:
@@ -54,16 +54,35 @@ def _split(value: str | None) -> tuple[str, ...]:
 
 def add_zenoh_arguments(parser: argparse.ArgumentParser, default_mode: str = "peer") -> None:
     g = parser.add_argument_group("zenoh")
-    g.add_argument("--connect", default=os.environ.get("GROWL_CONNECT", DEFAULT_ROUTER),
-                   help="endpoints to connect to, comma separated (env GROWL_CONNECT; default %(default)s)")
-    g.add_argument("--listen", default=os.environ.get("GROWL_LISTEN"),
-                   help="endpoints to listen on, comma separated (env GROWL_LISTEN; default: loopback port 0 for peers)")
-    g.add_argument("--zenoh-mode", dest="zenoh_mode", default=os.environ.get("GROWL_ZENOH_MODE", default_mode), choices=MODES,
-                   help="zenoh session mode (env GROWL_ZENOH_MODE; default %(default)s)")
-    g.add_argument("--zenoh-config", default=os.environ.get("GROWL_ZENOH_CONFIG"),
-                   help="a Zenoh JSON5 config file applied before the flags (env GROWL_ZENOH_CONFIG)")
-    g.add_argument("--cfg", action="append", default=[], metavar="KEY:JSON5",
-                   help="set any Zenoh config path, e.g. --cfg 'transport/link/tx/lease:30000' (repeatable)")
+    g.add_argument(
+        "--connect",
+        default=os.environ.get("GROWL_CONNECT", DEFAULT_ROUTER),
+        help="endpoints to connect to, comma separated (env GROWL_CONNECT; default %(default)s)",
+    )
+    g.add_argument(
+        "--listen",
+        default=os.environ.get("GROWL_LISTEN"),
+        help="endpoints to listen on, comma separated (env GROWL_LISTEN; default: loopback port 0 for peers)",
+    )
+    g.add_argument(
+        "--zenoh-mode",
+        dest="zenoh_mode",
+        default=os.environ.get("GROWL_ZENOH_MODE", default_mode),
+        choices=MODES,
+        help="zenoh session mode (env GROWL_ZENOH_MODE; default %(default)s)",
+    )
+    g.add_argument(
+        "--zenoh-config",
+        default=os.environ.get("GROWL_ZENOH_CONFIG"),
+        help="a Zenoh JSON5 config file applied before the flags (env GROWL_ZENOH_CONFIG)",
+    )
+    g.add_argument(
+        "--cfg",
+        action="append",
+        default=[],
+        metavar="KEY:JSON5",
+        help="set any Zenoh config path, e.g. --cfg 'transport/link/tx/lease:30000' (repeatable)",
+    )
 
 
 def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
@@ -74,8 +93,9 @@ def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
             raise ValueError(f"--cfg expects KEY:JSON5VALUE, got {item!r}")
         extra.append((key, value))
     listen = _split(args.listen) if args.listen else None
-    return ZenohSettings(mode=args.zenoh_mode, connect=_split(args.connect), listen=listen,
-                         config_file=args.zenoh_config, extra=tuple(extra))
+    return ZenohSettings(
+        mode=args.zenoh_mode, connect=_split(args.connect), listen=listen, config_file=args.zenoh_config, extra=tuple(extra)
+    )
 
 
 def build_config(settings: ZenohSettings) -> zenoh.Config:
@@ -116,5 +136,7 @@ def open_session(settings: ZenohSettings, timeout_s: float = 10.0) -> zenoh.Sess
             return zenoh.open(build_config(settings))
         except zenoh.ZError as exc:
             if time.monotonic() > deadline:
-                raise ConnectionError(f"could not open a zenoh {settings.mode} session to {', '.join(settings.connect)}: {exc}") from None
+                raise ConnectionError(
+                    f"could not open a zenoh {settings.mode} session to {', '.join(settings.connect)}: {exc}"
+                ) from None
             time.sleep(0.1)

@@ -23,11 +23,15 @@ log = logging.getLogger("growl.detector")
 LATEST_OF = 3  # frames queued; only the newest valid one is processed
 
 
-def run_detector(keys: Keys, settings: ZenohSettings, backend_name: str, options: dict[str, Any],
-                 camera_pose: dict[str, float] | None = None) -> int:
+def run_detector(
+    keys: Keys, settings: ZenohSettings, backend_name: str, options: dict[str, Any], camera_pose: dict[str, float] | None = None
+) -> int:
     backend = make_backend(backend_name, **options)
-    config = {"backend": backend_name, **{f"option.{k}": v for k, v in options.items()},
-              **{f"camera.{k}": v for k, v in (camera_pose or {}).items()}}
+    config = {
+        "backend": backend_name,
+        **{f"option.{k}": v for k, v in options.items()},
+        **{f"camera.{k}": v for k, v in (camera_pose or {}).items()},
+    }
     with ServiceRuntime("detector", keys, settings, config, logger=log) as rt:
         step = DetectorStep(backend, rt.incarnation, camera_pose=dict(camera_pose or {}))
         rt.subscribe(keys.camera_frame, capacity=LATEST_OF)

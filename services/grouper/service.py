@@ -20,8 +20,8 @@ from common.runtime.service import ServiceRuntime
 from common.runtime.step_loop import StepLoop
 from common.runtime.zenoh_config import ZenohSettings
 from common.scene import Frame, Person
-from services.grouper.history import GroupsHistory, QueryError, parse_query
 from services.grouper.estimator import GroupEstimator
+from services.grouper.history import GroupsHistory, QueryError, parse_query
 from services.grouper.methods import make_method
 from services.grouper.step_payload import GrouperStep
 
@@ -45,12 +45,17 @@ def load_method(method: str, params: dict[str, Any], model: str | None) -> Group
     return estimator
 
 
-def run_grouper(keys: Keys, settings: ZenohSettings, method: str, params: dict[str, Any], model: str | None = None,
-                history_size: int = 100) -> int:
+def run_grouper(
+    keys: Keys, settings: ZenohSettings, method: str, params: dict[str, Any], model: str | None = None, history_size: int = 100
+) -> int:
     estimator = load_method(method, params, model)
     history = GroupsHistory(history_size)
-    config = {"method": method, "model_path": model or "", "history": history_size,
-              **{f"param.{k}": v for k, v in params.items()}}
+    config = {
+        "method": method,
+        "model_path": model or "",
+        "history": history_size,
+        **{f"param.{k}": v for k, v in params.items()},
+    }
     with ServiceRuntime("grouper", keys, settings, config, logger=log) as rt:
         step = GrouperStep(method, estimator, rt.incarnation)
         rt.subscribe(keys.people, capacity=3)  # only the newest valid one is processed

@@ -20,8 +20,16 @@ from services.orientation.step_payload import Joiner, OrientationStep
 log = logging.getLogger("growl.orientation")
 
 
-def run_orientation(keys: Keys, settings: ZenohSettings, model: str | None, mode: str, buffer_size: int = 8,
-                    threads: int = 1, camera_pose: dict[str, float] | None = None, runtime: str = "torch") -> int:
+def run_orientation(
+    keys: Keys,
+    settings: ZenohSettings,
+    model: str | None,
+    mode: str,
+    buffer_size: int = 8,
+    threads: int = 1,
+    camera_pose: dict[str, float] | None = None,
+    runtime: str = "torch",
+) -> int:
     import torch
 
     torch.set_num_threads(threads)
@@ -30,8 +38,14 @@ def run_orientation(keys: Keys, settings: ZenohSettings, model: str | None, mode
     estimator = OrientationEstimator.load(model, runtime=runtime)
     # warm up (first torch call allocates and picks kernels: ~5x slower) before declaring ready
     estimator.predict(np.full((480, 640), 2500, np.uint16), [(200.0, 60.0, 280.0, 420.0)])
-    config = {"model_path": model or "", "mode": mode, "runtime": runtime, "depth_buffer": buffer_size, "torch_threads": threads,
-              **{f"camera.{k}": v for k, v in (camera_pose or {}).items()}}
+    config = {
+        "model_path": model or "",
+        "mode": mode,
+        "runtime": runtime,
+        "depth_buffer": buffer_size,
+        "torch_threads": threads,
+        **{f"camera.{k}": v for k, v in (camera_pose or {}).items()},
+    }
     with ServiceRuntime("orientation", keys, settings, config, logger=log) as rt:
         step = OrientationStep(estimator, mode, rt.incarnation, camera_pose=dict(camera_pose or {}))
         joiner = Joiner(buffer_size)

@@ -19,12 +19,24 @@ from common.runtime.zenoh_config import settings_from_args
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from services.detector.backends import DEFAULT_BACKEND, backend_names
 
-    parser.add_argument("--backend", default=os.environ.get("GROWL_DETECTOR_BACKEND", DEFAULT_BACKEND), choices=backend_names(),
-                        help="detector backend (env GROWL_DETECTOR_BACKEND; default %(default)s)")
-    parser.add_argument("--model", default=os.environ.get("GROWL_DETECTOR_MODEL"),
-                        help="model file for backends that load one, e.g. onnx (env GROWL_DETECTOR_MODEL)")
-    parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
-                        help="backend option, value parsed as JSON when it can be (repeatable)")
+    parser.add_argument(
+        "--backend",
+        default=os.environ.get("GROWL_DETECTOR_BACKEND", DEFAULT_BACKEND),
+        choices=backend_names(),
+        help="detector backend (env GROWL_DETECTOR_BACKEND; default %(default)s)",
+    )
+    parser.add_argument(
+        "--model",
+        default=os.environ.get("GROWL_DETECTOR_MODEL"),
+        help="model file for backends that load one, e.g. onnx (env GROWL_DETECTOR_MODEL)",
+    )
+    parser.add_argument(
+        "--option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="backend option, value parsed as JSON when it can be (repeatable)",
+    )
     add_camera_pose_arguments(parser)
     add_service_arguments(parser)
 
