@@ -57,13 +57,14 @@ class ExternalIdTracker:
             else:
                 with_id.append(m)
 
+        # Expire first: an id back after more than max_age_s starts afresh, not with a stale velocity.
+        unseen_s = (stamp_ns - table.last_hit_ns) / NS_PER_S
+        ended.extend(table.keep(unseen_s <= self.params.max_age_s))
         table.predict(verdict.dt_s)
         row_of = {tid: r for r, tid in enumerate(table.ids)}
         known = [(row_of[m.external_id], m) for m in with_id if m.external_id in row_of]
         rows = np.array([r for r, _ in known], dtype=np.int64)
         table.correct(rows, np.array([[m.x, m.y] for _, m in known]).reshape(-1, 2), stamp_ns)
-        unseen_s = (stamp_ns - table.last_hit_ns) / NS_PER_S
-        ended.extend(table.keep(unseen_s <= self.params.max_age_s))
 
         new = [m for m in with_id if m.external_id not in row_of]
         new_ids: list[str] = [m.external_id for m in new]  # type: ignore[misc]  # filtered above

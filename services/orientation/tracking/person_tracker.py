@@ -67,6 +67,8 @@ class PersonTracker:
         kept, bad = screen(people, stamp_ns)
         reasons.extend(bad)
 
+        if not kept and len(table):
+            reasons.append(f"frame {stamp_ns}: no measured people: {len(table)} track(s) coast")
         table.predict(verdict.dt_s)
         z = np.array([[m.x, m.y] for m in kept], dtype=np.float64).reshape(-1, 2)
         prm = self.params
