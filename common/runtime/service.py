@@ -35,14 +35,15 @@ QueryHandler = Callable[[Any], None]
 
 
 class ServiceRuntime:
-    """Use as a context manager::
+    """Use as a context manager; a one-input service hands its loop to ``StepLoop`` (step_loop.py)::
 
-    with ServiceRuntime("detector", keys, settings, config) as rt:
-        rt.subscribe(keys.camera_frame)
-        pub = rt.publisher(keys.detections, "growl.detections")
-        rt.ready({"id": backend.name, "sha256": ""})
-        while rt.running:
-            for item in rt.inbox.wait(0.5): ...
+        with ServiceRuntime("detector", keys, settings, config) as rt:
+            rt.subscribe(keys.camera_frame, capacity=3)
+            pub = rt.publisher(keys.detections, "growl.detections")
+            rt.ready({"id": backend.name, "sha256": ""})  # liveliness only once the model is loaded
+            StepLoop(rt, decode, step, lambda out: pub.put(encode(out))).run()
+
+    Leaving the block undeclares the token, the subscribers and the queryables, then closes the session.
     """
 
     def __init__(
