@@ -38,6 +38,7 @@ def test_a_twin_of_the_evaluated_frames_is_refused() -> None:
     assert len(with_auxiliary_training(folds5_splits(target), [far])[0].train) == len(folds5_splits(target)[0].train) + 1
 
 
+@pytest.mark.shared_data
 def test_cocktail_party_and_its_dante_copy_are_recognised_as_twins() -> None:
     cp = read_frames(dataset("cocktail_party"))
     finder = CopyFinder(read_frames(dataset("cocktail_party_dante")))
@@ -45,6 +46,7 @@ def test_cocktail_party_and_its_dante_copy_are_recognised_as_twins() -> None:
     assert not any(CopyFinder(read_frames(dataset("coffeebreak"))).is_copy(f) for f in cp[:40])
 
 
+@pytest.mark.shared_data
 def test_evaluate_trains_on_the_auxiliary_frames() -> None:
     frames = read_frames(dataset("coffeebreak"))
     aux = read_frames(dataset("cocktail_party"))[:50]
@@ -54,6 +56,7 @@ def test_evaluate_trains_on_the_auxiliary_frames() -> None:
     assert [r["n_train"] for r in result["runs"]] == [2 * len(s.train) + 50 for s in plain]
 
 
+@pytest.mark.shared_data
 def test_cli_refuses_the_evaluated_dataset_as_auxiliary() -> None:
     path = str(dataset("coffeebreak"))
     out = subprocess.run(

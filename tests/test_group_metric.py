@@ -165,6 +165,7 @@ def test_clusters_from_asymmetric_pair_labels_use_connected_components():
 
 # --- "everyone in one group" on Cocktail Party ------------------------------------------------
 
+@pytest.mark.shared_data
 def test_one_group_is_perfect_for_growl_scorer_but_not_for_setti():
     frames = read_frames(dataset("cocktail_party"))
     truths = [f.groups for f in frames]

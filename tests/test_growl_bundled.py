@@ -24,6 +24,7 @@ def test_bundled_model_matches_its_manifest():
         assert key in manifest
 
 
+@pytest.mark.shared_data
 def test_make_method_growl_loads_the_bundled_model():
     est = make_method("growl")
     frame = read_frames(dataset("salsa_ps"))[0]
@@ -35,6 +36,7 @@ def test_make_method_growl_loads_the_bundled_model():
     assert p.shape == (18, 18) and np.allclose(p, p.T) and (np.diag(p) == 0).all()
 
 
+@pytest.mark.shared_data
 def test_growl_handles_tiny_frames_and_bad_model_files(tmp_path):
     est = make_method("growl")
     frame = read_frames(dataset("cocktail_party"))[0]

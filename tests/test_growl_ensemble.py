@@ -61,6 +61,7 @@ def test_merged_sparse_pass_equals_the_mean_of_member_logits():
         torch.testing.assert_close(merged.forward_pairs(*args), expected, atol=1e-4, rtol=1e-4)
 
 
+@pytest.mark.shared_data
 def test_training_members_merges_the_networks_of_consecutive_seeds(tmp_path):
     frames = read_frames(dataset("coffeebreak"))
     fit, val = frames[:30], frames[90:110]
@@ -84,6 +85,7 @@ def test_training_members_merges_the_networks_of_consecutive_seeds(tmp_path):
         torch.testing.assert_close(loaded.net(batch.nodes, batch.adjacency, batch.pairs), expected, atol=1e-4, rtol=1e-4)
 
 
+@pytest.mark.shared_data
 def test_members_must_be_positive():
     with pytest.raises(ValueError, match="members=0"):
         build_net(replace(BEST_SINGLE, members=0))

@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import cv2
+import pytest
 
 from services.grouper.plots.drawing import ascii_label, draw_summary, matched_slots, parse_results_table
 from tests.conftest import dataset
@@ -34,6 +35,7 @@ def test_matched_slots_give_found_groups_their_true_colour():
     assert matched_slots(truth, predicted) == [1, 2, 0]
 
 
+@pytest.mark.shared_data
 def test_plot_frame_command_writes_png(tmp_path):
     out = tmp_path / "f.png"
     proc = subprocess.run(
@@ -46,6 +48,7 @@ def test_plot_frame_command_writes_png(tmp_path):
     assert img is not None and img.shape[0] > 400 and img.shape[1] > 900
 
 
+@pytest.mark.shared_data
 def test_plot_rejects_unknown_frame(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "services.grouper", "plot", "frame", "--data", str(dataset("cocktail_party")),

@@ -93,6 +93,7 @@ def test_sparse_is_used_only_where_the_model_sees_distances():
     assert sparse_cutoff(get_config("best-nopairs")) is None
 
 
+@pytest.mark.shared_data
 def test_bundled_model_sparse_and_dense_give_the_same_groups():
     est = make_method("growl")
     est.predict(random_scene(np.random.default_rng(0), 6))

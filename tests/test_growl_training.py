@@ -23,6 +23,7 @@ torch.set_num_threads(1)
 REPO = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.shared_data
 def test_training_on_a_small_real_subset_beats_one_group_on_later_frames():
     frames = read_frames(dataset("cocktail_party"))
     fit, val, test = frames[:120], frames[120:160], frames[200:]
@@ -48,6 +49,7 @@ def test_pair_loss_variants():
     assert bce > 0 and balanced > 0 and not torch.isclose(bce, balanced)
 
 
+@pytest.mark.shared_data
 def test_estimator_fit_predict_on_frames(tmp_path):
     frames = read_frames(dataset("cocktail_party"))[:40]
     est = GROWL(epochs=2).fit(frames[:30], frames[30:])
@@ -59,6 +61,7 @@ def test_estimator_fit_predict_on_frames(tmp_path):
         assert p.shape == (len(f), len(f)) and (p == p.T).all()
 
 
+@pytest.mark.shared_data
 def test_cli_train_writes_model_and_manifest(tmp_path):
     frames = read_frames(dataset("cocktail_party"))[:30]
     data = tmp_path / "small.jsonl"
@@ -88,6 +91,7 @@ def test_cli_train_rejects_bad_arguments(tmp_path):
     assert proc.returncode == 2 and "no_such_dataset" in proc.stderr
 
 
+@pytest.mark.shared_data
 def test_search_reads_epoch_budgets_off_one_run_and_uses_training_frames_only():
     from services.grouper.growl.config import PAPER
     from services.grouper.growl.search import contiguous_folds, grid_search
@@ -106,6 +110,7 @@ def test_search_reads_epoch_budgets_off_one_run_and_uses_training_frames_only():
     assert two.history[0]["f1_t23"] == one.validation["f1_t23"]
 
 
+@pytest.mark.shared_data
 def test_max_steps_caps_the_epochs_of_a_large_training_set():
     frames = read_frames(dataset("coffeebreak"))[:40]
     cfg = replace(BEST_SINGLE, epochs=10, min_steps=0, batch_size=8, select_checkpoint=False)
@@ -114,6 +119,7 @@ def test_max_steps_caps_the_epochs_of_a_large_training_set():
     assert len(train(cfg, frames[:8], frames[-5:], seed=0, max_steps=12).history) == 10  # 1 batch per epoch: no cap
 
 
+@pytest.mark.shared_data
 def test_weight_ema_is_the_model_that_is_validated_and_returned():
     from services.grouper.growl.inference import build_net
 
@@ -144,6 +150,7 @@ def test_planned_steps_matches_the_training_budget():
     assert planned_steps(BEST, 2000, max_steps=1500) == 12 * 125
 
 
+@pytest.mark.shared_data
 def test_checkpoint_by_validation_loss_keeps_the_epoch_of_lowest_validation_loss():
     from services.grouper.growl.training import validation_loss
 
@@ -160,6 +167,7 @@ def test_checkpoint_by_validation_loss_keeps_the_epoch_of_lowest_validation_loss
     assert by_f1.epoch != result.epoch
 
 
+@pytest.mark.shared_data
 def test_unknown_checkpoint_criterion_is_named():
     frames = read_frames(dataset("coffeebreak"))[:10]
     try:
@@ -170,6 +178,7 @@ def test_unknown_checkpoint_criterion_is_named():
         raise AssertionError("an unknown select_by was accepted")
 
 
+@pytest.mark.shared_data
 def test_threshold_window_prefers_a_plateau_to_a_spike():
     from services.grouper.growl.training import smoothed_argmax, validation_scores
 

@@ -214,6 +214,7 @@ def _any_camera_payload(p: Pipeline) -> bytes:
     return box[0]
 
 
+@pytest.mark.shared_data
 def test_third_person_people_from_an_external_tracker_are_grouped(pipeline):
     p = pipeline
     frame = read_frames(dataset("salsa_ps"))[100]

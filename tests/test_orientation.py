@@ -15,9 +15,9 @@ from services.orientation.metrics import angular_errors_deg, orientation_scores
 from services.orientation.network import BiternionNet, biternion, von_mises_loss
 from services.orientation.preprocess import CROP_SIZE, crop_depth, crop_grid, net_input
 from services.orientation.training import Recipe, train_network
-from tests.conftest import FIXTURES
+from tests.conftest import shared_fixture
 
-NICR = FIXTURES / "nicr_orientation_examples"
+NICR = "nicr_orientation_examples"  # the real Kinect crops in ../shared/fixtures
 
 
 def test_network_shapes_and_size():
@@ -101,10 +101,11 @@ def test_bundled_model_on_fresh_synthetic_crops(bundled):
     assert scores["mae_deg"] < 15.0, scores
 
 
+@pytest.mark.shared_data
 def test_angle_convention_on_real_nicr_crops(bundled):
     """0 = facing the camera, +90 deg = facing image-right: the real Kinect crops pin it. With the
     mirrored convention (phi -> -phi) the same network is far off (most labels are near 100 deg)."""
-    crops, labels, names = load_crop_folder(NICR, mode=bundled.crop_mode)
+    crops, labels, names = load_crop_folder(shared_fixture(NICR), mode=bundled.crop_mode)
     assert len(names) == 39
     pred = bundled.predict_crops(crops)
     scores = orientation_scores(pred, labels)
@@ -128,13 +129,14 @@ def test_predict_on_a_frame(bundled):
         bundled.predict(f.depth_mm.astype(np.float32), [f.boxes["a"]])
 
 
+@pytest.mark.shared_data
 def test_evaluate_cli_prints_scores(capsys):
     from services.orientation.__main__ import COMMANDS
 
-    assert dispatch("orientation", COMMANDS, None, ["evaluate", "--crops", str(NICR), "--json"]) == 0
+    assert dispatch("orientation", COMMANDS, None, ["evaluate", "--crops", str(shared_fixture(NICR)), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"mae_deg", "median_deg", "flips", "n"} and out["n"] == 39
-    assert dispatch("orientation", COMMANDS, None, ["evaluate", "--crops", str(NICR / "json"), "--json"]) == 2
+    assert dispatch("orientation", COMMANDS, None, ["evaluate", "--crops", str(shared_fixture(NICR) / "json"), "--json"]) == 2
 
 
 def test_cv2_runtime_matches_torch(bundled):

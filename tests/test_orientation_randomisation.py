@@ -111,6 +111,7 @@ def test_training_with_ema_runs():
     assert all(np.isfinite(h["train_loss"]) and h["val_mae_deg"] is not None for h in result.history)
 
 
+@pytest.mark.shared_data  # the ensemble reports on the real NICR crops (--nicr default)
 def test_ensemble_cli_joins_members(tmp_path, capsys):
     """Two tiny members -> one ensemble whose angle is the circular mean of theirs, in torch and,
     from its ONNX export, in cv2.dnn; bad member folders are named."""

@@ -50,6 +50,7 @@ def test_errors_name_file_line_and_problem(tmp_path, mutate, message):
     assert message.strip(":1") in str(info.value) or message in str(info.value)
 
 
+@pytest.mark.shared_data
 def test_reads_every_shared_dataset():
     for name in ("salsa_ps", "salsa_cpp", "cocktail_party", "coffeebreak"):
         frames = read_frames(dataset(name))

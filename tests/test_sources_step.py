@@ -32,6 +32,7 @@ def test_demo_rejects_bad_rates():
         DemoScenario(rate_hz=0)
 
 
+@pytest.mark.shared_data
 def test_replay_sends_dataset_positions_and_ids_but_not_the_groups():
     frame = read_frames(dataset("cocktail_party"))[0]
     msg = people.decode(people.encode(people_from_frame(frame, "r1", 0, "cocktail_party", stamp_ns=5)))
@@ -40,6 +41,7 @@ def test_replay_sends_dataset_positions_and_ids_but_not_the_groups():
     assert np.allclose(msg.to_frame().positions(), frame.positions())
 
 
+@pytest.mark.shared_data
 def test_replay_names_unknown_datasets():
     assert dataset_path("salsa_ps").name == "frames.jsonl"
     with pytest.raises(FileNotFoundError, match="known: .*salsa_ps"):
