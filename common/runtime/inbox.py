@@ -14,6 +14,10 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import zenoh
 
 
 @dataclass(frozen=True)
@@ -32,7 +36,7 @@ class Inbox:
         self._on_receive = on_receive
         self._on_drop = on_drop
 
-    def add(self, key: str, capacity: int = 1) -> Callable[[object], None]:
+    def add(self, key: str, capacity: int = 1) -> Callable[[zenoh.Sample], None]:
         """Register ``key``; returns the callback to hand to ``declare_subscriber``."""
         if capacity < 1:
             raise ValueError(f"inbox capacity must be >= 1, got {capacity}")
@@ -40,8 +44,8 @@ class Inbox:
         self._order.append(key)
         self._capacity[key] = capacity
 
-        def on_sample(sample: object) -> None:
-            self.push(key, sample.payload.to_bytes())  # type: ignore[attr-defined]
+        def on_sample(sample: zenoh.Sample) -> None:
+            self.push(key, sample.payload.to_bytes())
 
         return on_sample
 
