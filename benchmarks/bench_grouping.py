@@ -22,21 +22,20 @@ import argparse
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
 from benchmarks.random_layouts import random_scene
+from common.paths import dataset_file
 from common.scene_io import read_frames
 from services.grouper.methods import make_method
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "datasets"
 SIZES = (6, 18, 50, 100, 200)
 
 
 def _methods():
     """(label, fitted estimator) pairs; GROWL only if it loads."""
-    salsa = read_frames(SHARED / "salsa_ps" / "frames.jsonl")
+    salsa = read_frames(dataset_file("salsa_ps"))
     a, b = int(0.6 * len(salsa)), int(0.8 * len(salsa))
     train, val = salsa[:a], salsa[a:b]
     out = [("gcff", make_method("gcff", preset="cocktail_party"))]

@@ -27,7 +27,8 @@ import time
 import numpy as np
 import torch
 
-from benchmarks.bench_grouping import SHARED, random_scene
+from benchmarks.bench_grouping import random_scene
+from common.paths import dataset_file
 from common.scene_io import read_frames
 from services.grouper.growl.config import get_config
 from services.grouper.growl.features import frame_arrays
@@ -80,7 +81,7 @@ def _fit_seconds(method: str, train, val, **params) -> float:
 
 
 def training_rows() -> list[str]:
-    ps = read_frames(SHARED / "salsa_ps" / "frames.jsonl")
+    ps = read_frames(dataset_file("salsa_ps"))
     split = paper_splits(ps, seeds=1)[0]
     lines = ["| what | frames (train + validation) | networks x epochs | seconds |", "| --- | --- | --- | --- |"]
     n = f"{len(split.train)} + {len(split.validation)}"
@@ -94,7 +95,7 @@ def training_rows() -> list[str]:
         lines.append(f"| {label} | {n} | {plan} | {_fit_seconds(method, split.train, split.validation, **params):.1f} |")
     fit, val = [], []
     for name in ("salsa_ps", "salsa_cpp", "cocktail_party", "coffeebreak"):
-        a, b = temporal_holdout(read_frames(SHARED / name / "frames.jsonl"))
+        a, b = temporal_holdout(read_frames(dataset_file(name)))
         fit += a
         val += b
     secs = _fit_seconds("growl", fit, val, config="best")

@@ -24,8 +24,8 @@ import sys
 import numpy as np
 import torch
 
-from benchmarks.bench_grouping import SHARED
 from benchmarks.random_layouts import random_scene
+from common.paths import dataset_file
 from common.scene_io import read_frames
 from services.grouper.growl.features import frame_arrays
 from services.grouper.growl.inference import PAIR_CUTOFF, directed_probabilities, groups_from_probabilities, sparse_cutoff
@@ -52,7 +52,7 @@ def main(argv=None) -> int:
     if sparse_cutoff(config) is None:
         print(f"model {est.model_id}: its configuration runs dense (no sparse inference to check)")
         return 0
-    sets = {name: read_frames(SHARED / name / "frames.jsonl") for name in DATASETS}
+    sets = {name: read_frames(dataset_file(name)) for name in DATASETS}
     rng = np.random.default_rng(0)
     for n in (50, 100, 200):
         sets[f"random crowds n={n}"] = [random_scene(rng, n, f"n{n}_{k}") for k in range(args.crowds)]
