@@ -87,14 +87,19 @@ def test_bad_input_older_frame_time_jump_and_malformed_groups():
     assert [g.members for g in r.groups] == [("a", "b")]
     text = "\n".join(r.reasons)
     assert len(r.reasons) == 5
-    for needle in ("group 0: fewer than two distinct members", "group 1: repeated member ids",
-                   "group 2: member(s) ['b'] already in group 1", "group 3: not a sequence", "group 4: member ids must be strings"):
+    for needle in (
+        "group 0: fewer than two distinct members",
+        "group 1: repeated member ids",
+        "group 2: member(s) ['b'] already in group 1",
+        "group 3: not a sequence",
+        "group 4: member ids must be strings",
+    ):
         assert needle in text
     assert "frame treated as empty" in tracker.update(stamp(28), 7).reasons[0]  # type: ignore[arg-type]
 
 
 def test_params_are_validated_by_name():
-    with pytest.raises(ValueError, match="GroupTrackerParams.min_jaccard"):
+    with pytest.raises(ValueError, match=r"GroupTrackerParams\.min_jaccard"):
         GroupTrackerParams(min_jaccard=0.0)
-    with pytest.raises(ValueError, match="GroupTrackerParams.dropout_s"):
+    with pytest.raises(ValueError, match=r"GroupTrackerParams\.dropout_s"):
         GroupTrackerParams(dropout_s=-1.0)

@@ -111,8 +111,9 @@ def test_velocity_converges_on_a_constant_velocity_walker():
         tracker = PersonTracker()
         for k in range(51):
             s = k / FPS
-            r = tracker.update(stamp(k), [MeasuredPerson(1 + v[0] * s + rng.normal(0, 0.05),
-                                                         2 + v[1] * s + rng.normal(0, 0.05), 0.0)])
+            r = tracker.update(
+                stamp(k), [MeasuredPerson(1 + v[0] * s + rng.normal(0, 0.05), 2 + v[1] * s + rng.normal(0, 0.05), 0.0)]
+            )
         errors.append(math.hypot(r.tracks[0].vx - v[0], r.tracks[0].vy - v[1]))
     assert np.median(errors) < 0.15
 
@@ -189,9 +190,14 @@ def test_bad_input_time_jump_resets_tracks_and_ids_are_never_reused():
 
 def test_bad_input_duplicate_external_id_keeps_both_people_without_the_id():
     tracker = PersonTracker()
-    r = tracker.update(stamp(0), [MeasuredPerson(1.0, 0.0, 0.0, external_id="d1"),
-                                  MeasuredPerson(3.0, 0.0, 0.0, external_id="d1"),
-                                  MeasuredPerson(5.0, 0.0, 0.0, external_id="d2")])
+    r = tracker.update(
+        stamp(0),
+        [
+            MeasuredPerson(1.0, 0.0, 0.0, external_id="d1"),
+            MeasuredPerson(3.0, 0.0, 0.0, external_id="d1"),
+            MeasuredPerson(5.0, 0.0, 0.0, external_id="d2"),
+        ],
+    )
     assert len(r.tracks) == 3
     assert [t.external_id for t in r.tracks] == [None, None, "d2"]
     assert len(r.reasons) == 1 and "'d1'" in r.reasons[0] and "[0, 1]" in r.reasons[0]
@@ -199,14 +205,26 @@ def test_bad_input_duplicate_external_id_keeps_both_people_without_the_id():
 
 def test_bad_input_non_finite_measurements_and_bad_confidence():
     tracker = PersonTracker()
-    r = tracker.update(stamp(0), [MeasuredPerson(math.nan, 0.0, 0.0), MeasuredPerson(1.0, math.inf, 0.0),
-                                  MeasuredPerson(2.0, 0.0, math.nan), MeasuredPerson(4.0, 0.0, 0.0, confidence=1.5),
-                                  "not a person"])  # type: ignore[list-item]
+    r = tracker.update(
+        stamp(0),
+        [
+            MeasuredPerson(math.nan, 0.0, 0.0),
+            MeasuredPerson(1.0, math.inf, 0.0),
+            MeasuredPerson(2.0, 0.0, math.nan),
+            MeasuredPerson(4.0, 0.0, 0.0, confidence=1.5),
+            "not a person",
+        ],
+    )  # type: ignore[list-item]
     assert [(t.x, t.theta, t.measurement_index) for t in r.tracks] == [(2.0, None, 2)]
     text = "\n".join(r.reasons)
     assert len(r.reasons) == 5
-    for needle in ("measurement 0: position (nan", "measurement 1: position", "measurement 2: theta nan",
-                   "measurement 3: confidence 1.5", "measurement 4: not a MeasuredPerson"):
+    for needle in (
+        "measurement 0: position (nan",
+        "measurement 1: position",
+        "measurement 2: theta nan",
+        "measurement 3: confidence 1.5",
+        "measurement 4: not a MeasuredPerson",
+    ):
         assert needle in text
     r = tracker.update(stamp(1), None)  # type: ignore[arg-type]
     assert "frame treated as empty" in r.reasons[0]
@@ -224,13 +242,13 @@ def test_bad_input_empty_frame_lets_tracks_coast_and_says_so():
 
 
 def test_params_are_validated_by_name():
-    with pytest.raises(ValueError, match="TrackerParams.max_age_s"):
+    with pytest.raises(ValueError, match=r"TrackerParams\.max_age_s"):
         TrackerParams(max_age_s=0)
-    with pytest.raises(ValueError, match="TrackerParams.gate_chi2"):
+    with pytest.raises(ValueError, match=r"TrackerParams\.gate_chi2"):
         TrackerParams(gate_chi2=math.nan)
-    with pytest.raises(ValueError, match="TrackerParams.min_hits"):
+    with pytest.raises(ValueError, match=r"TrackerParams\.min_hits"):
         TrackerParams(min_hits=0)
-    with pytest.raises(ValueError, match="TrackerParams.heading_fusion_weight"):
+    with pytest.raises(ValueError, match=r"TrackerParams\.heading_fusion_weight"):
         TrackerParams(heading_fusion_weight=1.5)
 
 
@@ -238,8 +256,10 @@ def test_external_id_tracker_keeps_ids_and_adds_age_and_velocity():
     tracker = ExternalIdTracker()
     for k in range(21):
         s = k / FPS
-        people = [MeasuredPerson(2.0 + 0.5 * s, 1.0, 0.3, external_id="alice"),
-                  MeasuredPerson(4.0, -1.0 - 1.0 * s, -0.7, external_id="bob")]
+        people = [
+            MeasuredPerson(2.0 + 0.5 * s, 1.0, 0.3, external_id="alice"),
+            MeasuredPerson(4.0, -1.0 - 1.0 * s, -0.7, external_id="bob"),
+        ]
         r = tracker.update(stamp(k), people[::-1] if k % 2 else people)
         assert [t.track_id for t in r.tracks] == [p.external_id for p in (people[::-1] if k % 2 else people)]
     alice, bob = r.tracks  # input order, own ids
@@ -252,9 +272,14 @@ def test_external_id_tracker_keeps_ids_and_adds_age_and_velocity():
 def test_external_id_tracker_bad_input_and_expiry():
     tracker = ExternalIdTracker(TrackerParams(max_age_s=0.5))
     tracker.update(stamp(0), [MeasuredPerson(1.0, 0.0, 0.0, external_id="a")])
-    r = tracker.update(stamp(1), [MeasuredPerson(1.0, 0.0, 0.0, external_id="a"),
-                                  MeasuredPerson(3.0, 0.0, 0.0, external_id="a"),
-                                  MeasuredPerson(5.0, 0.0, 0.0)])
+    r = tracker.update(
+        stamp(1),
+        [
+            MeasuredPerson(1.0, 0.0, 0.0, external_id="a"),
+            MeasuredPerson(3.0, 0.0, 0.0, external_id="a"),
+            MeasuredPerson(5.0, 0.0, 0.0),
+        ],
+    )
     assert r.tracks == ()
     assert any("'a' appears in measurements [0, 1]" in x for x in r.reasons)
     assert sum("no usable external id" in x for x in r.reasons) == 3
@@ -265,8 +290,9 @@ def test_external_id_tracker_bad_input_and_expiry():
 
 def test_odom_transform_worked_example_and_round_trip():
     pose = Pose2D(1.0, 2.0, math.pi / 2)  # robot at (1, 2) facing odom +y
-    np.testing.assert_allclose(robot_to_odom_points(pose, np.array([[1.0, 0.0], [0.0, 1.0]])),
-                               [[1.0, 3.0], [0.0, 2.0]], atol=1e-12)  # ahead of it is +y, its left is -x
+    np.testing.assert_allclose(
+        robot_to_odom_points(pose, np.array([[1.0, 0.0], [0.0, 1.0]])), [[1.0, 3.0], [0.0, 2.0]], atol=1e-12
+    )  # ahead of it is +y, its left is -x
     (p,) = people_to_odom(pose, [MeasuredPerson(1.0, 0.0, math.pi, confidence=0.4, external_id="e")])
     assert (p.x, p.y) == pytest.approx((1.0, 3.0)) and p.theta == pytest.approx(-math.pi / 2)
     assert (p.confidence, p.external_id) == (0.4, "e")

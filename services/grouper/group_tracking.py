@@ -129,8 +129,10 @@ def screen_groups(groups: object, stamp_ns: int) -> tuple[list[tuple[int, tuple[
     try:
         items = list(groups)  # type: ignore[call-overload]
     except TypeError:
-        return [], [f"frame {stamp_ns}: groups must be a sequence of member-id sequences, got {type(groups).__name__}: "
-                    "frame treated as empty"]
+        return [], [
+            f"frame {stamp_ns}: groups must be a sequence of member-id sequences, got {type(groups).__name__}: "
+            "frame treated as empty"
+        ]
     reasons: list[str] = []
     kept: list[tuple[int, tuple[str, ...]]] = []
     owner: dict[str, int] = {}
@@ -183,8 +185,10 @@ class GroupTracker:
             return "skip", f"frame stamp {stamp_ns} {what} the last frame's ({last}): frame skipped"
         self._last_stamp_ns = stamp_ns
         if last is not None and (stamp_ns - last) / NS_PER_S > self.params.max_time_jump_s:
-            return "reset", (f"frame stamp {stamp_ns} is {(stamp_ns - last) / NS_PER_S:.3f} s after the last frame's "
-                             f"({last}), more than max_time_jump_s={self.params.max_time_jump_s:g}: group tracks reset")
+            return "reset", (
+                f"frame stamp {stamp_ns} is {(stamp_ns - last) / NS_PER_S:.3f} s after the last frame's "
+                f"({last}), more than max_time_jump_s={self.params.max_time_jump_s:g}: group tracks reset"
+            )
         return "step", None
 
     def update(self, stamp_ns: int, groups: Sequence[Sequence[str]]) -> GroupTrackingResult:
@@ -229,8 +233,15 @@ class GroupTracker:
                 survivors.append((_Track(new_group_id(), members, stamp_ns, stamp_ns, prm.confirm_s <= 0), index))
         self._tracks = [t for t, _ in survivors]
         self._last_groups = tuple(
-            GroupTrack(t.group_id, t.members, t.first_seen_ns, t.last_seen_ns, (stamp_ns - t.first_seen_ns) / NS_PER_S,
-                       t.confirmed, index)
+            GroupTrack(
+                t.group_id,
+                t.members,
+                t.first_seen_ns,
+                t.last_seen_ns,
+                (stamp_ns - t.first_seen_ns) / NS_PER_S,
+                t.confirmed,
+                index,
+            )
             for t, index in survivors
         )
         return GroupTrackingResult(stamp_ns, self._last_groups, tuple(dissolved), tuple(reasons))

@@ -13,6 +13,14 @@ from services.orientation.tracking.person_tracker import PersonTracker
 from services.orientation.tracking.result import TrackedPerson, TrackingResult
 
 __all__ = [
-    "ExternalIdTracker", "MeasuredPerson", "PersonTracker", "Pose2D", "PoseJumpLimits", "TrackedPerson",
-    "TrackerParams", "TrackingResult", "people_to_odom", "pose_jump_reason",
+    "ExternalIdTracker",
+    "MeasuredPerson",
+    "PersonTracker",
+    "Pose2D",
+    "PoseJumpLimits",
+    "TrackedPerson",
+    "TrackerParams",
+    "TrackingResult",
+    "people_to_odom",
+    "pose_jump_reason",
 ]

@@ -30,13 +30,10 @@ class Assignment:
     unmatched_measurements: tuple[int, ...]
 
 
-def mahalanobis_squared(predicted: np.ndarray, s: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """(n, m) squared Mahalanobis distances of measurements z (m, 2) from predictions (n, 2), covariances s (n, 2, 2)."""
-    a, b, d = s[:, 0, 0], s[:, 0, 1], s[:, 1, 1]
-    det = a * d - b * b
-    diff = z[None, :, :] - predicted[:, None, :]  # (n, m, 2)
-    dx, dy = diff[..., 0], diff[..., 1]
-    return (d[:, None] * dx * dx - 2.0 * b[:, None] * dx * dy + a[:, None] * dy * dy) / det[:, None]
+def mahalanobis_squared(dx: np.ndarray, dy: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(n, m) squared Mahalanobis distances of offsets (dx, dy), each (n, m), under track covariances s (n, 2, 2)."""
+    a, b, d = s[:, 0, 0, None], s[:, 0, 1, None], s[:, 1, 1, None]
+    return (d * dx * dx - 2.0 * b * dx * dy + a * dy * dy) / (a * d - b * b)
 
 
 def assign(predicted: np.ndarray, s: np.ndarray, z: np.ndarray, gate_chi2: float, gate_max_distance_m: float) -> Assignment:
@@ -44,14 +41,17 @@ def assign(predicted: np.ndarray, s: np.ndarray, z: np.ndarray, gate_chi2: float
     n, m = len(predicted), len(z)
     if n == 0 or m == 0:
         return Assignment((), tuple(range(n)), tuple(range(m)))
-    d2 = mahalanobis_squared(predicted, s, z)
-    distance = np.linalg.norm(z[None, :, :] - predicted[:, None, :], axis=2)
-    allowed = (d2 <= gate_chi2) & (distance <= gate_max_distance_m)
+    # offsets computed once and shared by both gates (a (n, m, 2) array and np.linalg.norm cost more
+    # than the solver at 200 people)
+    dx = z[None, :, 0] - predicted[:, 0, None]
+    dy = z[None, :, 1] - predicted[:, 1, None]
+    d2 = mahalanobis_squared(dx, dy, s)
+    allowed = (d2 <= gate_chi2) & (dx * dx + dy * dy <= gate_max_distance_m**2)
     log_det = np.log(s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] ** 2)
     cost = np.where(allowed, d2 + log_det[:, None], _FORBIDDEN)
     rows, cols = linear_sum_assignment(cost)
-    matches = tuple((int(r), int(c)) for r, c in zip(rows, cols) if allowed[r, c])
-    matched_t = {r for r, _ in matches}
-    matched_m = {c for _, c in matches}
-    return Assignment(matches, tuple(i for i in range(n) if i not in matched_t),
-                      tuple(j for j in range(m) if j not in matched_m))
+    keep = allowed[rows, cols]
+    matches = tuple(zip(rows[keep].tolist(), cols[keep].tolist()))
+    matched_t = set(rows[keep].tolist())
+    matched_m = set(cols[keep].tolist())
+    return Assignment(matches, tuple(i for i in range(n) if i not in matched_t), tuple(j for j in range(m) if j not in matched_m))

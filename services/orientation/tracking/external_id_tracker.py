@@ -75,7 +75,8 @@ class ExternalIdTracker:
         out = []
         for m in with_id:
             t = records[m.external_id]  # type: ignore[index]
-            out.append(TrackedPerson(t.track_id, m.x, m.y, t.vx, t.vy, m.theta, t.age_s, t.hits, True, 0.0, m.index,
-                                     m.external_id))
+            out.append(
+                TrackedPerson(t.track_id, m.x, m.y, t.vx, t.vy, m.theta, t.age_s, t.hits, True, 0.0, m.index, m.external_id)
+            )
         self._last_tracks = tuple(out)
         return TrackingResult(stamp_ns, self._last_tracks, tuple(ended), tuple(reasons))

@@ -50,8 +50,12 @@ class FrameClock:
         dt = (stamp_ns - last) / NS_PER_S
         self.last_stamp_ns = stamp_ns
         if dt > self.max_time_jump_s:
-            return ClockVerdict("reset", dt, f"frame stamp {stamp_ns} is {dt:.3f} s after the last frame's ({last}), "
-                                             f"more than max_time_jump_s={self.max_time_jump_s:g}: tracks reset")
+            return ClockVerdict(
+                "reset",
+                dt,
+                f"frame stamp {stamp_ns} is {dt:.3f} s after the last frame's ({last}), "
+                f"more than max_time_jump_s={self.max_time_jump_s:g}: tracks reset",
+            )
         return ClockVerdict("step", dt, None)
 
     def forget(self) -> None:

@@ -52,7 +52,9 @@ def screen(people: object, stamp_ns: int) -> tuple[list[ScreenedMeasurement], li
     try:
         items = list(people)  # type: ignore[call-overload]
     except TypeError:
-        return [], [f"frame {stamp_ns}: people must be a sequence of MeasuredPerson, got {type(people).__name__}: frame treated as empty"]
+        return [], [
+            f"frame {stamp_ns}: people must be a sequence of MeasuredPerson, got {type(people).__name__}: frame treated as empty"
+        ]
     kept: list[ScreenedMeasurement] = []
     for i, p in enumerate(items):
         where = f"frame {stamp_ns} measurement {i}"
@@ -86,6 +88,5 @@ def screen(people: object, stamp_ns: int) -> tuple[list[ScreenedMeasurement], li
             idx = [m.index for m in kept if m.external_id == ext]
             reasons.append(f"frame {stamp_ns}: external id {ext!r} appears in measurements {idx}: id ignored on all of them")
         dup = set(duplicated)
-        kept = [ScreenedMeasurement(m.index, m.x, m.y, m.theta, m.confidence, None) if m.external_id in dup else m
-                for m in kept]
+        kept = [ScreenedMeasurement(m.index, m.x, m.y, m.theta, m.confidence, None) if m.external_id in dup else m for m in kept]
     return kept, reasons

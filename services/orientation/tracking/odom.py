@@ -73,12 +73,12 @@ def people_to_odom(pose: Pose2D, people: Sequence[MeasuredPerson]) -> list[Measu
     if not people:
         return []
     xy = robot_to_odom_points(pose, np.array([[p.x, p.y] for p in people], dtype=np.float64))
-    return [replace(p, x=float(q[0]), y=float(q[1]), theta=float(wrap_angle(p.theta + pose.yaw)))
-            for p, q in zip(people, xy)]
+    return [replace(p, x=float(q[0]), y=float(q[1]), theta=float(wrap_angle(p.theta + pose.yaw))) for p, q in zip(people, xy)]
 
 
-def pose_jump_reason(previous: Pose2D, previous_stamp_ns: int, pose: Pose2D, stamp_ns: int,
-                     limits: PoseJumpLimits = PoseJumpLimits()) -> str | None:
+def pose_jump_reason(
+    previous: Pose2D, previous_stamp_ns: int, pose: Pose2D, stamp_ns: int, limits: PoseJumpLimits = PoseJumpLimits()
+) -> str | None:
     """Why the move from ``previous`` to ``pose`` cannot be odometry, or None when it can."""
     if not pose.is_finite():
         return f"robot pose {pose} at {stamp_ns} is not finite"
@@ -88,9 +88,13 @@ def pose_jump_reason(previous: Pose2D, previous_stamp_ns: int, pose: Pose2D, sta
     distance = math.hypot(pose.x - previous.x, pose.y - previous.y)
     turn = abs(float(wrap_angle(pose.yaw - previous.yaw)))
     if distance > limits.max_linear_speed_mps * dt:
-        return (f"robot pose jumped {distance:.2f} m in {dt:.3f} s at {stamp_ns} "
-                f"(more than max_linear_speed_mps={limits.max_linear_speed_mps:g})")
+        return (
+            f"robot pose jumped {distance:.2f} m in {dt:.3f} s at {stamp_ns} "
+            f"(more than max_linear_speed_mps={limits.max_linear_speed_mps:g})"
+        )
     if turn > limits.max_yaw_rate_rad_s * dt:
-        return (f"robot pose turned {math.degrees(turn):.1f} deg in {dt:.3f} s at {stamp_ns} "
-                f"(more than max_yaw_rate_rad_s={limits.max_yaw_rate_rad_s:g})")
+        return (
+            f"robot pose turned {math.degrees(turn):.1f} deg in {dt:.3f} s at {stamp_ns} "
+            f"(more than max_yaw_rate_rad_s={limits.max_yaw_rate_rad_s:g})"
+        )
     return None

@@ -9,8 +9,6 @@ confidence. Optionally the measurement is first blended with the track's directi
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 
@@ -24,11 +22,12 @@ def angles(u: np.ndarray) -> np.ndarray:
     return np.arctan2(u[:, 1], u[:, 0])
 
 
-def measurement_weight(dt: float, time_constant_s: float) -> float:
-    """Weight of a new measurement after dt seconds (1 when smoothing is off or the track is new)."""
+def measurement_weight(dt_s: np.ndarray, time_constant_s: float) -> np.ndarray:
+    """Weights (n,) of new measurements dt_s (n,) seconds after each track's last one (1 when smoothing is off)."""
+    dt_s = np.maximum(np.asarray(dt_s, dtype=np.float64), 0.0)
     if time_constant_s <= 0.0:
-        return 1.0
-    return 1.0 - math.exp(-max(dt, 0.0) / time_constant_s)
+        return np.ones_like(dt_s)
+    return -np.expm1(-dt_s / time_constant_s)
 
 
 def fuse_heading(measured: np.ndarray, velocity: np.ndarray, min_speed_mps: float, weight: float) -> np.ndarray:

@@ -72,8 +72,14 @@ class TrackerParams:
             value = getattr(self, f.name)
             if f.type in ("float", float) and not (isinstance(value, (int, float)) and math.isfinite(value)):
                 raise ValueError(f"TrackerParams.{f.name}: must be a finite number, got {value!r}")
-        positive = ("measurement_std_m", "initial_velocity_std_mps", "gate_chi2", "gate_max_distance_m",
-                    "max_age_s", "max_time_jump_s")
+        positive = (
+            "measurement_std_m",
+            "initial_velocity_std_mps",
+            "gate_chi2",
+            "gate_max_distance_m",
+            "max_age_s",
+            "max_time_jump_s",
+        )
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"TrackerParams.{name}: must be > 0, got {getattr(self, name)!r}")
@@ -83,7 +89,6 @@ class TrackerParams:
         if not isinstance(self.min_hits, int) or self.min_hits < 1:
             raise ValueError(f"TrackerParams.min_hits: must be an integer >= 1, got {self.min_hits!r}")
         if not isinstance(self.tentative_max_misses, int) or self.tentative_max_misses < 0:
-            raise ValueError(
-                f"TrackerParams.tentative_max_misses: must be an integer >= 0, got {self.tentative_max_misses!r}")
+            raise ValueError(f"TrackerParams.tentative_max_misses: must be an integer >= 0, got {self.tentative_max_misses!r}")
         if not 0.0 <= self.heading_fusion_weight <= 1.0:
             raise ValueError(f"TrackerParams.heading_fusion_weight: must be in [0, 1], got {self.heading_fusion_weight!r}")

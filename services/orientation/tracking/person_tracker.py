@@ -84,8 +84,12 @@ class PersonTracker:
             table.external_ids[r] = kept[c].external_id
         with_facing = [(r, kept[c]) for r, c in a.matches if kept[c].theta is not None]
         if with_facing:
-            table.update_facing(np.array([r for r, _ in with_facing]), np.array([m.theta for _, m in with_facing]),
-                                np.array([m.confidence for _, m in with_facing]), stamp_ns)
+            table.update_facing(
+                np.array([r for r, _ in with_facing]),
+                np.array([m.theta for _, m in with_facing]),
+                np.array([m.confidence for _, m in with_facing]),
+                stamp_ns,
+            )
 
         if a.unmatched_tracks:
             table.misses[list(a.unmatched_tracks)] += 1
@@ -94,14 +98,19 @@ class PersonTracker:
         ended.extend(table.keep(alive))
 
         born = [kept[c] for c in a.unmatched_measurements]
-        new_rows = table.add([new_track_id() for _ in born], z[list(a.unmatched_measurements)], stamp_ns,
-                             [m.external_id for m in born])
+        new_rows = table.add(
+            [new_track_id() for _ in born], z[list(a.unmatched_measurements)], stamp_ns, [m.external_id for m in born]
+        )
         for r, m in zip(new_rows.tolist(), born):
             table.measured_index[r] = m.index
         born_facing = [(r, m) for r, m in zip(new_rows.tolist(), born) if m.theta is not None]
         if born_facing:
-            table.update_facing(np.array([r for r, _ in born_facing]), np.array([m.theta for _, m in born_facing]),
-                                np.array([m.confidence for _, m in born_facing]), stamp_ns)
+            table.update_facing(
+                np.array([r for r, _ in born_facing]),
+                np.array([m.theta for _, m in born_facing]),
+                np.array([m.confidence for _, m in born_facing]),
+                stamp_ns,
+            )
 
         self._last_tracks = table.snapshot(stamp_ns)
         return TrackingResult(stamp_ns, self._last_tracks, tuple(ended), tuple(reasons))

@@ -69,10 +69,9 @@ class TrackTable:
         prm = self.params
         measured = unit_vectors(theta)
         if prm.fuse_heading:
-            measured = fuse_heading(measured, self.state[rows, 2:], prm.heading_fusion_min_speed_mps,
-                                    prm.heading_fusion_weight)
+            measured = fuse_heading(measured, self.state[rows, 2:], prm.heading_fusion_min_speed_mps, prm.heading_fusion_weight)
         dt = (stamp_ns - self.facing_ns[rows]) / NS_PER_S
-        weight = np.array([measurement_weight(d, prm.orientation_time_constant_s) for d in dt.tolist()]) * confidence
+        weight = measurement_weight(dt, prm.orientation_time_constant_s) * confidence
         self.facing[rows] = smooth(self.facing[rows], self.has_facing[rows], measured, weight)
         self.has_facing[rows] = True
         self.facing_ns[rows] = stamp_ns
@@ -108,8 +107,18 @@ class TrackTable:
         self.ids = [i for i, k in zip(self.ids, mask) if k]
         self.external_ids = [e for e, k in zip(self.external_ids, mask) if k]
         self.measured_index = [e for e, k in zip(self.measured_index, mask) if k]
-        for name in ("state", "cov", "born_ns", "last_hit_ns", "facing_ns", "hits", "misses", "confirmed", "facing",
-                     "has_facing"):
+        for name in (
+            "state",
+            "cov",
+            "born_ns",
+            "last_hit_ns",
+            "facing_ns",
+            "hits",
+            "misses",
+            "confirmed",
+            "facing",
+            "has_facing",
+        ):
             setattr(self, name, getattr(self, name)[mask])
         return removed
 
@@ -129,7 +138,19 @@ class TrackTable:
         confirmed = self.confirmed.tolist()
         has_facing = self.has_facing.tolist()
         return tuple(
-            TrackedPerson(self.ids[i], pos[i][0], pos[i][1], vel[i][0], vel[i][1], theta[i] if has_facing[i] else None,
-                          age[i], hits[i], confirmed[i], since[i], self.measured_index[i], self.external_ids[i])
+            TrackedPerson(
+                self.ids[i],
+                pos[i][0],
+                pos[i][1],
+                vel[i][0],
+                vel[i][1],
+                theta[i] if has_facing[i] else None,
+                age[i],
+                hits[i],
+                confirmed[i],
+                since[i],
+                self.measured_index[i],
+                self.external_ids[i],
+            )
             for i in range(len(self))
         )
