@@ -336,3 +336,41 @@ def test_robot_turning_at_20_deg_per_s_keeps_ids_in_odom():
     for t in r.tracks:
         assert t.speed_mps < 0.15  # static in odom: a wrong rotation would make them circle the robot
         assert abs(t.theta) < math.radians(1)  # facings brought into odom: all +x
+
+
+def test_a_coasting_track_does_not_take_a_measurement_a_well_measured_track_explains():
+    # A stands at (0, 0), measured every frame; B stood at (0.6, 0) and has coasted for 1 s (its covariance
+    # grew). One measurement at (0.25, 0): closer to B in Mahalanobis terms (B is vague), far likelier under A.
+    # The cost d2 + ln det S gives it to A; d2 alone would give it to B, and A would start to coast.
+    tracker = PersonTracker()
+    for k in range(10):
+        r = tracker.update(stamp(k), [MeasuredPerson(0.0, 0.0, 0.0), MeasuredPerson(0.6, 0.0, 0.0)])
+    a, b = (t.track_id for t in r.tracks)
+    for k in range(10, 20):
+        r = tracker.update(stamp(k), [MeasuredPerson(0.0, 0.0, 0.0)])
+    r = tracker.update(stamp(20), [MeasuredPerson(0.25, 0.0, 0.0)])
+    by_id = {t.track_id: t for t in r.tracks}
+    assert by_id[a].measurement_index == 0 and by_id[b].coasting
+
+
+def test_the_euclidean_gate_keeps_a_vague_track_from_taking_a_far_measurement():
+    tracker = PersonTracker(TrackerParams(gate_max_distance_m=1.0, max_age_s=3.0))
+    for k in range(5):
+        r = tracker.update(stamp(k), [MeasuredPerson(0.0, 0.0, 0.0)])
+    (old,) = r.tracks
+    for k in range(5, 25):  # 2 s of coasting: the covariance now spans metres
+        tracker.update(stamp(k), [])
+    r = tracker.update(stamp(25), [MeasuredPerson(1.3, 0.0, 0.0)])  # inside the chi-square gate, beyond 1 m
+    assert {t.track_id for t in r.tracks if t.coasting} == {old.track_id}
+    assert [t.measurement_index for t in r.tracks if t.track_id != old.track_id] == [0]
+
+
+def test_reset_ends_every_track_and_names_the_cause():
+    tracker = PersonTracker()
+    r = tracker.update(stamp(0), [MeasuredPerson(1.0, 0.0, 0.0), MeasuredPerson(2.0, 0.0, 0.0)])
+    ids = {t.track_id for t in r.tracks}
+    r = tracker.reset("robot pose jumped 3.00 m in 0.100 s")
+    assert set(r.ended) == ids and r.tracks == () and r.reasons == ("robot pose jumped 3.00 m in 0.100 s: tracks reset",)
+    assert tracker.update(stamp(0), []).skipped  # the clock remembers the last stamp: still no going back
+    (t,) = tracker.update(stamp(1), [MeasuredPerson(1.0, 0.0, 0.0)]).tracks
+    assert t.track_id not in ids and t.hits == 1
