@@ -30,6 +30,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from common.angles import angle_difference, wrap_angle
+
 
 @dataclass(frozen=True)
 class CameraModel:
@@ -167,20 +169,16 @@ def bearing(x: np.ndarray | float, y: np.ndarray | float) -> np.ndarray | float:
     return np.arctan2(y, x)
 
 
-def _wrap(a: np.ndarray | float) -> np.ndarray | float:
-    return (np.asarray(a, dtype=np.float64) + math.pi) % (2 * math.pi) - math.pi
-
-
 def world_from_ray_relative(phi: np.ndarray | float, ray_bearing: np.ndarray | float) -> np.ndarray | float:
     """Robot-frame orientation from the ray-relative one (NICR convention), wrapped to [-pi, pi)."""
-    return _wrap(np.asarray(ray_bearing) + math.pi + np.asarray(phi))
+    return wrap_angle(np.asarray(ray_bearing) + math.pi + np.asarray(phi))
 
 
 def ray_relative_from_world(theta: np.ndarray | float, ray_bearing: np.ndarray | float) -> np.ndarray | float:
     """Ray-relative orientation (NICR convention) from the robot-frame one, wrapped to [-pi, pi)."""
-    return _wrap(np.asarray(theta) - np.asarray(ray_bearing) - math.pi)
+    return wrap_angle(np.asarray(theta) - np.asarray(ray_bearing) - math.pi)
 
 
 def angular_error(a: np.ndarray | float, b: np.ndarray | float) -> np.ndarray:
     """Absolute angular difference in radians, in [0, pi]."""
-    return np.abs(_wrap(np.asarray(a) - np.asarray(b)))
+    return np.abs(angle_difference(a, b))

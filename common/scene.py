@@ -7,7 +7,6 @@ only groups of two or more; anybody not in a group is a singleton.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 from typing import Iterable, Sequence
 
@@ -109,8 +108,3 @@ def groups_from_labels(ids: Sequence[str], labels: Sequence[int] | np.ndarray) -
     for pid, lab in zip(ids, labels):
         members.setdefault(int(lab), []).append(pid)
     return tuple(tuple(m) for m in members.values() if len(m) >= 2)
-
-
-def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
-    """Wrap radians into [-pi, pi)."""
-    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi

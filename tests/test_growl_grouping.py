@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from services.grouper.growl.grouping import _agglomerate, _agglomerate_small, average_linkage, connected_components, group_labels
+from common.pair_graph import connected_components
+from services.grouper.growl.grouping import average_linkage, group_labels
 
 
 def _bridge() -> np.ndarray:
@@ -87,15 +88,39 @@ def test_connected_components_match_a_graph_search_on_random_graphs():
         assert firsts == sorted(firsts)  # labels numbered in order of each component's first node
 
 
-def test_small_component_loop_merges_exactly_like_the_array_version():
+def _naive_average_linkage(prob: np.ndarray, threshold: float) -> list[list[int]]:
+    """The definition, slowly: merge the two clusters of highest mean pair probability while > threshold."""
+    clusters = [[i] for i in range(len(prob))]
+    while len(clusters) > 1:
+        best, pair = -1.0, None
+        for a in range(len(clusters)):
+            for b in range(a + 1, len(clusters)):
+                mean = float(np.mean(prob[np.ix_(clusters[a], clusters[b])]))
+                if mean > best:
+                    best, pair = mean, (a, b)
+        if best <= threshold or pair is None:
+            break
+        a, b = pair
+        clusters[a] = sorted(clusters[a] + clusters[b])
+        del clusters[b]
+    return sorted(clusters)
+
+
+def test_average_linkage_merges_as_its_definition_on_random_matrices():
     rng = np.random.default_rng(4)
-    for _ in range(200):
-        m = int(rng.integers(2, 12))
+    for _ in range(150):
+        m = int(rng.integers(1, 12))
         p = rng.uniform(0, 1, (m, m)) ** 2
         p = 0.5 * (p + p.T)
         np.fill_diagonal(p, 0.0)
         for t in (0.2, 0.4, 0.6):
-            assert _agglomerate_small(p.tolist(), t) == _agglomerate(p, t).tolist()
+            assert _partition(average_linkage(p, t)) == _naive_average_linkage(p, t)
+
+
+def test_average_linkage_merges_only_strictly_above_the_threshold():
+    p = np.array([[0.0, 0.5], [0.5, 0.0]])
+    assert _partition(average_linkage(p, 0.5)) == [[0], [1]]
+    assert _partition(average_linkage(p, 0.5 - 1e-9)) == [[0, 1]]
 
 
 def test_average_linkage_labels_are_first_members():

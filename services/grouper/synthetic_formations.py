@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from common.scene import Frame, Person, wrap_angle
+from common.angles import wrap_angle
+from common.scene import Frame, Person
 
 
 @dataclass(frozen=True)

@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from common.angles import angle_difference
 
 
 def angular_errors_deg(pred: np.ndarray, truth: np.ndarray) -> np.ndarray:
     """Absolute wrapped differences in degrees, in [0, 180]."""
-    d = (np.asarray(pred, np.float64) - np.asarray(truth, np.float64) + math.pi) % (2 * math.pi) - math.pi
-    return np.degrees(np.abs(d))
+    return np.degrees(np.abs(angle_difference(pred, truth)))
 
 
 def orientation_scores(pred: np.ndarray, truth: np.ndarray) -> dict:

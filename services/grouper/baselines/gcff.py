@@ -1,6 +1,6 @@
 """GCFF, Graph-Cuts for F-Formations (Setti, Russell, Bassetti, Cristani, PLoS One 2015), re-implemented in numpy.
 
-The algorithm follows the public MATLAB/C++ code as described in REFERENCES.md §2.1–2.3:
+The algorithm follows the public MATLAB/C++ code as described in docs/REFERENCES.md §2.1–2.3:
 
 1. Each person i votes for an o-space centre at the focal point o_i = p_i + D (cos α_i, sin α_i),
    D = ``stride_cm``.
@@ -40,7 +40,7 @@ from services.grouper.baselines.base import Baseline
 from services.grouper.protocols import temporal_holdout
 
 # Published GCFF settings, (stride cm, MDL cm²). settings_gc.mat of vrichter/group-assignment-datasets,
-# plus values found in use elsewhere (REFERENCES.md §2.3).
+# plus values found in use elsewhere (docs/REFERENCES.md §2.3).
 PRESETS: dict[str, tuple[float, float]] = {
     "cocktail_party": (70.0, 30000.0),
     "coffeebreak_seq1": (50.0, 8000.0),

@@ -1,7 +1,7 @@
 """The trivial baseline: everybody in the frame forms one group.
 
 It shows what a lenient scorer rewards: GROWL's published scorer gives it F1 = 1.0, Setti's metric
-gives it 0.744 on Cocktail Party and 0 where several groups stand apart (REFERENCES.md §1.7, §2.4).
+gives it 0.744 on Cocktail Party and 0 where several groups stand apart (docs/REFERENCES.md §1.7, §2.4).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """REFORM (Hedayati, Muehlbradt, Szafir, Andrist, IROS 2020): classify every pair, then rebuild groups.
 
-No REFORM code is public; this follows REFERENCES.md §3:
+No REFORM code is public; this follows docs/REFERENCES.md §3:
 
 * Pair features: distance d_ij (metres) and the effort angle
   ε_ij = |wrap(θ_i − φ_ij)| + |wrap(θ_j − φ_ji)|, with φ_ij the bearing from i to j: how far the two
@@ -33,8 +33,8 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.tree import DecisionTreeClassifier
 from sklearn.utils.validation import check_is_fitted
 
-from common.group_metric import score_frames
 from common.angles import wrap_angle
+from common.group_metric import score_frames
 from common.scene import Frame, Group
 from services.grouper.baselines.base import Baseline
 from services.grouper.protocols import temporal_holdout
