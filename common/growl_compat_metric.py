@@ -1,7 +1,7 @@
 """GROWL's published F1 scorer, reproduced with its quirks — only to show how the paper's numbers arise.
 
 This is NOT the project's metric (that is ``common.group_metric``, Setti's). It mimics
-``growl_test_code.py`` of d4rkspir1t/GROWL_public as described in REFERENCES.md §1.7, except that
+``growl_test_code.py`` of d4rkspir1t/GROWL_public as described in docs/REFERENCES.md §1.7, except that
 predicted pair labels become clusters by connected components (§1.10) instead of star labelling.
 
 Per frame:

@@ -1,7 +1,7 @@
 """A Zenoh router in Python: ``python -m common.router [--listen tcp/127.0.0.1:7447]``.
 
 No zenohd binary is available from the registries we can install from; a Python process in
-``mode: router`` routes just as well (ZENOH.md §3). Multicast scouting is off, so only processes
+``mode: router`` routes just as well (docs/ZENOH.md §3). Multicast scouting is off, so only processes
 given this endpoint find it. Stops cleanly on SIGTERM/SIGINT. Prints ``router listening on ...``
 once the session is open, which scripts can wait for.
 """

@@ -1,4 +1,4 @@
-"""Read and write scenes in the JSON-lines format of ``shared/datasets/INDEX.md``.
+"""Read and write scenes as JSON lines, the format of the research datasets in ``../shared/datasets``.
 
 One JSON object per line::
 

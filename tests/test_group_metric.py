@@ -13,7 +13,7 @@ from tests.conftest import dataset
 import numpy as np
 
 
-# --- Setti, worked cases of REFERENCES.md §2.5 -------------------------------------------------
+# --- Setti, worked cases of docs/REFERENCES.md §2.5 --------------------------------------------
 
 @pytest.mark.parametrize(
     "detected, matched",
@@ -111,7 +111,7 @@ def test_both_metrics_are_invariant_to_relabelling(seed):
     assert (a.precision, a.recall, a.f1) == pytest.approx((b.precision, b.recall, b.f1))
 
 
-# --- GROWL-compatible scorer, quirks of REFERENCES.md §1.7 ------------------------------------
+# --- GROWL-compatible scorer, quirks of docs/REFERENCES.md §1.7 -------------------------------
 
 def test_compat_ignores_prediction_size_and_reuses_clusters():
     truth = [["a", "b"], ["c", "d"]]

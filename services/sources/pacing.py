@@ -31,7 +31,7 @@ class Pacer:
 
 def wait_for_subscriber(publisher: Any, timeout_s: float, stop: threading.Event) -> bool:
     """True once someone subscribes to ``publisher``'s key (``matching_status`` is an object, so read
-    ``.matching``; ZENOH.md §2.4)."""
+    ``.matching``; docs/ZENOH.md §4)."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and not stop.is_set():
         if publisher.matching_status.matching:

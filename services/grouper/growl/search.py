@@ -1,6 +1,6 @@
 """Hyperparameter search over the paper's grid, chosen by cross-validation on the training part only.
 
-The grid (GROWL's Feb 2021 search, REFERENCES.md §1.3): embedding width 2–20 and epochs 10–50 in
+The grid (GROWL's Feb 2021 search, docs/REFERENCES.md §1.3): embedding width 2–20 and epochs 10–50 in
 steps of 5, then 50–250 in steps of 50. The training frames are cut into ``folds`` contiguous blocks;
 each block in turn is validation and the rest trains. Every epoch budget is read off one run per
 (width, fold) — a shorter run is exactly a prefix of a longer one with the same seed — so the cost

@@ -1,6 +1,6 @@
 """Fitting a GROWL network: mini-batches of frames, several epochs, fixed seed, validation-only choices.
 
-Unlike the published code (100 Adam steps on one frame, then the next, REFERENCES.md §1.4), every
+Unlike the published code (100 Adam steps on one frame, then the next, docs/REFERENCES.md §1.4), every
 epoch visits all training frames in a fresh random order in mini-batches of padded frames. The
 encoder's graph is the observable one from ``features`` — never the ground-truth groups.
 """
