@@ -1,4 +1,5 @@
-"""Turning pairwise same-group decisions into groups: connected components of the pair graph.
+"""Turning pairwise same-group decisions into groups: connected components of the pair graph
+(scipy.sparse.csgraph), the one implementation every method and scorer uses.
 
 Used wherever a method (or a scorer) gets pair labels rather than a partition, so that groups are a
 proper clustering (docs/REFERENCES.md §1.10, §7.2) and not GROWL's order-dependent star labelling.
@@ -9,6 +10,8 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
+from scipy import sparse
+from scipy.sparse import csgraph
 
 from common.scene import Group, groups_from_labels
 
@@ -23,23 +26,14 @@ def connected_components(adjacency: np.ndarray) -> np.ndarray:
         (n,) int64 labels 0..k-1, numbered in order of each component's smallest node index.
     """
     adj = np.asarray(adjacency).astype(bool)
-    n = adj.shape[0]
+    n = adj.shape[0] if adj.ndim else 0
     if adj.shape != (n, n):
         raise ValueError(f"adjacency must be square, got shape {adj.shape}")
-    adj = adj | adj.T
-    labels = np.full(n, -1, dtype=np.int64)
-    next_label = 0
-    for start in range(n):
-        if labels[start] >= 0:
-            continue
-        labels[start] = next_label
-        frontier = np.array([start])
-        while frontier.size:
-            reached = np.flatnonzero(adj[frontier].any(axis=0) & (labels < 0))
-            labels[reached] = next_label
-            frontier = reached
-        next_label += 1
-    return labels
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    # scipy labels components in the order it first reaches them, scanning nodes 0, 1, ...
+    _, labels = csgraph.connected_components(sparse.csr_array(adj), directed=False)
+    return labels.astype(np.int64)
 
 
 def groups_from_adjacency(ids: Sequence[str], adjacency: np.ndarray) -> tuple[Group, ...]:

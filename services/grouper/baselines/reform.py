@@ -33,8 +33,8 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.tree import DecisionTreeClassifier
 from sklearn.utils.validation import check_is_fitted
 
-from common.group_metric import score_frames
 from common.angles import wrap_angle
+from common.group_metric import score_frames
 from common.scene import Frame, Group
 from services.grouper.baselines.base import Baseline
 from services.grouper.protocols import temporal_holdout
