@@ -4,7 +4,7 @@
         --protocol folds5 [--train FILE ...] [--auxiliary FILE ... [--repeat K]] [--seeds N] [--orientation head|body] [--set KEY=VALUE ...] [--json]
 
 Prints P, R and F1 (Setti's metric) at T = 2/3 and T = 1, mean ± std over seeds or folds; ``--json``
-prints the full result (per-run scores, fitted parameters, the GROWL-compatible score) instead.
+prints the full result (per-run scores, parameters and fitted attributes, the GROWL-compatible score) instead.
 """
 
 from __future__ import annotations
