@@ -103,3 +103,10 @@ def test_params_are_validated_by_name():
         GroupTrackerParams(min_jaccard=0.0)
     with pytest.raises(ValueError, match=r"GroupTrackerParams\.dropout_s"):
         GroupTrackerParams(dropout_s=-1.0)
+
+
+def test_numpy_integer_stamps_are_stamps():
+    tracker = GroupTracker()
+    r = tracker.update(np.int64(stamp(0)), [("a", "b")])
+    assert not r.skipped and r.groups[0].first_seen_ns == stamp(0) and type(r.groups[0].first_seen_ns) is int
+    assert tracker.update(np.int64(stamp(0)), [("a", "b")]).skipped

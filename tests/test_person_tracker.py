@@ -374,3 +374,27 @@ def test_reset_ends_every_track_and_names_the_cause():
     assert tracker.update(stamp(0), []).skipped  # the clock remembers the last stamp: still no going back
     (t,) = tracker.update(stamp(1), [MeasuredPerson(1.0, 0.0, 0.0)]).tracks
     assert t.track_id not in ids and t.hits == 1
+
+
+def test_numpy_scalars_are_numbers_and_garbage_never_raises():
+    tracker = PersonTracker()
+    r = tracker.update(np.int64(stamp(0)), [MeasuredPerson(np.float32(1.0), np.float64(2.0), np.float32(0.5))])
+    assert not r.reasons and r.tracks[0].x == pytest.approx(1.0) and r.tracks[0].theta == pytest.approx(0.5)
+    assert type(r.tracks[0].age_s) is float
+    # a stream of random garbage mixed with good people: every frame returns, every bad value is named
+    rng = np.random.default_rng(11)
+    junk = [math.nan, math.inf, -math.inf, None, "1.0", 1e308, -1e308, True, [1.0], 0.0]
+    trackers = (PersonTracker(), ExternalIdTracker())
+    for k in range(1, 60):
+        people = []
+        for _ in range(int(rng.integers(0, 6))):
+            values = [junk[int(rng.integers(len(junk)))] if rng.random() < 0.3 else float(rng.normal(0, 3)) for _ in range(3)]
+            conf = junk[int(rng.integers(len(junk)))] if rng.random() < 0.2 else None
+            ext = [None, "a", "b", 7][int(rng.integers(4))]
+            people.append(MeasuredPerson(*values, confidence=conf, external_id=ext))  # type: ignore[arg-type]
+        s = stamp(k) if rng.random() > 0.1 else stamp(k - 2)
+        for t in trackers:
+            r = t.update(s, people)
+            assert all(isinstance(x, str) and x for x in r.reasons)
+            for tr in r.tracks:
+                assert math.isfinite(tr.x) and math.isfinite(tr.y) and math.isfinite(tr.vx)

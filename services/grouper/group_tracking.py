@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 
@@ -175,29 +176,31 @@ class GroupTracker:
         self._last_groups = ()
         return GroupTrackingResult(self._last_stamp_ns, (), dissolved, (f"{reason}: group tracks reset",))
 
-    def _check_stamp(self, stamp_ns: object) -> tuple[str, str | None]:
-        """``("skip" | "reset" | "step", reason)`` for this stamp; records it unless skipped."""
-        if not isinstance(stamp_ns, int) or isinstance(stamp_ns, bool):
-            return "skip", f"frame stamp {stamp_ns!r} is not an integer (ns): frame skipped"
+    def _check_stamp(self, stamp: object) -> tuple[str, str | None, int]:
+        """``("skip" | "reset" | "step", reason, stamp as a Python int)``; records the stamp unless skipped."""
+        if not isinstance(stamp, numbers.Integral) or isinstance(stamp, bool):
+            return "skip", f"frame stamp {stamp!r} is not an integer (ns): frame skipped", 0
+        stamp_ns = int(stamp)
         last = self._last_stamp_ns
         if last is not None and stamp_ns <= last:
             what = "repeats" if stamp_ns == last else f"is {(last - stamp_ns) / NS_PER_S:.3f} s older than"
-            return "skip", f"frame stamp {stamp_ns} {what} the last frame's ({last}): frame skipped"
+            return "skip", f"frame stamp {stamp_ns} {what} the last frame's ({last}): frame skipped", stamp_ns
         self._last_stamp_ns = stamp_ns
         if last is not None and (stamp_ns - last) / NS_PER_S > self.params.max_time_jump_s:
-            return "reset", (
+            why = (
                 f"frame stamp {stamp_ns} is {(stamp_ns - last) / NS_PER_S:.3f} s after the last frame's "
                 f"({last}), more than max_time_jump_s={self.params.max_time_jump_s:g}: group tracks reset"
             )
-        return "step", None
+            return "reset", why, stamp_ns
+        return "step", None, stamp_ns
 
     def update(self, stamp_ns: int, groups: Sequence[Sequence[str]]) -> GroupTrackingResult:
         """Advance the group tracks to ``stamp_ns`` (ns) with this frame's groups of member track ids."""
-        action, why = self._check_stamp(stamp_ns)
+        action, why, stamp = self._check_stamp(stamp_ns)
         reasons = [why] if why else []
         if action == "skip":
             return GroupTrackingResult(stamp_ns, self._last_groups, (), tuple(reasons), skipped=True)
-        assert isinstance(stamp_ns, int)
+        stamp_ns = stamp  # a Python int from here on
         dissolved: list[str] = []
         if action == "reset":
             dissolved.extend(t.group_id for t in self._tracks)

@@ -12,6 +12,7 @@ same tracks as the live run. Three cases are not a normal step:
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 from typing import Literal
 
@@ -22,11 +23,16 @@ Action = Literal["first", "step", "skip", "reset"]
 
 @dataclass(frozen=True)
 class ClockVerdict:
-    """What to do with a frame: ``first`` (no earlier frame), ``step`` by ``dt_s``, ``skip`` or ``reset``."""
+    """What to do with a frame: ``first`` (no earlier frame), ``step`` by ``dt_s``, ``skip`` or ``reset``.
+
+    ``stamp_ns`` is the frame's stamp as a Python int (a numpy integer is accepted), 0 when skipped
+    for not being an integer.
+    """
 
     action: Action
     dt_s: float
     reason: str | None
+    stamp_ns: int = 0
 
 
 class FrameClock:
@@ -38,12 +44,13 @@ class FrameClock:
 
     def advance(self, stamp_ns: object) -> ClockVerdict:
         """Judge ``stamp_ns`` and, unless the frame is skipped, make it the last stamp."""
-        if not isinstance(stamp_ns, int) or isinstance(stamp_ns, bool):
+        if not isinstance(stamp_ns, numbers.Integral) or isinstance(stamp_ns, bool):
             return ClockVerdict("skip", 0.0, f"frame stamp {stamp_ns!r} is not an integer (ns): frame skipped")
+        stamp_ns = int(stamp_ns)
         last = self.last_stamp_ns
         if last is None:
             self.last_stamp_ns = stamp_ns
-            return ClockVerdict("first", 0.0, None)
+            return ClockVerdict("first", 0.0, None, stamp_ns)
         if stamp_ns <= last:
             what = "repeats" if stamp_ns == last else f"is {(last - stamp_ns) / NS_PER_S:.3f} s older than"
             return ClockVerdict("skip", 0.0, f"frame stamp {stamp_ns} {what} the last frame's ({last}): frame skipped")
@@ -55,8 +62,9 @@ class FrameClock:
                 dt,
                 f"frame stamp {stamp_ns} is {dt:.3f} s after the last frame's ({last}), "
                 f"more than max_time_jump_s={self.max_time_jump_s:g}: tracks reset",
+                stamp_ns,
             )
-        return ClockVerdict("step", dt, None)
+        return ClockVerdict("step", dt, None, stamp_ns)
 
     def forget(self) -> None:
         """Accept any next stamp as a first frame (after an external reset)."""

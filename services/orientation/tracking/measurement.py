@@ -9,7 +9,12 @@ a service logs the cause and keeps running.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
+
+# A floor position farther than this from the origin (m) is a corrupt value, not a person: dropped,
+# so that the squares in the gating never overflow.
+MAX_ABS_COORDINATE_M = 1.0e5
 
 
 @dataclass(frozen=True)
@@ -36,13 +41,13 @@ class ScreenedMeasurement:
 
 
 def _finite(value: object) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(float(value))
 
 
 def screen(people: object, stamp_ns: int) -> tuple[list[ScreenedMeasurement], list[str]]:
     """Usable measurements of one frame and a reason for each one dropped or degraded.
 
-    - position (x or y) not a finite number: dropped;
+    - position (x or y) not a finite number, or beyond ``MAX_ABS_COORDINATE_M``: dropped;
     - theta not finite: kept for the position, facing not used;
     - confidence not a number in [0, 1]: dropped (a tracker cannot guess what was meant);
     - external id that is not a string, or repeated within the frame: every copy loses its id (the
@@ -63,6 +68,9 @@ def screen(people: object, stamp_ns: int) -> tuple[list[ScreenedMeasurement], li
             continue
         if not (_finite(p.x) and _finite(p.y)):
             reasons.append(f"{where}: position ({p.x!r}, {p.y!r}) is not finite: dropped")
+            continue
+        if max(abs(p.x), abs(p.y)) > MAX_ABS_COORDINATE_M:
+            reasons.append(f"{where}: position ({p.x!r}, {p.y!r}) is beyond {MAX_ABS_COORDINATE_M:g} m: dropped")
             continue
         theta: float | None = float(p.theta) if _finite(p.theta) else None
         if theta is None:

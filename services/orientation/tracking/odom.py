@@ -13,6 +13,7 @@ of letting every person seem to leap.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -31,7 +32,7 @@ class Pose2D:
     yaw: float
 
     def is_finite(self) -> bool:
-        return all(isinstance(v, (int, float)) and math.isfinite(v) for v in (self.x, self.y, self.yaw))
+        return all(isinstance(v, numbers.Real) and math.isfinite(float(v)) for v in (self.x, self.y, self.yaw))
 
 
 @dataclass(frozen=True)

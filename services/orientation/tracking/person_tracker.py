@@ -61,7 +61,7 @@ class PersonTracker:
         reasons: list[str] = [verdict.reason] if verdict.reason else []
         if verdict.action == "skip":
             return TrackingResult(stamp_ns, self._last_tracks, (), tuple(reasons), skipped=True)
-        assert isinstance(stamp_ns, int)
+        stamp_ns = verdict.stamp_ns  # a Python int from here on
         table = self._table
         ended: list[str] = table.clear() if verdict.action == "reset" else []
         kept, bad = screen(people, stamp_ns)
