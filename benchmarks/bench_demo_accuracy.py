@@ -1,7 +1,7 @@
 """Accuracy of the whole perception + grouping chain on the demo camera's scenario, offline.
 
-The same pure step functions the services run (depth detector -> orientation network + placement ->
-grouper), on the frames the demo source publishes (``DemoScenario``), scored with Setti's F1 against
+The offline chain of the services' payload steps (``services.pipeline.chain``: depth detector ->
+orientation network + placement -> grouper), on the frames the demo source publishes (``DemoScenario``), scored with Setti's F1 against
 the scenario's true groups over the integration test's window (frames 10..109, scenes held 0.5 s at
 10 fps). ``--oracle`` swaps in the true orientation and/or position of each matched person, to show
 which stage the error comes from. The integration test checks that the services over Zenoh give
@@ -15,49 +15,48 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+from dataclasses import replace
 
 import numpy as np
 import torch
 
+from common.angles import angle_difference
 from common.camera import DEFAULT_CAMERA
 from common.group_metric import score_frames
-from common.scene import Frame, Person
 from common.truth_match import match_boxes, relabel
 from services.detector.backends import make_backend
-from services.detector.step import detect_people
 from services.grouper.methods import make_method
 from services.orientation.estimator import OrientationEstimator
-from services.orientation.step import orient_and_place
-from services.sources.demo_camera import DemoScenario
+from services.pipeline.chain import OfflineChain, build_chain
+from services.sources.demo_camera import DemoScenario, camera_frame_message
 
 ORACLES = ("none", "theta", "pos")
 WINDOW = range(10, 110)
 
 
-def run_seed(seed: int, oracle: str, backend, estimator, grouper) -> dict:
+def run_seed(seed: int, oracle: str, chain: OfflineChain) -> dict:
+    """One demo seed's scored window through ``chain``; with an oracle, the chain's people payload is
+    edited (true orientation or position of each matched person) before its grouper step."""
     truths, found, errors = [], [], []
     frames = DemoScenario(seed=seed, rate_hz=10.0, hold_s=0.5).frames()
     for i, fr in enumerate(itertools.islice(frames, WINDOW.stop)):
         if i not in WINDOW:
             continue
-        placed = orient_and_place(fr.depth_mm, detect_people(backend, fr.rgb, fr.depth_mm, DEFAULT_CAMERA),
-                                  DEFAULT_CAMERA, estimator)
-        ids = [f"p{k}" for k in range(len(placed))]
-        boxes = {ids[k]: p.box for k, p in enumerate(placed)}
+        msg = chain.perceive(camera_frame_message(fr, "demo", i, i, DEFAULT_CAMERA))
+        boxes = {p.id: p.box for p in msg.people}
         matched = match_boxes(boxes, fr.truth.boxes, 0.5)
         truth_people = {d["id"]: d for d in fr.truth.people}
         people = []
-        for k, p in enumerate(placed):
-            x, y, theta = p.x, p.y, p.theta
-            t = truth_people.get(matched.get(ids[k]))
+        for p in msg.people:
+            t = truth_people.get(matched.get(p.id))
             if t is not None:
-                errors.append(abs((theta - t["theta"] + np.pi) % (2 * np.pi) - np.pi))
+                errors.append(abs(float(angle_difference(p.theta, t["theta"]))))
                 if oracle == "theta":
-                    theta = t["theta"]
+                    p = replace(p, theta=float(t["theta"]))
                 elif oracle == "pos":
-                    x, y = t["x"], t["y"]
-            people.append(Person(ids[k], x, y, theta))
-        groups = grouper.predict(Frame(f"demo{seed}_{i}", tuple(people)))
+                    p = replace(p, x=float(t["x"]), y=float(t["y"]))
+            people.append(p)
+        groups = chain.group_people(replace(msg, people=tuple(people))).member_groups()
         truths.append(fr.truth.groups)
         found.append(relabel(groups, boxes, fr.truth.boxes))
     score = score_frames(truths, found)
@@ -68,12 +67,17 @@ def run_seed(seed: int, oracle: str, backend, estimator, grouper) -> dict:
             "orientation_flip_rate": round(float((deg > 90).mean()), 3) if len(deg) else None}
 
 
+def demo_chain(method: str = "growl") -> OfflineChain:
+    """The services' default chain: depth detector, bundled orientation model, ``method`` (bundled GROWL)."""
+    return build_chain(make_backend("depth"), OrientationEstimator.load(), method, make_method(method))
+
+
 def demo_accuracy_section() -> str:
     """The docs/RESULTS.md section: seeds 7, 0, 1, 2, with and without true orientations."""
     torch.set_num_threads(1)
-    backend, estimator, grouper = make_backend("depth"), OrientationEstimator.load(), make_method("growl")
+    chain = demo_chain("growl")
     seeds = [7, 0, 1, 2]
-    rows = [run_seed(s, o, backend, estimator, grouper) for o in ("none", "theta") for s in seeds]
+    rows = [run_seed(s, o, chain) for o in ("none", "theta") for s in seeds]
     f1_seed7 = next(r["f1"] for r in rows if r["oracle"] == "none" and r["seed"] == 7)
     mean_network = float(np.mean([r["f1"] for r in rows if r["oracle"] == "none"]))
     target_word = "met" if f1_seed7 >= 0.8 else "**not met**"
@@ -109,8 +113,8 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    backend, estimator, grouper = make_backend("depth"), OrientationEstimator.load(), make_method(args.method)
-    rows = [run_seed(s, o, backend, estimator, grouper) for o in args.oracle for s in args.seeds]
+    chain = demo_chain(args.method)
+    rows = [run_seed(s, o, chain) for o in args.oracle for s in args.seeds]
     if args.json:
         print(json.dumps(rows, indent=1))
         return

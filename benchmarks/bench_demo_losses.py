@@ -1,7 +1,8 @@
 """Where the demo scenario's F1 is lost, and whether a temporal orientation filter could win it back.
 
-The offline chain of ``bench_demo_accuracy`` (depth detector -> orientation network with flip TTA ->
-placement -> bundled GROWL, the integration test's window and scenario) runs once per seed; each
+The offline chain (``services.pipeline.chain``, as in ``bench_demo_accuracy``: depth detector ->
+orientation network with flip TTA -> placement -> bundled GROWL, the integration test's window and
+scenario) runs once per seed; each
 frame's placed people and their box match to the truth are kept, then regrouped under
 counterfactuals that each remove one source of error:
 
@@ -41,27 +42,25 @@ import numpy as np
 import torch
 
 from benchmarks.bench_demo_accuracy import WINDOW
+from common.angles import wrap_angle
 from common.camera import DEFAULT_CAMERA
+from common.detection import box_iou
 from common.group_metric import score_frames
+from common.messages.people import People, PersonEntry
 from common.scene import Frame, Person
-from common.truth_match import box_iou, match_boxes, relabel
+from common.truth_match import match_boxes, relabel
 from services.detector.backends import make_backend
-from services.detector.step import detect_people
 from services.grouper.methods import make_method
 from services.orientation.estimator import OrientationEstimator
 from services.orientation.preprocess import crop_depth
-from services.orientation.step import orient_and_place
-from services.sources.demo_camera import DemoScenario
+from services.pipeline.chain import OfflineChain, build_chain
+from services.sources.demo_camera import DemoScenario, camera_frame_message
 
 COUNTERFACTUALS = ("network", "unflip", "true-theta", "true-pos", "no-fp", "track-vote")
 TEMPORAL_GROUPERS = ("pair-ema", "partition-vote")
 EMA_ALPHA = 0.5
 VOTE_FRAMES = 5
 FLIP = np.pi / 2
-
-
-def wrap(a):
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
 @dataclass
@@ -81,7 +80,7 @@ class Seen:
 
     @property
     def flipped(self) -> bool:
-        return self.truth_id is not None and abs(float(wrap(self.theta - self.true_theta))) > FLIP
+        return self.truth_id is not None and abs(float(wrap_angle(self.theta - self.true_theta))) > FLIP
 
 
 @dataclass
@@ -93,23 +92,21 @@ class SeenFrame:
     truth_boxes: dict
 
 
-def perceive_seed(seed: int, backend, estimator) -> list[SeenFrame]:
-    """The scored window of one demo seed through detector, orientation and placement."""
+def perceive_seed(seed: int, chain: OfflineChain) -> list[SeenFrame]:
+    """The scored window of one demo seed through the chain's detector and orientation steps."""
     out = []
     frames = DemoScenario(seed=seed, rate_hz=10.0, hold_s=0.5).frames()
     for i, fr in enumerate(itertools.islice(frames, WINDOW.stop)):
         if i not in WINDOW:
             continue
-        dets = detect_people(backend, fr.rgb, fr.depth_mm, DEFAULT_CAMERA, truth_boxes=fr.truth.boxes)
-        placed = orient_and_place(fr.depth_mm, dets, DEFAULT_CAMERA, estimator)
-        disagreement = tta_disagreement(estimator, fr.depth_mm, [p.box for p in placed])
-        ids = [f"p{k}" for k in range(len(placed))]
-        matched = match_boxes({ids[k]: p.box for k, p in enumerate(placed)}, fr.truth.boxes, 0.5)
+        placed = chain.perceive(camera_frame_message(fr, "demo", i, i, DEFAULT_CAMERA)).people
+        disagreement = tta_disagreement(chain.orient.estimator, fr.depth_mm, [p.box for p in placed])
+        matched = match_boxes({p.id: p.box for p in placed}, fr.truth.boxes, 0.5)
         truth = {d["id"]: d for d in fr.truth.people}
         people = []
         for k, p in enumerate(placed):
             s = Seen(p.x, p.y, p.theta, tuple(p.box), float(disagreement[k]))
-            t = truth.get(matched.get(ids[k]))
+            t = truth.get(matched.get(p.id))
             if t is not None:
                 s.truth_id, s.true_x, s.true_y, s.true_theta = t["id"], t["x"], t["y"], t["theta"]
             else:
@@ -127,7 +124,7 @@ def tta_disagreement(estimator, depth_mm: np.ndarray, boxes: Sequence) -> np.nda
     crops = np.stack([crop_depth(depth_mm, b, mode=estimator.crop_mode) for b in boxes])
     plain = estimator.predict_crops(crops, flip_tta=False)
     mirrored = -estimator.predict_crops(np.ascontiguousarray(crops[:, :, ::-1]), flip_tta=False)
-    return np.abs(wrap(plain - mirrored))
+    return np.abs(wrap_angle(plain - mirrored))
 
 
 def tracks(frames: Sequence[SeenFrame]) -> dict[tuple[int, str], list[Seen]]:
@@ -148,7 +145,7 @@ def vote_thetas(thetas: Sequence[float], weights: Sequence[float]) -> list[float
     if not np.linalg.norm(mean) > 0:
         return th.tolist()
     m = np.arctan2(mean[1], mean[0])
-    return [float(wrap(t + np.pi)) if abs(float(wrap(t - m))) > FLIP else float(t) for t in th]
+    return [float(wrap_angle(t + np.pi)) if abs(float(wrap_angle(t - m))) > FLIP else float(t) for t in th]
 
 
 def flip_persistence(flags_per_track: Sequence[Sequence[bool]]) -> dict[str, int]:
@@ -189,7 +186,7 @@ def counterfactual(name: str, frames: Sequence[SeenFrame]) -> list[list[Seen]]:
     if name == "network":
         edit = lambda s: s  # noqa: E731
     elif name == "unflip":
-        edit = lambda s: replace(s, theta=float(wrap(s.theta + np.pi))) if s.flipped else s  # noqa: E731
+        edit = lambda s: replace(s, theta=float(wrap_angle(s.theta + np.pi))) if s.flipped else s  # noqa: E731
     elif name == "true-theta":
         edit = lambda s: replace(s, theta=s.true_theta) if s.truth_id else s  # noqa: E731
     elif name == "true-pos":
@@ -252,12 +249,17 @@ def temporal_groups(name: str, frames: Sequence[SeenFrame], grouper) -> list[tup
     return out
 
 
-def score(frames: Sequence[SeenFrame], people: Sequence[Sequence[Seen]], grouper, given_groups: Sequence | None = None) -> dict:
+def score(frames: Sequence[SeenFrame], people: Sequence[Sequence[Seen]], chain: OfflineChain,
+          given_groups: Sequence | None = None) -> dict:
+    """Setti F1 of each frame's ``people`` grouped by the chain's grouper step (or ``given_groups``)."""
     truths, found, flips, n = [], [], 0, 0
     for j, (f, ps) in enumerate(zip(frames, people)):
         ids = [f"p{k}" for k in range(len(ps))]
-        groups = given_groups[j] if given_groups is not None else \
-            grouper.predict(Frame(f"demo_{f.index}", tuple(Person(ids[k], s.x, s.y, s.theta) for k, s in enumerate(ps))))
+        if given_groups is not None:
+            groups = given_groups[j]
+        else:
+            msg = People("demo", f.index, f.index, tuple(PersonEntry(ids[k], s.x, s.y, s.theta) for k, s in enumerate(ps)))
+            groups = chain.group_people(msg).member_groups()
         truths.append(f.truth_groups)
         found.append(relabel(groups, {ids[k]: s.box for k, s in enumerate(ps)}, f.truth_boxes))
         flips += sum(s.flipped for s in ps)
@@ -282,11 +284,11 @@ def measure(seeds: Sequence[int], detectors: Sequence[str]) -> dict:
     estimator, grouper = OrientationEstimator.load(), make_method("growl")
     report: dict = {"seeds": list(seeds), "detectors": {}}
     for det in detectors:
-        backend = make_backend(det)
-        per_seed = {s: perceive_seed(s, backend, estimator) for s in seeds}
-        rows = {c: [score(fr, counterfactual(c, fr), grouper) for fr in per_seed.values()] for c in COUNTERFACTUALS}
+        chain = build_chain(make_backend(det), estimator, "growl", grouper)
+        per_seed = {s: perceive_seed(s, chain) for s in seeds}
+        rows = {c: [score(fr, counterfactual(c, fr), chain) for fr in per_seed.values()] for c in COUNTERFACTUALS}
         for t in TEMPORAL_GROUPERS:
-            rows[t] = [score(fr, [f.people for f in fr], grouper, temporal_groups(t, fr, grouper)) for fr in per_seed.values()]
+            rows[t] = [score(fr, [f.people for f in fr], chain, temporal_groups(t, fr, grouper)) for fr in per_seed.values()]
         all_frames = [f for fr in per_seed.values() for f in fr]
         persistence = flip_persistence([[s.flipped for s in seq] for fr in per_seed.values() for seq in tracks(fr).values()])
         flipped = [s.tta_disagreement for f in all_frames for s in f.people if s.flipped]
