@@ -97,7 +97,7 @@ def test_sparse_is_used_only_where_the_model_sees_distances():
 def test_bundled_model_sparse_and_dense_give_the_same_groups():
     est = make_method("growl")
     est.predict(random_scene(np.random.default_rng(0), 6))
-    net, config, thr = est._net, est.growl_config, est.threshold_used
+    net, config, thr = est.network_, est.growl_config, est.threshold_used
     assert sparse_cutoff(config) is not None
     rng = np.random.default_rng(11)
     frames = read_frames(dataset("salsa_cpp"))[::10] + [random_scene(rng, n) for n in (50, 120, 200, 200)]
