@@ -13,7 +13,8 @@ class TrackedPerson:
     ``track_id`` is stable while the person is tracked and never reused within the process.
     ``measurement_index`` is the index, in the frame's input list, of the measurement that updated
     the track this frame, or None while it coasts (then ``x``, ``y`` are the prediction).
-    ``theta`` is the smoothed facing (None if the track never had a finite one).
+    ``theta`` is the smoothed facing (None if the track never had a finite one); ``external_id`` is
+    the id carried by the last measurement that updated the track (None if it carried none).
     """
 
     track_id: str
