@@ -27,9 +27,11 @@ def _same_probabilities(a: np.ndarray | None, b: np.ndarray | None) -> bool:
 
 
 @pytest.mark.shared_data
-@pytest.mark.parametrize("name", ["proximity", "one-group", "growl"])
+@pytest.mark.parametrize("name", ["proximity", "one-group", "growl", "reform", "gcff"])
 def test_predict_with_probabilities_equals_predict_and_pair_probabilities(name: str) -> None:
     est = make_method(name)
+    if name == "reform":
+        est.fit(_frames("cocktail_party", 60))
     frames = _frames("salsa_ps", 3) + _frames("cocktail_party", 2)
     for frame in frames:
         groups, probs = est.predict_with_probabilities(frame)

@@ -280,10 +280,14 @@ class REFORM(Baseline):
         return _square(positive_probability(self.classifier_, pair_features(frame)), n)
 
     def predict(self, frame: Frame) -> tuple[Group, ...]:
+        return self.predict_with_probabilities(frame)[0]
+
+    def predict_with_probabilities(self, frame: Frame) -> tuple[tuple[Group, ...], np.ndarray]:
+        """Groups and pair probabilities from one classifier pass (the groups threshold them at 0.5)."""
         probs = self.pair_probabilities(frame)
         if len(frame) < 2:
-            return ()
-        return greedy_groups(frame.ids, probs >= 0.5)
+            return (), probs
+        return greedy_groups(frame.ids, probs >= 0.5), probs
 
 
 def _square(upper_values: np.ndarray, n: int) -> np.ndarray:
