@@ -53,8 +53,8 @@ def _methods():
     return out
 
 
-def timing_table(sizes=SIZES, frames: int = 15) -> list[str]:
-    """Markdown table lines: median per-frame ``predict`` time (ms) per method and crowd size."""
+def timing_data(sizes=SIZES, frames: int = 15) -> dict:
+    """Median per-frame ``predict`` time (ms) per method and crowd size (a method that fails is kept with its error)."""
     try:
         import torch
 
@@ -63,17 +63,14 @@ def timing_table(sizes=SIZES, frames: int = 15) -> list[str]:
         pass
     rng = np.random.default_rng(0)
     scenes = {n: [random_scene(rng, n, f"n{n}_{k}") for k in range(frames)] for n in sizes}
-    lines = [
-        "| method | " + " | ".join(f"n={n}" for n in sizes) + " |",
-        "|" + " --- |" * (len(sizes) + 1),
-    ]
+    rows = []
     for label, est in _methods():
         try:
             est.predict(scenes[sizes[0]][0])  # warm-up (imports, lazy model loading)
         except Exception as exc:  # e.g. GROWL without a trained model: report it, time the rest
-            lines.append(f"| {label} | unavailable: {type(exc).__name__}: {exc} |")
+            rows.append({"method": label, "unavailable": f"{type(exc).__name__}: {exc}"})
             continue
-        cells = []
+        medians = []
         for n in sizes:
             est.predict(scenes[n][0])  # warm-up per size
             times = []
@@ -81,18 +78,38 @@ def timing_table(sizes=SIZES, frames: int = 15) -> list[str]:
                 t0 = time.perf_counter()
                 est.predict(frame)
                 times.append(1000.0 * (time.perf_counter() - t0))
-            cells.append(f"{statistics.median(times):.2f}")
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+            medians.append(statistics.median(times))
+        rows.append({"method": label, "ms": medians})
+    return {"sizes": list(sizes), "frames": frames, "rows": rows}
+
+
+def timing_table(data: dict) -> list[str]:
+    """Markdown table lines of :func:`timing_data`."""
+    sizes = data["sizes"]
+    lines = [
+        "| method | " + " | ".join(f"n={n}" for n in sizes) + " |",
+        "|" + " --- |" * (len(sizes) + 1),
+    ]
+    for r in data["rows"]:
+        if "unavailable" in r:
+            lines.append(f"| {r['method']} | unavailable: {r['unavailable']} |")
+        else:
+            lines.append(f"| {r['method']} | " + " | ".join(f"{v:.2f}" for v in r["ms"]) + " |")
     return lines
 
 
-def speed_section() -> str:
+def speed_data() -> dict:
+    """Builder of the ``grouping-speed`` section (about a minute of one core)."""
+    return timing_data()
+
+
+def speed_section(data: dict) -> str:
     """The ``grouping-speed`` section of docs/RESULTS.md."""
     return "\n".join(
         [
             "## Grouping inference time",
             "",
-            "Median per-frame `predict` time in milliseconds over 15 random F-formation layouts per size, one",
+            f"Median per-frame `predict` time in milliseconds over {data['frames']} random F-formation layouts per size, one",
             "core (OMP/BLAS threads = 1, torch threads = 1), on the shared development machine (other jobs",
             "were running, so treat differences under ~2x as noise). Measured by",
             "`python -m benchmarks.bench_grouping` (this section: `python -m benchmarks.make_results --section grouping-speed`).",
@@ -101,7 +118,7 @@ def speed_section() -> str:
             "6 m (sparse inference, `services/grouper/growl/inference.py`), which gives the same groups as",
             "scoring every pair (tests/test_growl_sparse.py).",
             "",
-            *timing_table(),
+            *timing_table(data),
         ]
     )
 
@@ -112,7 +129,7 @@ def main(argv=None) -> int:
     parser.add_argument("--frames", type=int, default=15, help="scenes per size (median reported)")
     args = parser.parse_args(argv)
     print("median per-frame inference time, ms, one core (OMP/BLAS threads = 1, torch threads = 1)")
-    for line in timing_table(tuple(args.sizes), args.frames):
+    for line in timing_table(timing_data(tuple(args.sizes), args.frames)):
         print(line, flush=True)
     return 0
 

@@ -40,16 +40,13 @@ from services.grouper.protocols import paper_splits, temporal_holdout
 SIZES = (6, 18, 50, 100, 200)
 
 
-def inference_rows(sizes=SIZES, frames: int = 40, model: str = "") -> list[str]:
+def inference_data(sizes=SIZES, frames: int = 40, model: str = "") -> dict:
+    """Median per-frame ``predict`` time of a GROWL model (the bundled one by default) per crowd size,
+    split into network and grouping, with the working thread's CPU time."""
     est = make_method("growl", model=model)
     est.predict(random_scene(np.random.default_rng(1), 6))  # loads the model (model_id, sha256)
     rng = np.random.default_rng(0)
-    lines = [
-        f"model `{est.model_id}` (sha256 {est.sha256[:12]}), threshold {est.threshold_used:.2f}",
-        "",
-        "| people | predict total (ms) | network (ms) | grouping (ms) | predict CPU time (ms) |",
-        "| --- | --- | --- | --- | --- |",
-    ]
+    rows = []
     for n in sizes:
         scenes = [random_scene(rng, n, f"n{n}_{k}") for k in range(frames)]
         est.predict(scenes[0])  # warm-up
@@ -67,11 +64,21 @@ def inference_rows(sizes=SIZES, frames: int = 40, model: str = "") -> list[str]:
             total.append(1000 * (t1 - t0))
             net.append(1000 * (t2 - t1))
             grp.append(1000 * (t3 - t2))
-        lines.append(
-            f"| {n} | {statistics.median(total):.2f} | {statistics.median(net):.2f} | {statistics.median(grp):.2f} "
-            f"| {statistics.median(cpu):.2f} |"
-        )
-    return lines
+        rows.append({"people": n, "total_ms": statistics.median(total), "network_ms": statistics.median(net),
+                     "grouping_ms": statistics.median(grp), "cpu_ms": statistics.median(cpu)})
+    return {"model_id": est.model_id, "sha256": est.sha256, "threshold": float(est.threshold_used), "frames": frames, "rows": rows}
+
+
+def inference_lines(data: dict) -> list[str]:
+    """The markdown of :func:`inference_data`: the model, then one table row per crowd size."""
+    return [
+        f"model `{data['model_id']}` (sha256 {data['sha256'][:12]}), threshold {data['threshold']:.2f}",
+        "",
+        "| people | predict total (ms) | network (ms) | grouping (ms) | predict CPU time (ms) |",
+        "| --- | --- | --- | --- | --- |",
+        *(f"| {r['people']} | {r['total_ms']:.2f} | {r['network_ms']:.2f} | {r['grouping_ms']:.2f} | {r['cpu_ms']:.2f} |"
+          for r in data["rows"]),
+    ]
 
 
 def _fit_seconds(method: str, train, val, **params) -> float:
@@ -80,38 +87,49 @@ def _fit_seconds(method: str, train, val, **params) -> float:
     return time.perf_counter() - t0
 
 
-def training_rows() -> list[str]:
+def training_data() -> dict:
+    """Wall time of one ``fit`` of each method on the paper-protocol frames, and of the shipped model's recipe."""
+    torch.set_num_threads(1)
     ps = read_frames(dataset_file("salsa_ps"))
     split = paper_splits(ps, seeds=1)[0]
-    lines = ["| what | frames (train + validation) | networks x epochs | seconds |", "| --- | --- | --- | --- |"]
-    n = f"{len(split.train)} + {len(split.validation)}"
+    rows = []
     for label, method, params in (
         ("GROWL paper configuration, one paper-protocol run", "growl", {"config": "paper"}),
         ("GROWL best configuration, same frames", "growl", {"config": "best"}),
         ("GCFF (stride/MDL grid on validation)", "gcff", {}),
         ("REFORM (classifier selection on validation)", "reform", {}),
     ):
-        plan = _plan(params["config"], len(split.train)) if method == "growl" else "-"
-        lines.append(f"| {label} | {n} | {plan} | {_fit_seconds(method, split.train, split.validation, **params):.1f} |")
+        plan = _plan(params["config"], len(split.train)) if method == "growl" else None
+        rows.append({"what": label, "frames": [len(split.train), len(split.validation)], "plan": plan,
+                     "seconds": _fit_seconds(method, split.train, split.validation, **params)})
     fit, val = [], []
     for name in ("salsa_ps", "salsa_cpp", "cocktail_party", "coffeebreak"):
         a, b = temporal_holdout(read_frames(dataset_file(name)))
         fit += a
         val += b
     secs = _fit_seconds("growl", fit, val, config="best")
-    lines.append(f"| GROWL shipped default model (best, 4 datasets) | {len(fit)} + {len(val)} | {_plan('best', len(fit))} | {secs:.1f} |")
+    rows.append({"what": "GROWL shipped default model (best, 4 datasets)", "frames": [len(fit), len(val)],
+                 "plan": _plan("best", len(fit)), "seconds": secs})
+    return {"rows": rows}
+
+
+def training_lines(data: dict) -> list[str]:
+    """The markdown table of :func:`training_data`."""
+    lines = ["| what | frames (train + validation) | networks x epochs | seconds |", "| --- | --- | --- | --- |"]
+    for r in data["rows"]:
+        plan = f"{r['plan']['members']} x {r['plan']['epochs']}" if r["plan"] else "-"
+        lines.append(f"| {r['what']} | {r['frames'][0]} + {r['frames'][1]} | {plan} | {r['seconds']:.1f} |")
     return lines
 
 
-def _plan(config_name: str, n_frames: int) -> str:
-    """``members x epochs`` that training runs for configuration ``config_name`` on ``n_frames`` frames."""
+def _plan(config_name: str, n_frames: int) -> dict:
+    """The networks (``members``) and epochs that training runs for configuration ``config_name`` on ``n_frames`` frames."""
     config = get_config(config_name)
-    return f"{config.members} x {planned_epochs(config, n_frames)}"
+    return {"members": config.members, "epochs": planned_epochs(config, n_frames)}
 
 
-def training_section() -> str:
+def training_section(data: dict) -> str:
     """The ``growl-training-time`` section of docs/RESULTS.md (one core, one run of each)."""
-    torch.set_num_threads(1)
     return "\n".join(
         [
             "## GROWL training time",
@@ -126,7 +144,7 @@ def training_section() -> str:
             "(`training.planned_epochs`). Measured by",
             "`python -m benchmarks.bench_growl` (this section: `python -m benchmarks.make_results --section growl-training-time`).",
             "",
-            *training_rows(),
+            *training_lines(data),
         ]
     )
 
@@ -141,12 +159,12 @@ def main(argv=None) -> int:
     torch.set_num_threads(1)
     print("GROWL median per-frame inference time, one core")
     for model in ("", *args.model):
-        for line in inference_rows(tuple(args.sizes), args.frames, model):
+        for line in inference_lines(inference_data(tuple(args.sizes), args.frames, model)):
             print(line, flush=True)
         print(flush=True)
     if not args.no_training:
         print("\ntraining / fitting time, one core")
-        for line in training_rows():
+        for line in training_lines(training_data()):
             print(line, flush=True)
     return 0
 

@@ -42,7 +42,8 @@ from common.truth_match import relabel
 from services.sources.demo_camera import DemoScenario
 from services.sources.pacing import Pacer, wait_for_subscriber
 
-RESULT_FILE = Path(__file__).resolve().parent / "results" / "pipeline.json"
+# the run store (the ``pipeline`` section's own JSON, benchmarks/results/pipeline.json, is built from it)
+RESULT_FILE = Path(__file__).resolve().parent / "results" / "pipeline_runs.json"
 
 
 def proc_cpu_s(pid: int) -> float:
@@ -187,11 +188,22 @@ def print_report(r: dict) -> None:
     print(f"  Setti F1@2/3 vs synthetic truth {r['setti_f1_T2/3']}; models {r['models']}")
 
 
-def pipeline_section() -> str:
-    """The ``pipeline`` section of docs/RESULTS.md, from the last saved run (benchmarks/results/pipeline.json)."""
+def pipeline_data() -> dict:
+    """Builder of the ``pipeline`` section: the runs last saved by ``--save`` (benchmarks/results/pipeline_runs.json,
+    the run store; the live benchmark itself takes minutes and loads every core, so it is run on its own)."""
     if not RESULT_FILE.is_file():
+        return {"runs": []}
+    runs = json.loads(RESULT_FILE.read_text(encoding="utf-8"))
+    if not isinstance(runs, list):
+        raise ValueError(f"{RESULT_FILE}: expected a list of runs, got {type(runs).__name__}")
+    return {"runs": runs}
+
+
+def pipeline_section(data: dict) -> str:
+    """The ``pipeline`` section of docs/RESULTS.md, from the saved runs of :func:`pipeline_data`."""
+    runs = data["runs"]
+    if not runs:
         return "## Pipeline (Zenoh, end to end)\n\nNot measured yet: run `python -m benchmarks.bench_pipeline --save`."
-    runs = json.loads(RESULT_FILE.read_text())
     lines = ["## Pipeline (Zenoh, end to end)", "",
              "Router + detector + orientation + grouper as separate processes on one 2-core machine shared with other",
              "jobs; 640x480 synthetic RGB-D frames (JPEG colour, raw depth) published by the benchmark. Measured by",

@@ -16,15 +16,17 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
-from typing import Sequence
+from pathlib import Path
 
-from benchmarks.results_growl import ROOT, SEEDS, frames, per_seed_means
+from benchmarks.results_common import SEEDS, frames, per_seed_means
 from services.grouper.evaluation import evaluate
 from services.grouper.growl.config import GrowlConfig, get_config
 
 WORKERS = int(os.environ.get("VARIANT_WORKERS", "2"))
-STORE = ROOT / "benchmarks" / "results" / "growl_seed_runs.json"
+# the store sits beside this module (the benchmarks run from a checkout, never from an installed package)
+STORE = Path(__file__).resolve().parent / "results" / "growl_seed_runs.json"
 
 # (configuration name, test data, protocol, training data names)
 Job = tuple[str, str, str, tuple[str, ...]]
@@ -44,6 +46,12 @@ def _evaluate(name: str, data: str, protocol: str, train: tuple[str, ...]) -> Ru
     train_frames = [f for t in train for f in frames(t)] or None
     res = evaluate("growl", frames(data), protocol, {"config": name}, train_frames, SEEDS)
     return per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1"), time.perf_counter() - t0
+
+
+def missing_runs(jobs: Sequence[Job]) -> list[Job]:
+    """The jobs the store does not hold yet (what ``seed_runs`` would train), without training any."""
+    stored = json.loads(STORE.read_text(encoding="utf-8")) if STORE.is_file() else {}
+    return [job for job in jobs if run_key(*job) not in stored]
 
 
 def seed_runs(jobs: Sequence[Job]) -> list[Run]:

@@ -17,10 +17,11 @@ from __future__ import annotations
 
 import os
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
+from benchmarks.results_common import cell, command_line, frames, per_seed_means, stat_of
 from benchmarks.results_grouping import DATA_ARG, command
-from benchmarks.results_growl import frames, mean_std_cell, per_seed_means
 from services.grouper.evaluation import evaluate
 
 SEEDS = int(os.environ.get("AUX_SEEDS", "3"))
@@ -39,9 +40,10 @@ METHODS: tuple[tuple[str, str, dict[str, Any]], ...] = (
 )
 
 
-def auxiliary_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
+def auxiliary_data(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> dict[str, Any]:
+    """Every method of ``METHODS`` on each setting, trained with the auxiliary datasets (GROWL: AUX_SEEDS seeds)."""
     wanted = os.environ.get("AUX_SETTINGS", "")
-    rows, cmds = [], []
+    rows: list[dict[str, Any]] = []
     for target, protocol, train, aux in SETTINGS:
         if wanted and target not in wanted.split(","):
             continue
@@ -53,23 +55,31 @@ def auxiliary_section(log: Callable[[str], None] = lambda m: print(m, flush=True
             res = evaluate(method, frames(target), protocol, params, frames(train) if train else None, seeds,
                            auxiliary=auxiliary, repeat=REPEAT)
             f23, f1 = per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1")
-            rows.append(f"| {setting} | {label} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {len(f23)} |")
             extra = ["--auxiliary " + " ".join(DATA_ARG.format(name=a) for a in aux), f"--repeat {REPEAT}"]
-            cmd = command(method, params, seeds, target, protocol, train, "head", extra)
-            cmds.append(f"    {cmd}   # {time.perf_counter() - t0:.0f} s")
-            log(f"auxiliary {target} {label}: {mean_std_cell(f23)} / {mean_std_cell(f1)}")
+            rows.append({"setting": setting, "method": label, "f1_23": stat_of(f23, keep_values=True),
+                         "f1_1": stat_of(f1, keep_values=True), "seeds": len(f23),
+                         "command": command(method, params, seeds, target, protocol, train, "head", extra),
+                         "seconds": time.perf_counter() - t0})
+            log(f"auxiliary {target} {label}: {cell(rows[-1]['f1_23'])} / {cell(rows[-1]['f1_1'])}")
+    return {"seeds": SEEDS, "settings": wanted, "repeat": REPEAT, "max_steps": MAX_STEPS, "rows": rows}
+
+
+def auxiliary_section(data: dict[str, Any]) -> str:
+    rows = [f"| {r['setting']} | {r['method']} | {cell(r['f1_23'])} | {cell(r['f1_1'])} | {r['seeds']} |" for r in data["rows"]]
+    cmds = [command_line(r["command"], r["seconds"]) for r in data["rows"]]
+    wanted, seeds, repeat, max_steps = data["settings"], data["seeds"], data["repeat"], data["max_steps"]
     return "\n".join(
         [
             "## Training with auxiliary datasets",
             "",
             "Every method trained on the target's training part (repeated "
-            f"{REPEAT} times) plus the other shared datasets named in the setting; validation and test parts are the "
+            f"{repeat} times) plus the other shared datasets named in the setting; validation and test parts are the "
             "protocol's own, and the baselines see the same training frames. ± is the std over GROWL training seeds "
             "(per seed: mean over folds); GCFF and REFORM are deterministic here. Compare with the single-dataset rows "
             "of the grouping section. GROWL keeps the optimiser budget of the single-dataset runs "
-            f"(`max_steps={MAX_STEPS}`), so the extra data is not extra training time.",
+            f"(`max_steps={max_steps}`), so the extra data is not extra training time.",
             "",
-            f"Generated with AUX_SEEDS={SEEDS}" + (f" AUX_SETTINGS={wanted}" if wanted else "") + " (benchmarks/results_auxiliary.py).",
+            f"Generated with AUX_SEEDS={seeds}" + (f" AUX_SETTINGS={wanted}" if wanted else "") + " (benchmarks/results_auxiliary.py).",
             "",
             "| setting | method | F1 @2/3 | F1 @1 | seeds |",
             "| --- | --- | --- | --- | --- |",

@@ -15,13 +15,14 @@ Environment knobs: GROWL_SEEDS [5] training seeds.
 from __future__ import annotations
 
 import time
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
 from benchmarks.growl_seed_runs import seed_runs
+from benchmarks.results_common import SEEDS, cell, command_line, frames, stat_of
 from benchmarks.results_grouping import command
-from benchmarks.results_growl import SEEDS, frames, mean_std_cell
 from common.scene import Frame
 from services.grouper.evaluation import evaluate
 
@@ -29,7 +30,7 @@ COPIES = (
     ("cocktail_party", "GCFF release (head tracker)"),
     ("cocktail_party_dante", "DANTE's copy (provenance undocumented)"),
 )
-BASELINES = (
+BASELINES: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("GCFF", "gcff", {}),
     ("GCFF, fixed 70 cm / 30000 cm²", "gcff", {"preset": "cocktail_party"}),
     ("REFORM", "reform", {}),
@@ -58,22 +59,32 @@ def facing_alignment(scene: Sequence[Frame]) -> float:
     return float(np.mean(cosines))
 
 
-def copies_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
+def copies_data(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> dict[str, Any]:
+    """Each copy's facing alignment, GROWL best from the run store and each baseline under folds5 (about a minute)."""
     growl = seed_runs([("best", data, "folds5", ()) for data, _ in COPIES])
-    rows, cmds = [], []
+    rows, commands = [], []
     for (data, label), (f23, f1, seconds) in zip(COPIES, growl):
         align = facing_alignment(frames(data))
         setting = f"`{data}`: {label}"
-        rows.append(f"| {setting} | {align:.3f} | GROWL best ({SEEDS} seeds) | {mean_std_cell(f23)} | {mean_std_cell(f1)} |")
-        cmds.append(f"    {command('growl', {}, SEEDS, data, 'folds5', None, 'head')}   # {seconds:.0f} s")
+        rows.append({"copy": setting, "alignment": align, "method": f"GROWL best ({SEEDS} seeds)",
+                     "f1_23": stat_of(f23, keep_values=True), "f1_1": stat_of(f1, keep_values=True)})
+        commands.append({"command": command("growl", {}, SEEDS, data, "folds5", None, "head"), "seconds": seconds})
         log(f"copies {data} GROWL best: {np.mean(f23):.3f} / {np.mean(f1):.3f}")
         for name, method, params in BASELINES:
             t0 = time.perf_counter()
             s = evaluate(method, frames(data), "folds5", params)["summary"]
-            cell = lambda t: f"{s[t]['f1']['mean']:.3f} ± {s[t]['f1']['std']:.3f}"
-            rows.append(f"| {setting} | {align:.3f} | {name} | {cell('T=2/3')} | {cell('T=1')} |")
-            cmds.append(f"    {command(method, params, None, data, 'folds5', None, 'head')}   # {time.perf_counter() - t0:.0f} s")
+            rows.append({"copy": setting, "alignment": align, "method": name,
+                         **{key: {"mean": float(s[t]["f1"]["mean"]), "std": float(s[t]["f1"]["std"])}
+                            for key, t in (("f1_23", "T=2/3"), ("f1_1", "T=1"))}})
+            commands.append({"command": command(method, params, None, data, "folds5", None, "head"), "seconds": time.perf_counter() - t0})
             log(f"copies {data} {name}: {s['T=2/3']['f1']['mean']:.3f}")
+    return {"seeds": SEEDS, "rows": rows, "commands": commands}
+
+
+def copies_section(data: dict[str, Any]) -> str:
+    rows = [f"| {r['copy']} | {r['alignment']:.3f} | {r['method']} | {cell(r['f1_23'])} | {cell(r['f1_1'])} |" for r in data["rows"]]
+    cmds = [command_line(c["command"], c["seconds"]) for c in data["commands"]]
+    seeds = data["seeds"]
     return "\n".join(
         [
             "## Cocktail Party: the GCFF release and DANTE's copy",
@@ -86,7 +97,7 @@ def copies_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) 
             "and tested on the other. \"facing alignment\" is the mean cosine between a group member's facing "
             "direction and the direction to its group's centroid (`results_copies.facing_alignment`), over every "
             "member of every group: how much the copy's orientations say about the groups. F1: mean ± std over folds "
-            f"for the baselines; for GROWL, mean ± std over {SEEDS} training seeds of the mean over folds.",
+            f"for the baselines; for GROWL, mean ± std over {seeds} training seeds of the mean over folds.",
             "",
             "| copy | facing alignment | method | F1 @2/3 | F1 @1 |",
             "| --- | --- | --- | --- | --- |",

@@ -1,18 +1,23 @@
 """The ``grouping`` section of docs/RESULTS.md: every grouping method on every benchmark setting.
 
-Extend ``GROUPING_METHODS`` to add rows (e.g. GROWL); ``SETTINGS`` lists the data and protocols.
+``grouping_data`` measures (benchmarks/results/grouping.json), ``grouping_section`` renders it and
+``f1_table`` (from the summary plot's module) is what other sections and the plot read from it. Extend ``GROUPING_METHODS`` to add rows (e.g. GROWL); ``SETTINGS`` lists the data and protocols.
 """
 
 from __future__ import annotations
 
 import time
-from pathlib import Path
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
+from benchmarks.results_common import cell, command_line, setting_label
+from common.paths import dataset_file
 from common.scene_io import read_frames
 from services.grouper.evaluation import evaluate
+from services.grouper.plots.summary_table import f1_table
 
-DATASETS = Path(__file__).resolve().parents[1].parent / "shared" / "datasets"
+__all__ = ["GROUPING_METHODS", "SETTINGS", "command", "f1_table", "grouping_data", "grouping_section"]
+
 DATA_ARG = "../shared/datasets/{name}/frames.jsonl"  # as written in the reproduce commands (repo root)
 
 # (row label, method name, --set parameters, --seeds); growl rows are appended by the GROWL work.
@@ -61,17 +66,20 @@ def command(
     return " ".join(parts)
 
 
-def _cell(stat: dict[str, float], runs: int) -> str:
-    return f"{stat['mean']:.3f}" if runs == 1 else f"{stat['mean']:.3f} ± {stat['std']:.3f}"
+def _stat(summary_stat: dict[str, float], runs: int) -> dict[str, float | None]:
+    """An ``evaluate`` summary figure as a stat (no std for a single split)."""
+    return {"mean": float(summary_stat["mean"]), "std": None if runs == 1 else float(summary_stat["std"])}
 
 
-def grouping_section() -> str:
-    rows, details, commands = [], [], []
+def grouping_data() -> dict[str, Any]:
+    """Every method of ``GROUPING_METHODS`` on every setting of ``SETTINGS`` (minutes for the baselines,
+    about 15 min of one core for the GROWL best rows)."""
+    rows = []
     cache: dict[tuple[str, str], list] = {}
 
     def frames(name: str, orientation: str):
         if (name, orientation) not in cache:
-            cache[(name, orientation)] = read_frames(DATASETS / name / "frames.jsonl", orientation=orientation)
+            cache[(name, orientation)] = read_frames(dataset_file(name), orientation=orientation)
         return cache[(name, orientation)]
 
     for data, protocol, train, orientation in SETTINGS:
@@ -83,18 +91,31 @@ def grouping_section() -> str:
             )
             elapsed = time.perf_counter() - t0
             s, n = result["summary"], result["summary"]["runs"]
-            setting = f"{data} ({protocol}{', trained on ' + train if train else ''})"
-            selected = sorted({r["model_id"] for r in result["runs"]})
-            cells = [_cell(s[t][k], n) for t in ("T=2/3", "T=1") for k in ("precision", "recall", "f1")]
-            rows.append(f"| {setting} | {label} | " + " | ".join(cells) + f" | {_cell(s['growl_compat']['f1'], n)} | {n} |")
-            degenerate = {k: sum(r["scores"]["T=2/3"]["degenerate"][k] for r in result["runs"]) for k in ("no_detection", "no_truth", "both_empty")}
-            n_test = sum(r["n_test"] for r in result["runs"])
-            details.append(
-                f"| {setting} | {label} | {_cell(s['T=2/3']['mean_frame_f1'], n)} | {_cell(s['T=1']['mean_frame_f1'], n)} | "
-                f"{n_test} | {degenerate['no_detection']} / {degenerate['no_truth']} / {degenerate['both_empty']} | "
-                + "; ".join(f"`{m}`" for m in selected) + " |"
-            )
-            commands.append(f"    {command(method, params, seeds, data, protocol, train, orientation)}   # {elapsed:.0f} s")
+            scores = {t: {k: _stat(s[t][k], n) for k in ("precision", "recall", "f1", "mean_frame_f1")} for t in ("T=2/3", "T=1")}
+            rows.append({
+                "setting": setting_label(data, protocol, train), "method": label, "runs": n,
+                "scores": {**scores, "growl_compat": {"f1": _stat(s["growl_compat"]["f1"], n)}},
+                "test_frames": sum(r["n_test"] for r in result["runs"]),
+                "degenerate": {k: sum(r["scores"]["T=2/3"]["degenerate"][k] for r in result["runs"])
+                               for k in ("no_detection", "no_truth", "both_empty")},
+                "selected_models": sorted({r["model_id"] for r in result["runs"]}),
+                "command": command(method, params, seeds, data, protocol, train, orientation), "seconds": elapsed,
+            })
+    return {"rows": rows}
+
+
+def grouping_section(data: dict[str, Any]) -> str:
+    rows, details, commands = [], [], []
+    for r in data["rows"]:
+        s, d = r["scores"], r["degenerate"]
+        cells = [cell(s[t][k]) for t in ("T=2/3", "T=1") for k in ("precision", "recall", "f1")]
+        rows.append(f"| {r['setting']} | {r['method']} | " + " | ".join(cells) + f" | {cell(s['growl_compat']['f1'])} | {r['runs']} |")
+        details.append(
+            f"| {r['setting']} | {r['method']} | {cell(s['T=2/3']['mean_frame_f1'])} | {cell(s['T=1']['mean_frame_f1'])} | "
+            f"{r['test_frames']} | {d['no_detection']} / {d['no_truth']} / {d['both_empty']} | "
+            + "; ".join(f"`{m}`" for m in r["selected_models"]) + " |"
+        )
+        commands.append(command_line(r["command"], r["seconds"]))
     return "\n".join(
         [
             "## Grouping (Setti metric)",

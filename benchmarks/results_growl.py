@@ -1,7 +1,7 @@
 """The GROWL sections of docs/RESULTS.md: ``growl`` (cross-dataset transfer, ablations, speed, figures),
 ``growl-seeds`` (the seed study) and ``growl-paper`` (the paper's protocol).
 
-    python -m benchmarks.make_results --section growl      # after the grouping section (reads its table)
+    python -m benchmarks.make_results --section growl      # after the grouping section (reads its JSON)
 
 Environment knobs (defaults in brackets): GROWL_SEEDS [5] training seeds on the honest protocols,
 GROWL_PAPER_REPEATS [30, as in the paper] random splits of the paper protocol,
@@ -13,24 +13,23 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
-from benchmarks.results_grouping import DATASETS, SETTINGS, command
-from common.scene import Frame
-from common.scene_io import read_frames
+from benchmarks.growl_seed_runs import seed_runs
+from benchmarks.make_results import load_data
+from benchmarks.results_common import SEEDS, cell, command_line, frames, per_seed_means, setting_label, stat_of, values_cell
+from benchmarks.results_grouping import SETTINGS, command, f1_table
 from services.grouper.evaluation import evaluate, score_predictions
 from services.grouper.growl.config import ABLATIONS
 from services.grouper.methods import make_method
-from services.grouper.plots.drawing import draw_frame_comparison, draw_summary, parse_results_table, write_png
+from services.grouper.plots.drawing import draw_frame_comparison, draw_summary, write_png
 from services.grouper.protocols import paper_splits, temporal_holdout
 
-ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "docs" / "RESULTS.md"
-FIGURES = ROOT / "docs" / "figures"
-SEEDS = int(os.environ.get("GROWL_SEEDS", "5"))
+FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"  # the benchmarks write into a checkout
 PAPER_REPEATS = int(os.environ.get("GROWL_PAPER_REPEATS", "30"))
 # The published repository's own CSV (REFERENCES.md §1.8): 5 runs, salsa_ps random 40 % test, leaky
 # test-time graph, lenient scorer, mean of per-frame F1. The paper's PDF table was not in our sources.
@@ -41,65 +40,45 @@ ABLATION_SETTINGS = tuple(
 )
 TRANSFER_TARGETS = ("cocktail_party", "coffeebreak")
 TRANSFER_TRAIN = ("salsa_ps", "salsa_cpp")
-TRANSFER_METHODS = (("GROWL best", "growl", {}), ("GCFF", "gcff", {}), ("REFORM", "reform", {}), ("proximity", "proximity", {}))
+TRANSFER_METHODS: tuple[tuple[str, str, dict[str, Any]], ...] = (("GROWL best", "growl", {}), ("GCFF", "gcff", {}), ("REFORM", "reform", {}), ("proximity", "proximity", {}))
 
-_cache: dict[str, list[Frame]] = {}
-
-
-def frames(name: str) -> list[Frame]:
-    if name not in _cache:
-        _cache[name] = read_frames(DATASETS / name / "frames.jsonl")
-    return _cache[name]
+Log = Callable[[str], None]
 
 
-def per_seed_means(result: dict[str, Any], key: str) -> list[float]:
-    """The protocol's F1 at ``key`` per training seed (mean over folds), seeds in order."""
-    by_seed: dict[int, list[float]] = {}
-    for run in result["runs"]:
-        by_seed.setdefault(int(run.get("seed", 0)), []).append(run["scores"][key]["f1"])
-    return [float(np.mean(v)) for _, v in sorted(by_seed.items())]
+def _print(message: str) -> None:
+    print(message, flush=True)
 
 
-def mean_std_cell(values: Sequence[float]) -> str:
-    a = np.asarray(values, dtype=float)
-    return f"{a.mean():.3f} ± {a.std(ddof=1):.3f}" if a.size > 1 else f"{a.mean():.3f}"
-
-
-def _setting(data: str, protocol: str, train: str | None) -> str:
-    return f"{data} ({protocol}{', trained on ' + train if train else ''})"
-
-
-def seed_table(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
-    """Best over SEEDS seeds: per seed the protocol's mean F1 (over folds), then mean ± std over seeds
-    (runs stored by ``growl_seed_runs``, so a setting already measured is not trained again)."""
-    from benchmarks.growl_seed_runs import seed_runs  # here, not at the top: that module imports this one
-
-    baselines = parse_results_table(RESULTS.read_text(encoding="utf-8")) if RESULTS.is_file() else {}
+def seeds_data(log: Log = _print) -> dict[str, Any]:
+    """``best`` over SEEDS seeds on each honest protocol (runs read from, or added to, the run store of
+    ``growl_seed_runs``), each against the strongest baseline of the grouping section's data."""
+    baselines = f1_table(load_data("grouping"))
     jobs = [("best", data, protocol, (train,) if train else ()) for data, protocol, train, _ in SETTINGS]
-    rows, cmds = [], []
+    rows = []
     for (data, protocol, train, _), (f23, f1, seconds) in zip(SETTINGS, seed_runs(jobs)):
-        setting = _setting(data, protocol, train)
+        setting = setting_label(data, protocol, train)
         base = {m: v for m, v in baselines.get(setting, {}).items() if not m.startswith("GROWL") and m != "one-group"}
-        best23 = max(base.items(), key=lambda kv: kv[1][0]) if base else ("-", (float("nan"),) * 2)
-        best1 = max(base.items(), key=lambda kv: kv[1][1]) if base else ("-", (float("nan"),) * 2)
-        beats = bool(base) and np.mean(f23) > best23[1][0] and np.mean(f1) > best1[1][1]
-        per = ", ".join(f"{a:.3f}" for a in f23)
-        rows.append(
-            f"| {setting} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {per} | {best23[1][0]:.3f} ({best23[0]}) | {best1[1][1]:.3f} ({best1[0]}) | "
-            f"{'yes' if beats else 'no'} |"
-        )
-        cmds.append(f"    {command('growl', {}, SEEDS, data, protocol, train, 'head')}   # {seconds:.0f} s")
+        best23 = max(base.items(), key=lambda kv: kv[1][0]) if base else None
+        best1 = max(base.items(), key=lambda kv: kv[1][1]) if base else None
+        rows.append({
+            "setting": setting, "f1_23": stat_of(f23, keep_values=True), "f1_1": stat_of(f1, keep_values=True),
+            "best_baseline_23": {"method": best23[0], "f1": best23[1][0]} if best23 else None,
+            "best_baseline_1": {"method": best1[0], "f1": best1[1][1]} if best1 else None,
+            "beats_both": bool(best23 and best1 and np.mean(f23) > best23[1][0] and np.mean(f1) > best1[1][1]),
+            "command": command("growl", {}, SEEDS, data, protocol, train, "head"), "seconds": seconds,
+        })
         log(f"seeds {setting}: {np.mean(f23):.3f} / {np.mean(f1):.3f}")
-    return rows, cmds
+    return {"seeds": SEEDS, "rows": rows}
 
 
-def paper_protocol(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
+def paper_data(log: Log = _print) -> dict[str, Any]:
     """Train on a random 60 % of salsa_ps (GROWL's split; 20 % of it held out for validation), test on
     the other 40 %, on all of salsa_cpp, and on salsa_all minus the training frames."""
     ps, cpp = frames("salsa_ps"), frames("salsa_cpp")
     splits = paper_splits(ps, seeds=PAPER_REPEATS)
     rows = []
-    for label, method, params in (("GROWL paper", "growl-paper", {}), ("GROWL best", "growl", {}), ("GCFF", "gcff", {})):
+    methods: tuple[tuple[str, str, dict[str, Any]], ...] = (("GROWL paper", "growl-paper", {}), ("GROWL best", "growl", {}), ("GCFF", "gcff", {}))
+    for label, method, params in methods:
         t0 = time.perf_counter()
         scores: dict[str, list[dict[str, Any]]] = {"ps": [], "cpp": [], "all": []}
         for k, split in enumerate(splits):
@@ -112,118 +91,129 @@ def paper_protocol(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
             scores["ps"].append(score_predictions(split.test, pred_ps))
             scores["cpp"].append(score_predictions(cpp, pred_cpp))
             scores["all"].append(score_predictions(list(split.test) + cpp, pred_ps + pred_cpp))
-        cells = []
-        for key in ("ps", "cpp", "all"):
-            s = scores[key]
-            cells += [mean_std_cell([x["T=2/3"]["f1"] for x in s]), mean_std_cell([x["T=1"]["f1"] for x in s]), mean_std_cell([x["growl_compat"]["f1"] for x in s])]
-        published = f"{np.mean(PUBLISHED_PS_RUNS):.3f} ± {np.std(PUBLISHED_PS_RUNS, ddof=1):.3f}" if method == "growl-paper" else ""
-        rows.append(f"| {label} | " + " | ".join(cells) + f" | {published} |")
+        rows.append({
+            "method": label,
+            "scores": {part: {"T=2/3": stat_of([x["T=2/3"]["f1"] for x in s]), "T=1": stat_of([x["T=1"]["f1"] for x in s]),
+                              "compat": stat_of([x["growl_compat"]["f1"] for x in s])} for part, s in scores.items()},
+            "published": stat_of(PUBLISHED_PS_RUNS) if method == "growl-paper" else None,
+            "seconds": time.perf_counter() - t0,
+        })
         log(f"paper protocol {label}: {time.perf_counter() - t0:.0f} s")
-    cmd = f"    python -m benchmarks.make_results --section growl-paper   # GROWL_PAPER_REPEATS={PAPER_REPEATS} random splits"
-    single = f"    {command('growl-paper', {}, PAPER_REPEATS, 'salsa_ps', 'paper', None, 'head')}   # the salsa_ps test part only"
-    return rows, [cmd, single]
+    commands = [
+        {"command": "python -m benchmarks.make_results --section growl-paper", "note": f"GROWL_PAPER_REPEATS={PAPER_REPEATS} random splits"},
+        {"command": command("growl-paper", {}, PAPER_REPEATS, "salsa_ps", "paper", None, "head"), "note": "the salsa_ps test part only"},
+    ]
+    return {"repeats": PAPER_REPEATS, "rows": rows, "commands": commands}
 
 
-def transfer_table(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
+def transfer_data(log: Log = _print) -> list[dict[str, Any]]:
     """Train on both SALSA sessions (last 20 % of the joined file order as validation), test elsewhere.
-    GROWL over SEEDS training seeds (mean ± std of the per-seed scores); the baselines are deterministic."""
-    from benchmarks.growl_seed_runs import seed_runs  # here, not at the top: that module imports this one
-
+    GROWL over SEEDS training seeds (from the run store); the baselines are deterministic."""
     salsa = frames("salsa_ps") + frames("salsa_cpp")
     growl_runs = dict(zip(TRANSFER_TARGETS, seed_runs([("best", t, "cross", TRANSFER_TRAIN) for t in TRANSFER_TARGETS])))
-    rows, cmds = [], []
+    rows = []
     for target in TRANSFER_TARGETS:
         for label, method, params in TRANSFER_METHODS:
             seeds = SEEDS if method == "growl" else None
+            model = None
             if method == "growl":
                 f23, f1, seconds = growl_runs[target]
-                model = f"{len(f23)} seeds: " + ", ".join(f"{v:.3f}" for v in f23)
             else:
                 t0 = time.perf_counter()
                 res = evaluate(method, frames(target), "cross", params, salsa, seeds)
                 f23, f1, seconds = per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1"), time.perf_counter() - t0
                 model = res["runs"][0]["model_id"]
-            rows.append(f"| SALSA (ps + cpp) -> {target} | {label} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {model} |")
-            cmds.append(f"    {command(method, params, seeds, target, 'cross', TRANSFER_TRAIN, 'head')}   # {seconds:.0f} s")
+            rows.append({"setting": f"SALSA (ps + cpp) -> {target}", "method": label,
+                         "f1_23": stat_of(f23, keep_values=method == "growl"), "f1_1": stat_of(f1), "model": model,
+                         "command": command(method, params, seeds, target, "cross", TRANSFER_TRAIN, "head"), "seconds": seconds})
             log(f"transfer {target} {label}: {np.mean(f23):.3f}")
-    return rows, cmds
+    return rows
 
 
-def ablation_table(log: Callable[[str], None]) -> tuple[list[str], list[str]]:
-    header_cells = []
-    results: dict[str, list[str]] = {name: [] for name in ABLATIONS}
-    cmds = []
+def ablation_data(log: Log = _print) -> dict[str, Any]:
+    """Seed 0 of every configuration of ``ABLATIONS`` on each of ``ABLATION_SETTINGS``."""
+    settings = [setting_label(data, protocol, train) for data, protocol, train in ABLATION_SETTINGS]
+    scores: dict[str, list[dict[str, float]]] = {name: [] for name in ABLATIONS}
+    commands = []
     for data, protocol, train in ABLATION_SETTINGS:
-        header_cells.append(_setting(data, protocol, train))
-        for name, (label, _) in ABLATIONS.items():
+        for name in ABLATIONS:
             method = "growl-paper" if name.startswith("paper") else "growl"
             params = {"config": name}
             t0 = time.perf_counter()
-            res = evaluate(method, frames(data), protocol, params, frames(train) if train else None, None)
-            s = res["summary"]
-            results[name].append(f"{s['T=2/3']['f1']['mean']:.3f} / {s['T=1']['f1']['mean']:.3f}")
-            cmds.append(f"    {command(method, params, None, data, protocol, train, 'head')}   # {time.perf_counter() - t0:.0f} s")
-            log(f"ablation {name} {data}: {results[name][-1]}")
-    head = "| configuration | name | " + " | ".join(f"{h} F1 @2/3 / @1" for h in header_cells) + " |"
-    rows = [head, "|" + " --- |" * (2 + len(header_cells))]
-    rows += [f"| {label} | `{name}` | " + " | ".join(results[name]) + " |" for name, (label, _) in ABLATIONS.items()]
-    return rows, cmds
+            s = evaluate(method, frames(data), protocol, params, frames(train) if train else None, None)["summary"]
+            scores[name].append({"T=2/3": s["T=2/3"]["f1"]["mean"], "T=1": s["T=1"]["f1"]["mean"]})
+            commands.append({"command": command(method, params, None, data, protocol, train, "head"), "seconds": time.perf_counter() - t0})
+            log(f"ablation {name} {data}: {scores[name][-1]}")
+    rows = [{"label": label, "name": name, "f1": scores[name]} for name, (label, _) in ABLATIONS.items()]
+    return {"data": [s[0] for s in ABLATION_SETTINGS], "settings": settings, "rows": rows, "commands": commands}
 
 
-def speed_lines() -> list[str]:
-    from benchmarks.bench_growl import inference_rows
-
-    return inference_rows()
-
-
-def figures() -> list[str]:
+def figures_data() -> list[dict[str, str]]:
+    """Draw the summary of the grouping section's data and one GROWL frame; the images' links."""
     FIGURES.mkdir(parents=True, exist_ok=True)
     out = []
-    if RESULTS.is_file():
-        table = parse_results_table(RESULTS.read_text(encoding="utf-8"))
-        if table:
-            write_png(FIGURES / "grouping_f1.png", draw_summary(table))
-            out.append("![F1 per setting and method](figures/grouping_f1.png)")
+    table = f1_table(load_data("grouping"))
+    if table:
+        write_png(FIGURES / "grouping_f1.png", draw_summary(table))
+        out.append({"alt": "F1 per setting and method", "path": "figures/grouping_f1.png"})
     cpp = frames("salsa_cpp")
     fit, val = temporal_holdout(frames("salsa_ps"))
     est = make_method("growl").fit(fit, val)
     frame = cpp[len(cpp) // 2]
     write_png(FIGURES / "growl_frame.png", draw_frame_comparison(frame, est.predict(frame), est.pair_probabilities(frame),
                                                                   title=f"GROWL best trained on salsa_ps, salsa_cpp frame {frame.frame}"))
-    out.append("![GROWL on a held-out salsa_cpp frame](figures/growl_frame.png)")
+    out.append({"alt": "GROWL on a held-out salsa_cpp frame", "path": "figures/growl_frame.png"})
     return out
 
 
-def seeds_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
-    """The ``growl-seeds`` section: ``best`` over SEEDS training seeds on each honest protocol."""
-    seed_rows, seed_cmds = seed_table(log)
+def growl_data(log: Log = _print) -> dict[str, Any]:
+    """The ``growl`` section's figures: transfer (GROWL from the run store), ablations, speed, figures."""
+    from benchmarks.bench_growl import inference_data
+
+    return {"seeds": SEEDS, "transfer": transfer_data(log), "ablations": ablation_data(log),
+            "speed": inference_data(), "figures": figures_data()}
+
+
+def seeds_section(data: dict[str, Any]) -> str:
+    """The ``growl-seeds`` section: ``best`` over the seeds on each honest protocol."""
+    rows, cmds = [], []
+    for r in data["rows"]:
+        b23, b1 = r["best_baseline_23"] or {"method": "-", "f1": float("nan")}, r["best_baseline_1"] or {"method": "-", "f1": float("nan")}
+        rows.append(
+            f"| {r['setting']} | {cell(r['f1_23'])} | {cell(r['f1_1'])} | {values_cell(r['f1_23'])} | {b23['f1']:.3f} ({b23['method']}) | "
+            f"{b1['f1']:.3f} ({b1['method']}) | {'yes' if r['beats_both'] else 'no'} |"
+        )
+        cmds.append(command_line(r["command"], r["seconds"]))
     return "\n".join(
         [
             "## GROWL over training seeds",
             "",
-            f"### `best` over {SEEDS} training seeds, against the strongest baseline of the grouping table",
+            f"### `best` over {data['seeds']} training seeds, against the strongest baseline of the grouping table",
             "",
             "Per seed the protocol's score (mean over folds for folds5), then mean ± std over seeds. The best",
             "baseline is read from the grouping section's table (same frames, same protocol).",
             "",
             "| setting | GROWL best F1 @2/3 | GROWL best F1 @1 | per seed F1 @2/3 | best baseline F1 @2/3 | best baseline F1 @1 | beats both |",
             "| --- | --- | --- | --- | --- | --- | --- |",
-            *seed_rows,
+            *rows,
             "",
-            *seed_cmds,
+            *cmds,
             "",
         ]
     )
 
 
-def paper_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
-    """The ``growl-paper`` section: the paper's protocol over PAPER_REPEATS random splits."""
-    paper_rows, paper_cmds = paper_protocol(log)
+def paper_section(data: dict[str, Any]) -> str:
+    """The ``growl-paper`` section: the paper's protocol over its random splits."""
+    rows = []
+    for r in data["rows"]:
+        cells = [cell(r["scores"][part][key]) for part in ("ps", "cpp", "all") for key in ("T=2/3", "T=1", "compat")]
+        rows.append(f"| {r['method']} | " + " | ".join(cells) + f" | {cell(r['published']) if r['published'] else ''} |")
     return "\n".join(
         [
             "## GROWL under the paper's protocol",
             "",
-            f"### The paper's protocol (random 60/40 frames of salsa_ps, {PAPER_REPEATS} repeats, TEMPORALLY LEAKY)",
+            f"### The paper's protocol (random 60/40 frames of salsa_ps, {data['repeats']} repeats, TEMPORALLY LEAKY)",
             "",
             "Training: a random 60 % of salsa_ps frames (a fifth of it held out as validation); test: the other",
             "40 % (ps), all of salsa_cpp (cpp), and salsa_all minus the training frames (all). Mean ± std over",
@@ -233,7 +223,7 @@ def paper_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -
             "",
             "| method | ps F1 @2/3 | ps F1 @1 | ps compat | cpp F1 @2/3 | cpp F1 @1 | cpp compat | all F1 @2/3 | all F1 @1 | all compat | published (ps, compat) |",
             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
-            *paper_rows,
+            *rows,
             "",
             "Why ours differ from the published figures: (1) the published test graph is the test frame's",
             "ground-truth groups, so every embedding already averages over its true group mates — a leak our",
@@ -243,17 +233,27 @@ def paper_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -
             "3-s neighbours on both sides, so ps is an interpolation test — cpp and the honest protocols are not;",
             "(4) runs were filtered and selected on test data there, and one published run collapsed (0.010).",
             "",
-            *paper_cmds,
+            *(command_line(c["command"], note=c["note"]) for c in data["commands"]),
             "",
         ]
     )
 
 
-def growl_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
-    transfer_rows, transfer_cmds = transfer_table(log)
-    ablation_rows, ablation_cmds = ablation_table(log)
-    speed = speed_lines()
-    figs = figures()
+def growl_section(data: dict[str, Any]) -> str:
+    """The ``growl`` section: transfer, ablations, speed and figures."""
+    from benchmarks.bench_growl import inference_lines
+
+    transfer_rows = []
+    for r in data["transfer"]:
+        model = f"{len(r['f1_23']['values'])} seeds: {values_cell(r['f1_23'])}" if r["model"] is None else r["model"]
+        transfer_rows.append(f"| {r['setting']} | {r['method']} | {cell(r['f1_23'])} | {cell(r['f1_1'])} | {model} |")
+    ab = data["ablations"]
+    ablation_rows = [
+        "| configuration | name | " + " | ".join(f"{h} F1 @2/3 / @1" for h in ab["settings"]) + " |",
+        "|" + " --- |" * (2 + len(ab["settings"])),
+        *(f"| {r['label']} | `{r['name']}` | " + " | ".join(f"{c['T=2/3']:.3f} / {c['T=1']:.3f}" for c in r["f1"]) + " |"
+          for r in ab["rows"]),
+    ]
     return "\n".join(
         [
             "## GROWL",
@@ -270,34 +270,34 @@ def growl_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -
             "services/grouper/growl/config.py, growl/ensemble.py).",
             "Setti F1 throughout; protocols as in the grouping section.",
             "",
-            f"Generated with GROWL_ABLATION_DATA={','.join(s[0] for s in ABLATION_SETTINGS)} "
+            f"Generated with GROWL_ABLATION_DATA={','.join(ab['data'])} "
             "(benchmarks/results_growl.py; the shared 2-core machine did not allow the full study in time).",
             "",
             "The seed study and the paper's protocol are the `growl-seeds` and `growl-paper` sections below.",
             "",
             "### Cross-dataset transfer (train on both SALSA sessions, test on another dataset)",
             "",
-            f"GROWL: mean ± std over {SEEDS} training seeds (per seed F1 @2/3 in the last column); the",
+            f"GROWL: mean ± std over {data['seeds']} training seeds (per seed F1 @2/3 in the last column); the",
             "baselines are deterministic (the model each selected on validation is named).",
             "",
             "| setting | method | F1 @2/3 | F1 @1 | model (GROWL: per seed F1 @2/3) |",
             "| --- | --- | --- | --- | --- |",
             *transfer_rows,
             "",
-            *transfer_cmds,
+            *(command_line(r["command"], r["seconds"]) for r in data["transfer"]),
             "",
             "### Ablations (seed 0; each row switches one thing)",
             "",
             *ablation_rows,
             "",
-            *ablation_cmds,
+            *(command_line(c["command"], c["seconds"]) for c in ab["commands"]),
             "",
             "### Speed (one core) — `python -m benchmarks.bench_growl --no-training`",
             "",
-            *speed,
+            *inference_lines(data["speed"]),
             "",
             "### Figures — `python -m services.grouper plot summary --out docs/figures/grouping_f1.png`",
             "",
-            *figs,
+            *(f"![{f['alt']}]({f['path']})" for f in data["figures"]),
         ]
     )

@@ -19,11 +19,12 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
-from typing import Callable
+from typing import Any
 
+from benchmarks.results_common import cell, command_line, frames, per_seed_means, stat_of
 from benchmarks.results_grouping import command
-from benchmarks.results_growl import frames, mean_std_cell, per_seed_means
 from services.grouper.evaluation import evaluate
 from services.grouper.growl.config import get_config
 from services.grouper.growl.training import planned_steps
@@ -60,27 +61,36 @@ def _run(target: str, protocol: str, train: tuple[str, ...], repeat: int, with_s
     return per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1"), time.perf_counter() - t0, budget
 
 
-def synthetic_section(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> str:
+def synthetic_data(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> dict[str, Any]:
+    """Each setting with and without the synthetic scenes, on the same splits, seeds and step budget."""
     wanted = os.environ.get("SYNTH_SETTINGS", "")
     settings = [s for s in SETTINGS if not wanted or s[0] in wanted.split(",")]
     jobs = [(*s, synth) for s in settings for synth in (False, True)]
     with ProcessPoolExecutor(max_workers=max(1, WORKERS)) as pool:
         results = list(pool.map(_run, *zip(*jobs)))
-    rows = []
-    cmds = [f"    python -m services.grouper synthesize --frames {SYNTHETIC_FRAMES} --seed {SYNTHETIC_SEED} --out {SYNTHETIC_FILE}"]
+    rows: list[dict[str, Any]] = []
     for (target, protocol, train, repeat, synth), (f23, f1, seconds, budget) in zip(jobs, results):
         setting = f"{target} ({protocol}{', trained on ' + ' + '.join(train) if train else ''})"
-        label = f"+ {SYNTHETIC_FRAMES} synthetic" if synth else "real only"
         extra = [f"--auxiliary {SYNTHETIC_FILE}", f"--repeat {repeat}"] if synth else []
-        params = _params(budget, synth)
-        rows.append(f"| {setting} | {label} | {mean_std_cell(f23)} | {mean_std_cell(f1)} | {len(f23)} |")
-        cmds.append(f"    {command('growl', params, SEEDS, target, protocol, train, 'head', extra)}   # {seconds:.0f} s")
-        log(f"synthetic {setting} {label}: {mean_std_cell(f23)} / {mean_std_cell(f1)}")
+        rows.append({"setting": setting, "label": f"+ {SYNTHETIC_FRAMES} synthetic" if synth else "real only",
+                     "f1_23": stat_of(f23, keep_values=True), "f1_1": stat_of(f1, keep_values=True), "seeds": len(f23),
+                     "command": command("growl", _params(budget, synth), SEEDS, target, protocol, train, "head", extra),
+                     "seconds": seconds})
+        log(f"synthetic {setting} {rows[-1]['label']}: {cell(rows[-1]['f1_23'])} / {cell(rows[-1]['f1_1'])}")
+    synthesize = f"python -m services.grouper synthesize --frames {SYNTHETIC_FRAMES} --seed {SYNTHETIC_SEED} --out {SYNTHETIC_FILE}"
+    return {"config": CONFIG, "synthetic_frames": SYNTHETIC_FRAMES, "seeds": SEEDS, "settings": wanted,
+            "synthesize_command": synthesize, "rows": rows}
+
+
+def synthetic_section(data: dict[str, Any]) -> str:
+    rows = [f"| {r['setting']} | {r['label']} | {cell(r['f1_23'])} | {cell(r['f1_1'])} | {r['seeds']} |" for r in data["rows"]]
+    cmds = [command_line(data["synthesize_command"]), *(command_line(r["command"], r["seconds"]) for r in data["rows"])]
+    config, n_synthetic, seeds, wanted = data["config"], data["synthetic_frames"], data["seeds"], data["settings"]
     return "\n".join(
         [
             "## GROWL with synthetic F-formations",
             "",
-            f"GROWL `{CONFIG}` (one network of `best`) trained on the protocol's real training frames, and on those plus {SYNTHETIC_FRAMES} synthetic "
+            f"GROWL `{config}` (one network of `best`) trained on the protocol's real training frames, and on those plus {n_synthetic} synthetic "
             "scenes (`python -m services.grouper synthesize`, services/grouper/synthetic_formations.py): groups on rings "
             "and arcs around an empty o-space centre, vis-a-vis, L- and V-shaped pairs, people alone and onlookers, "
             "a quarter of the scenes with headings snapped to 45 or 90 degrees. The synthetic run keeps the real "
@@ -89,10 +99,10 @@ def synthetic_section(log: Callable[[str], None] = lambda m: print(m, flush=True
             "the baselines' rows for the same settings are in the grouping and GROWL sections (GCFF and REFORM have "
             "nothing to learn from extra frames: they tune on validation frames only).",
             "",
-            f"Generated with SYNTH_SEEDS={SEEDS}" + (f" SYNTH_SETTINGS={wanted}" if wanted else "")
+            f"Generated with SYNTH_SEEDS={seeds}" + (f" SYNTH_SETTINGS={wanted}" if wanted else "")
             + " (benchmarks/results_synthetic.py).",
             "",
-            f"| setting | GROWL {CONFIG} trained on | F1 @2/3 | F1 @1 | seeds |",
+            f"| setting | GROWL {config} trained on | F1 @2/3 | F1 @1 | seeds |",
             "| --- | --- | --- | --- | --- |",
             *rows,
             "",

@@ -1,11 +1,12 @@
 """``python -m services.grouper plot``: PNG figures drawn with OpenCV (no plotting library).
 
     python -m services.grouper plot frame --data FILE --frame ID [--method growl] [--set K=V ...] --out frame.png
-    python -m services.grouper plot summary [--results docs/RESULTS.md] --out f1.png
+    python -m services.grouper plot summary [--results benchmarks/results/grouping.json] --out f1.png
 
 ``frame``: one frame from the top, people as oriented arrows, ground-truth groups (left) beside the
 predicted groups (right), pair probabilities as edge shading (methods that have them).
-``summary``: F1 per method and setting at T=2/3 and T=1, read from the grouping table of RESULTS.md.
+``summary``: F1 per method and setting at T=2/3 and T=1, read from the grouping section's JSON (what
+docs/RESULTS.md's grouping table is rendered from).
 """
 
 from __future__ import annotations
@@ -17,9 +18,8 @@ from common.cli import UserError
 from common.scene_io import read_frames
 from services.grouper.cli.common_args import parse_settings
 from services.grouper.methods import make_method, method_names
-from services.grouper.plots.drawing import draw_frame_comparison, draw_summary, parse_results_table, write_png
-
-DEFAULT_RESULTS = Path(__file__).resolve().parents[3] / "docs" / "RESULTS.md"
+from services.grouper.plots.drawing import draw_frame_comparison, draw_summary, write_png
+from services.grouper.plots.summary_table import DEFAULT_GROUPING_JSON, SummaryDataError, read_f1_table
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -32,8 +32,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     f.add_argument("--set", dest="settings", action="append", default=[], metavar="KEY=VALUE", help="method parameter")
     f.add_argument("--orientation", choices=("head", "body"), default="head")
     f.add_argument("--out", required=True, help="PNG to write")
-    s = sub.add_parser("summary", help="F1 per method per setting, from RESULTS.md")
-    s.add_argument("--results", default=str(DEFAULT_RESULTS), help="results markdown (default docs/RESULTS.md)")
+    s = sub.add_parser("summary", help="F1 per method per setting, from the grouping results (JSON)")
+    s.add_argument("--results", default=str(DEFAULT_GROUPING_JSON),
+                   help="the grouping section's JSON (default %(default)s, from the repository root)")
     s.add_argument("--out", required=True, help="PNG to write")
 
 
@@ -57,12 +58,12 @@ def run(args: argparse.Namespace) -> int:
         probs = method.pair_probabilities(frame)
         image = draw_frame_comparison(frame, predicted, probs, title=f"{args.method}  frame {frame.frame}")
     else:
-        path = Path(args.results)
-        if not path.is_file():
-            raise UserError(f"--results {path}: no such file")
-        table = parse_results_table(path.read_text(encoding="utf-8"))
+        try:
+            table = read_f1_table(args.results)
+        except SummaryDataError as exc:
+            raise UserError(f"--results {exc}") from exc
         if not table:
-            raise UserError(f"{path}: no grouping result table found")
+            raise UserError(f"--results {args.results}: the grouping results hold no rows")
         image = draw_summary(table)
     write_png(out, image)
     print(f"wrote {out} ({image.shape[1]}x{image.shape[0]})")

@@ -6,9 +6,8 @@ Images are ``(H, W, 3)`` uint8 BGR arrays; ``write_png`` saves them.
 from __future__ import annotations
 
 import math
-import re
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import cv2
 import numpy as np
@@ -34,7 +33,7 @@ def ascii_label(text: str) -> str:
 
 
 def _colour_of(frame: Frame, groups: Sequence[Group], slots: Sequence[int] | None = None) -> dict[str, tuple[int, int, int]]:
-    colours = {pid: GREY for pid in frame.ids}
+    colours = dict.fromkeys(frame.ids, GREY)
     for k, g in enumerate(groups):
         slot = k if slots is None else slots[k]
         for pid in g:
@@ -135,38 +134,6 @@ def draw_frame_comparison(
     head = np.full((30, body.shape[1], 3), 255, np.uint8)
     cv2.putText(head, ascii_label(title), (10, 21), FONT, 0.6, BLACK, 1, cv2.LINE_AA)
     return np.concatenate([head, body], axis=0)
-
-
-_ROW = re.compile(r"^\|\s*(?P<setting>[^|]+?)\s*\|\s*(?P<method>[^|]+?)\s*\|(?P<rest>.*)\|\s*$")
-
-
-def parse_results_table(markdown: str) -> dict[str, dict[str, tuple[float, float]]]:
-    """``setting -> method -> (F1@2/3, F1@1)`` from the first result table with P/R/F1 columns at both T.
-
-    Cells may be ``0.812`` or ``0.812 ± 0.020``; the mean is taken.
-    """
-    table: dict[str, dict[str, tuple[float, float]]] = {}
-    in_table = False
-    for line in markdown.splitlines():
-        if line.startswith("| setting | method | P @2/3"):
-            if table:
-                break
-            in_table = True
-            continue
-        if not in_table:
-            continue
-        if not line.startswith("|"):
-            break
-        m = _ROW.match(line)
-        if not m or set(m.group("setting")) <= set("- "):
-            continue
-        cells = [c.strip() for c in m.group("rest").split("|")]
-        try:
-            f23, f1 = float(cells[2].split()[0]), float(cells[5].split()[0])
-        except (IndexError, ValueError):
-            continue
-        table.setdefault(m.group("setting"), {})[m.group("method")] = (f23, f1)
-    return table
 
 
 def draw_summary(table: dict[str, dict[str, tuple[float, float]]], width: int = 1100) -> np.ndarray:
