@@ -7,9 +7,10 @@
 ``--data`` takes frame files (JSON lines) or names of datasets under ``../shared/datasets``. Each file is
 split in time: its first 80 % of frames train, its last 20 % are validation, the only frames used to
 choose the checkpoint and the link threshold. ``--search`` first picks the embedding width and epochs
-over the paper's grid by contiguous cross-validation on the training part alone (``growl.search``). The manifest (``OUT`` with ``.json``) records the data,
-protocol, configuration, hyperparameters, validation scores per file, git commit and sha256; its paths are
-relative (``common.paths.portable_path``), so it names no folder of the machine that trained.
+over the paper's grid by contiguous cross-validation on the training part alone (``growl.search``).
+The manifest (``OUT`` with ``.json``) records the data, protocol, configuration, hyperparameters,
+validation scores per file, git commit and sha256; its paths are relative
+(``common.paths.portable_path``), so it names no folder of the machine that trained.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from services.grouper.growl.inference import predict_groups
 from services.grouper.growl.search import PAPER_EPOCHS, PAPER_WIDTHS, grid_search
 from services.grouper.growl.training import train
 from services.grouper.protocols import temporal_holdout
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", default="best", choices=sorted(CONFIGS), help="GROWL configuration")
@@ -112,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"search: hidden {found.hidden}, epochs {found.epochs} (cv {found.score:.3f})", file=sys.stderr)
     result = train(config, train_frames, val_frames, seed=args.seed, progress=not args.quiet, epochs=epochs)
     per_file = {}
-    for arg, path, _, val in parts:
+    for arg, _path, _, val in parts:
         pred = predict_groups(result.net, config, result.threshold, val)
         truths = [f.groups for f in val]
         per_file[arg] = {
@@ -156,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
         "torch": torch.__version__,
         "command": "python -m services.grouper train "
         + portable_command(sys.argv[2:] if sys.argv[1:2] == ["train"] else sys.argv[1:]),
-        "created": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "created": dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
     }
     manifest_path = out.with_suffix(".json")
     manifest_path.write_text(json.dumps(manifest, indent=1) + "\n", encoding="utf-8")

@@ -19,8 +19,8 @@ import torch
 from common.cli import UserError
 from common.paths import fixtures_dir
 from services.orientation.estimator import MANIFEST_NAME, model_files_manifest, save_half_weights
-from services.orientation.training import Recipe, progress_bar, train_network
 from services.orientation.metrics import orientation_scores
+from services.orientation.training import Recipe, progress_bar, train_network
 
 NICR_DEFAULT = fixtures_dir() / "nicr_orientation_examples"
 
@@ -34,7 +34,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="data and training seed (validation uses seed + 1)")
     p.add_argument("--workers", type=int, default=2, help="processes rendering crops")
     p.add_argument("--threads", type=int, default=2, help="torch threads (at most 2 on shared machines)")
-    p.add_argument("--out", required=True, help="output folder for weights + manifest (models/orientation to replace the bundled one)")
+    p.add_argument("--out", required=True,
+                   help="output folder for weights + manifest (models/orientation replaces the bundled model)")
     p.add_argument("--cache", default=None, help="optional .npz to reuse/save the rendered crops")
     p.add_argument("--nicr", default=str(NICR_DEFAULT), help="NICR-layout crop folder to report on (not used for selection)")
     p.add_argument("--crop-mode", choices=["stretch", "aspect"], default="aspect",
