@@ -91,9 +91,11 @@ def payloads(n: int, count: int, rng: np.random.Generator) -> list[People]:
 
 def _same(a: Groups, b: Groups) -> bool:
     """Same groups, confidences and pair probabilities (bit for bit: one network, same inputs)."""
-    if a.groups != b.groups or (a.pair_probabilities is None) != (b.pair_probabilities is None):
+    if a.groups != b.groups:
         return False
-    return a.pair_probabilities is None or np.array_equal(a.pair_probabilities, b.pair_probabilities)
+    if a.pair_probabilities is None or b.pair_probabilities is None:
+        return a.pair_probabilities is None and b.pair_probabilities is None
+    return bool(np.array_equal(a.pair_probabilities, b.pair_probabilities))
 
 
 def grouper_step_data(repeats: int = REPEATS, sizes: tuple[int, ...] = SIZES, scenes_per_size: int = SCENES_PER_SIZE,

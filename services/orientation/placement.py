@@ -114,7 +114,7 @@ def assign_depths(depth_mm: np.ndarray, boxes: Sequence[Sequence[float]], camera
     for i in sorted(range(len(boxes)), key=lambda i: -(boxes[i][3] - boxes[i][1])):
         if not layers[i]:
             continue
-        claimed = [chosen[j] for j in range(len(boxes)) if chosen[j] is not None and _overlap(boxes[i], boxes[j])]
+        claimed = [c for j, c in enumerate(chosen) if c is not None and _overlap(boxes[i], boxes[j])]
         free = [z for z in layers[i] if all(abs(z - c) > 0.35 for c in claimed)]
         if not free and claimed:  # the core is all occluder: what the whole box shows beyond it
             whole = _core_readings(depth_mm, boxes[i], core=((0.0, 1.0), (0.0, 1.0)), camera=camera)

@@ -56,8 +56,8 @@ def perceive(scene: SyntheticFrame, chain: OfflineChain, seq: int, name: str = "
     """``scene`` through the chain's detector and orientation steps, matched to its truth."""
     truth = scene.scene_frame(name)
     msg = chain.perceive(camera_frame_of(scene, seq))
-    detections = [p.detection for p in msg.people]
-    if any(d is None for d in detections):
+    detections = [p.detection for p in msg.people if p.detection is not None]
+    if len(detections) != len(msg.people):
         raise RuntimeError(f"scene {name}: the orientation step returned a person without its detection")
     _, _, _, matches = match_frame(detections, scene.boxes, [], MATCH_IOU)
     id_of = dict(matches)
