@@ -143,23 +143,22 @@ def _in_truth_ids(g, truth) -> set[frozenset[str]]:
 
 def test_the_services_group_exactly_as_the_offline_chain(pipeline):
     """Zenoh, the codecs, the joiner and the queues lose nothing: every groups payload equals what the
-    three pure step functions give on the same camera frame in this process."""
+    offline chain of the three services' payload steps (services.pipeline.chain) gives on the same
+    camera frame in this process."""
     from services.detector.backends import make_backend
-    from services.detector.step_payload import DetectorStep
     from services.grouper.methods import make_method
-    from services.grouper.step_payload import GrouperStep
     from services.orientation.estimator import OrientationEstimator
-    from services.orientation.step_payload import OrientationStep
+    from services.pipeline.chain import build_chain
 
-    detect = DetectorStep(make_backend("depth"))
-    orient = OrientationStep(OrientationEstimator.load())
-    group = GrouperStep("growl", make_method("growl"))
+    chain = build_chain(make_backend("depth"), OrientationEstimator.load(), "growl", make_method("growl"))
     differing = []
     for g, frame in _scored_pairs(pipeline):
-        offline = group(orient(detect(frame, 0), frame, 0), 0)
+        offline = chain(frame)
         if _in_truth_ids(offline, frame.truth) != _in_truth_ids(g, frame.truth):
             differing.append(g.seq)
-    assert not differing, f"frames whose groups differ from the offline chain: {differing}"
+        elif [(p.box, p.score) for p in offline.people] != [(p.box, p.score) for p in g.people]:
+            differing.append(g.seq)  # same groups, but a box or score changed on the way
+    assert not differing, f"frames whose groups or detections differ from the offline chain: {differing}"
 
 
 # Target of the distributed-system issue (seed 7, window SCORED): the offline chain gives 0.869 on this seed
