@@ -20,7 +20,7 @@ while [ $# -gt 0 ]; do
   esac
   shift
 done
-export GROWL_RUN_DIR=${GROWL_RUN_DIR:-/tmp/growl-demo-${USER:-user}}
+export GROWL_RUN_DIR=${GROWL_RUN_DIR:-${TMPDIR:-/tmp}/growl-demo-${USER:-user}}
 export GROWL_DEMO_RATE=$RATE
 export GROWL_CONNECT=${GROWL_CONNECT:-tcp/127.0.0.1:${GROWL_PORT:-7447}}
 # first run on a fresh machine: creates .venv and installs the project (deploy/ensure_venv.sh)

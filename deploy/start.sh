@@ -14,13 +14,13 @@
 #   GROWL_DETECTOR_BACKEND [depth], GROWL_DETECTOR_MODEL, GROWL_ORIENTATION_MODEL, GROWL_ORIENTATION_RUNTIME [torch], GROWL_METHOD [growl],
 #   GROWL_GROUPER_MODEL      models/backends (empty = bundled defaults)
 #   GROWL_DEMO_RATE [10]     demo camera frames per second
-#   GROWL_RUN_DIR [/tmp/growl-$USER]   logs and pid files
+#   GROWL_RUN_DIR [${TMPDIR:-/tmp}/growl-$USER]   logs and pid files
 #   GROWL_PYTHON [.venv/bin/python, created by deploy/ensure_venv.sh when missing]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
 PY=${GROWL_PYTHON:-$(deploy/ensure_venv.sh)}
-RUN=${GROWL_RUN_DIR:-/tmp/growl-${USER:-user}}
+RUN=${GROWL_RUN_DIR:-${TMPDIR:-/tmp}/growl-${USER:-user}}
 PORT=${GROWL_PORT:-7447}
 export GROWL_CONNECT=${GROWL_CONNECT:-tcp/127.0.0.1:$PORT}
 ROUTER_LISTEN=${GROWL_ROUTER_LISTEN:-tcp/127.0.0.1:$PORT}

@@ -2,7 +2,7 @@
 # Stop what deploy/start.sh started, by the pids it recorded: SIGTERM, then SIGKILL after 10 s.
 # Sources first, the router last, so services see their inputs end cleanly.
 set -uo pipefail
-RUN=${GROWL_RUN_DIR:-/tmp/growl-${USER:-user}}
+RUN=${GROWL_RUN_DIR:-${TMPDIR:-/tmp}/growl-${USER:-user}}
 for name in watch demo replay grouper orientation detector router; do
   f="$RUN/$name.pid"
   [ -f "$f" ] || continue
