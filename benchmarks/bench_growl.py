@@ -57,7 +57,7 @@ def inference_data(sizes=SIZES, frames: int = 40, model: str = "") -> dict:
             est.predict(f)
             t1 = time.perf_counter()
             cpu.append(1000 * (time.thread_time() - c0))
-            d = directed_probabilities(est._net, est.growl_config, [frame_arrays(f)])[0]
+            d = directed_probabilities(est.network_, est.growl_config, [frame_arrays(f)])[0]
             t2 = time.perf_counter()
             groups_from_probabilities(f.ids, d, est.growl_config, est.threshold_used)
             t3 = time.perf_counter()

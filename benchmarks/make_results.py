@@ -2,7 +2,7 @@
 
     python -m benchmarks.make_results --section grouping [NAME ...]   # build these (measure), then render all
     python -m benchmarks.make_results --render-only                   # re-render every section from its JSON
-    python -m benchmarks.make_results --section research-log --text log.md   # a hand-written section
+    python -m benchmarks.make_results --section NAME --text log.md    # a hand-written section's markdown
 
 Every section has a *builder* (runs the measurement or reads a run store, returns a JSON-able dict) and
 a *renderer* (that dict -> markdown, nothing else read). ``--section`` calls the builder and writes
@@ -15,8 +15,8 @@ table's baselines) or a plot reads that section's JSON with :func:`load_data`.
 
 A JSON whose figures were carried over from an earlier RESULTS.md rather than rebuilt carries
 ``"migrated": {"from": ..., "rerun": false}``; its section then ends with a note saying so. A
-hand-written section (no builder) keeps its markdown in the JSON as ``{"markdown": ...}``
-(:func:`text_section`), set with ``--text FILE``.
+hand-written section (e.g. a research log: registered as ``Section(None, TEXT_RENDERER)``, no builder)
+keeps its markdown in the JSON as ``{"markdown": ...}`` (:func:`text_section`), set with ``--text FILE``.
 """
 
 from __future__ import annotations
