@@ -102,7 +102,8 @@ def grouper_step_data(repeats: int = REPEATS, sizes: tuple[int, ...] = SIZES, sc
                       result_file: Path | None = RESULT_FILE) -> dict[str, Any]:
     """Time the two steps side by side; write the result JSON (unless ``result_file`` is None) and return it."""
     if repeats < 1 or scenes_per_size < 1 or not sizes or min(sizes) < 2:
-        raise ValueError(f"need repeats >= 1, scenes_per_size >= 1 and sizes >= 2 people, got {repeats}, {scenes_per_size}, {sizes}")
+        raise ValueError(f"need repeats >= 1, scenes_per_size >= 1 and sizes >= 2 people, "
+                         f"got {repeats}, {scenes_per_size}, {sizes}")
     torch.set_num_threads(1)
     estimator = load_method("growl", {}, None)
     step = GrouperStep("growl", estimator)
@@ -156,7 +157,8 @@ def grouper_step_section(data: dict[str, Any]) -> str:
         "the model once per frame for both the groups and the pair probabilities it publishes (before: `predict`,",
         "then `pair_probabilities`, two network passes). Same `growl.people` payloads for both (random F-formation",
         f"layouts, {data['scenes_per_size']} per size, seed {data['seed']}), interleaved, {data['torch_threads']} torch thread; "
-        f"median over {data['repeats']} repeats of every payload. Both publish the same groups and probabilities on every payload.",
+        f"median over {data['repeats']} repeats of every payload.",
+        "Both publish the same groups and probabilities on every payload.",
         "",
         "| people | before (ms) | after (ms) | before / after |",
         "| --- | --- | --- | --- |",

@@ -19,8 +19,8 @@ Units and shapes:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 BoxXYXY = tuple[float, float, float, float]
 

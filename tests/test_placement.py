@@ -31,7 +31,7 @@ def test_placement_keeps_each_detection_whole():
     placed = place(f.depth_mm, dets, DEFAULT_CAMERA, [0.0, 0.0])
     assert [p.detection for p in placed] == dets
     assert [p.score for p in placed] == [0.73, 0.41] and placed[1].box == dets[1].box
-    with pytest.raises(ValueError, match="detection 0 must be a common.detection.Detection"):
+    with pytest.raises(ValueError, match=r"detection 0 must be a common\.detection\.Detection"):
         place(f.depth_mm, [f.boxes["p0"]], DEFAULT_CAMERA, [0.0])
 
 

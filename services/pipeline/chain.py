@@ -11,8 +11,9 @@ computes from a frame.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 from common.messages.camera_frame import CameraFrame
 from common.messages.groups import Groups

@@ -17,8 +17,9 @@ validation scenes with other seeds, never on the scenes scored (``services.pipel
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 

@@ -24,7 +24,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mode", choices=["metric", "normalised"], default="metric", help="placement mode")
     p.add_argument("--model", default=None, help="orientation model (default: bundled)")
     p.add_argument("--fit", choices=["auto", "yes", "no"], default="auto",
-                   help="fit the method on the validation scenes (auto: yes, except pretrained growl models, which load their bundled weights)")
+                   help="fit the method on the validation scenes "
+                        "(auto: yes, except pretrained growl models, which load their bundled weights)")
     p.add_argument("--json", action="store_true")
 
 
@@ -65,10 +66,11 @@ def run(args: argparse.Namespace) -> int:
         results["backends"][name] = score_pipeline(frames, GrouperStep(args.method, method))
         if not args.json:
             r = results["backends"][name]
+            p = r["perception"]
             print(f"{name:>6}: F1 detected-only {r['detected_T2/3']['f1']:.3f} (T=1 {r['detected_T1']['f1']:.3f}), "
                   f"all people {r['all_T2/3']['f1']:.3f} (T=1 {r['all_T1']['f1']:.3f}); "
-                  f"people found {r['perception']['detected']}/{r['perception']['people']}, FP {r['perception']['false_positives']}, "
-                  f"orientation MAE {r['perception']['orientation_mae_deg']} deg, position median {r['perception']['position_median_m']} m",
+                  f"people found {p['detected']}/{p['people']}, FP {p['false_positives']}, "
+                  f"orientation MAE {p['orientation_mae_deg']} deg, position median {p['position_median_m']} m",
                   file=sys.stdout)
     if args.json:
         print(json.dumps(results))
