@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.optimize import linear_sum_assignment
 
 from services.orientation.tracking import (
     ExternalIdTracker,
@@ -11,6 +12,7 @@ from services.orientation.tracking import (
     PersonTracker,
     Pose2D,
     TrackerParams,
+    association,
     people_to_odom,
     pose_jump_reason,
 )
@@ -398,3 +400,33 @@ def test_numpy_scalars_are_numbers_and_garbage_never_raises():
             assert all(isinstance(x, str) and x for x in r.reasons)
             for tr in r.tracks:
                 assert math.isfinite(tr.x) and math.isfinite(tr.y) and math.isfinite(tr.vx)
+
+
+def _dense_reference(predicted, s, z, gate_chi2, gate_max_distance_m):
+    """The assignment written the plain way: every pair's cost in one dense matrix."""
+    inv = np.linalg.inv(s)
+    diff = z[None, :, :] - predicted[:, None, :]
+    d2 = np.einsum("nmi,nij,nmj->nm", diff, inv, diff)
+    allowed = (d2 <= gate_chi2) & (np.linalg.norm(diff, axis=2) <= gate_max_distance_m)
+    cost = np.where(allowed, d2 + np.log(np.linalg.det(s))[:, None], 1e9)
+    rows, cols = linear_sum_assignment(cost)
+    return sorted((int(r), int(c)) for r, c in zip(rows, cols) if allowed[r, c])
+
+
+@pytest.mark.parametrize("n", [1, 7, 40, 120])
+def test_sparse_gating_gives_the_dense_assignment(n, monkeypatch):
+    rng = np.random.default_rng(n)
+    side = math.sqrt(2.0 * n)  # crowded: many pairs compete inside the gates
+    predicted = rng.uniform(0, side, (n, 2))
+    z = np.concatenate([predicted + rng.normal(0, 0.3, (n, 2)), rng.uniform(0, side, (n // 3, 2))])[rng.permutation(n + n // 3)]
+    a = rng.uniform(0.02, 0.5, n)
+    s = np.stack([np.diag([x, y]) for x, y in zip(a, a * rng.uniform(0.5, 2, n))])
+    s[:, 0, 1] = s[:, 1, 0] = 0.3 * np.sqrt(s[:, 0, 0] * s[:, 1, 1])
+    expected = _dense_reference(predicted, s, z, 9.21, 1.5)
+    assert expected  # the scene does pair people
+    for limit in (0, 10**9):  # k-d tree candidates, dense candidates
+        monkeypatch.setattr(association, "DENSE_PAIR_LIMIT", limit)
+        got = association.assign(predicted, s, z, 9.21, 1.5)
+        assert sorted(got.matches) == expected
+        assert set(got.unmatched_tracks) == set(range(n)) - {r for r, _ in expected}
+        assert set(got.unmatched_measurements) == set(range(len(z))) - {c for _, c in expected}

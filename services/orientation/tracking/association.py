@@ -5,8 +5,9 @@ under the track's predicted Gaussian, up to constants: ``d2 + ln det S`` with ``
 Mahalanobis distance and ``S`` the innovation covariance. The ``ln det S`` term keeps a coasting
 track, whose covariance has grown, from winning a measurement that a well-measured track also
 explains (with ``d2`` alone, the vaguer track looks closer). A pair is allowed only inside the
-chi-square gate and within a Euclidean cap; the Hungarian solver (``linear_sum_assignment``) then
-minimises the summed cost over the allowed pairs.
+chi-square gate and within a Euclidean cap (candidates found with k-d trees); the Hungarian solver
+(``linear_sum_assignment``) then maximises the number of allowed pairs and, among those, minimises
+their summed cost.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+from scipy.spatial import KDTree
 
 # Cost given to a forbidden pair: large enough that the solver takes it only when nothing else is
 # left, small enough to stay finite (an infinite entry makes the solver reject the whole matrix).
@@ -30,10 +32,26 @@ class Assignment:
     unmatched_measurements: tuple[int, ...]
 
 
-def mahalanobis_squared(dx: np.ndarray, dy: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """(n, m) squared Mahalanobis distances of offsets (dx, dy), each (n, m), under track covariances s (n, 2, 2)."""
-    a, b, d = s[:, 0, 0, None], s[:, 0, 1, None], s[:, 1, 1, None]
-    return (d * dx * dx - 2.0 * b * dx * dy + a * dy * dy) / (a * d - b * b)
+# Above this many (track, measurement) pairs the candidates come from k-d trees; below it a dense
+# distance matrix is cheaper than building the trees (measured: ~0.3 ms for the trees alone).
+DENSE_PAIR_LIMIT = 2500
+
+
+def candidate_pairs(predicted: np.ndarray, z: np.ndarray, max_distance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(track, measurement) index arrays of every pair within ``max_distance_m`` of each other, sorted.
+
+    In a crowd each track has only a few measurements near it: beyond ``DENSE_PAIR_LIMIT`` pairs
+    they are found with two k-d trees, since the dense arithmetic over 200 x 200 pairs cost several
+    times the solver itself.
+    """
+    if len(predicted) * len(z) <= DENSE_PAIR_LIMIT:
+        dx = z[None, :, 0] - predicted[:, 0, None]
+        dy = z[None, :, 1] - predicted[:, 1, None]
+        ti, mj = np.nonzero(dx * dx + dy * dy <= max_distance_m**2)
+        return ti.astype(np.int64), mj.astype(np.int64)
+    pairs = KDTree(predicted).sparse_distance_matrix(KDTree(z), max_distance_m, output_type="ndarray")
+    order = np.lexsort((pairs["j"], pairs["i"]))
+    return pairs["i"][order].astype(np.int64), pairs["j"][order].astype(np.int64)
 
 
 def assign(predicted: np.ndarray, s: np.ndarray, z: np.ndarray, gate_chi2: float, gate_max_distance_m: float) -> Assignment:
@@ -41,17 +59,26 @@ def assign(predicted: np.ndarray, s: np.ndarray, z: np.ndarray, gate_chi2: float
     n, m = len(predicted), len(z)
     if n == 0 or m == 0:
         return Assignment((), tuple(range(n)), tuple(range(m)))
-    # offsets computed once and shared by both gates (a (n, m, 2) array and np.linalg.norm cost more
-    # than the solver at 200 people)
-    dx = z[None, :, 0] - predicted[:, 0, None]
-    dy = z[None, :, 1] - predicted[:, 1, None]
-    d2 = mahalanobis_squared(dx, dy, s)
-    allowed = (d2 <= gate_chi2) & (dx * dx + dy * dy <= gate_max_distance_m**2)
-    log_det = np.log(s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] ** 2)
-    cost = np.where(allowed, d2 + log_det[:, None], _FORBIDDEN)
-    rows, cols = linear_sum_assignment(cost)
-    keep = allowed[rows, cols]
-    matches = tuple(zip(rows[keep].tolist(), cols[keep].tolist()))
-    matched_t = set(rows[keep].tolist())
-    matched_m = set(cols[keep].tolist())
-    return Assignment(matches, tuple(i for i in range(n) if i not in matched_t), tuple(j for j in range(m) if j not in matched_m))
+    ti, mj = candidate_pairs(predicted, z, gate_max_distance_m)
+    dx = z[mj, 0] - predicted[ti, 0]
+    dy = z[mj, 1] - predicted[ti, 1]
+    a, b, d = s[ti, 0, 0], s[ti, 0, 1], s[ti, 1, 1]
+    det = a * d - b * b
+    d2 = (d * dx * dx - 2.0 * b * dx * dy + a * dy * dy) / det
+    inside = d2 <= gate_chi2
+    ti, mj = ti[inside], mj[inside]
+    if len(ti) == 0:
+        return Assignment((), tuple(range(n)), tuple(range(m)))
+    cost = np.full((n, m), _FORBIDDEN)
+    cost[ti, mj] = d2[inside] + np.log(det[inside])
+    allowed = np.zeros((n, m), dtype=bool)
+    allowed[ti, mj] = True
+    r, c = linear_sum_assignment(cost)
+    keep = allowed[r, c]
+    rows, cols = r[keep].tolist(), c[keep].tolist()
+    matched_t, matched_m = set(rows), set(cols)
+    return Assignment(
+        tuple(zip(rows, cols)),
+        tuple(i for i in range(n) if i not in matched_t),
+        tuple(j for j in range(m) if j not in matched_m),
+    )
