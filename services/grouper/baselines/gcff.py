@@ -238,4 +238,6 @@ def grid_search(
         f1 = score_frames(truths, preds, TWO_THIRDS).f1
         if best is None or f1 > best[0]:
             best = (f1, float(stride), float(mdl))
+    if best is None:
+        raise ValueError("gcff grid search needs at least one stride and one MDL value")
     return best[1], best[2]

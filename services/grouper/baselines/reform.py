@@ -82,7 +82,7 @@ def greedy_groups(ids: Sequence[str], same: np.ndarray) -> tuple[Group, ...]:
             break
         i, j = divmod(flat, n)
         members = np.flatnonzero((a[i] > 0) | (a[j] > 0))
-        groups.append(tuple(ids[k] for k in members))
+        groups.append(tuple(ids[int(k)] for k in members))
         a[members, :] = 0.0
         a[:, members] = 0.0
     return tuple(groups)
