@@ -101,8 +101,9 @@ def load_document(name: str, data_dir: Path = DATA_DIR) -> dict[str, Any]:
     """The JSON document of section ``name``: ``{"section", "command", "commit", "date", "data", ...}``."""
     path = data_file(name, data_dir)
     if not path.is_file():
-        raise ResultsError(f"{path}: no data for section '{name}'; build it with "
-                           f"`python -m benchmarks.make_results --section {name}`")
+        raise ResultsError(
+            f"{path}: no data for section '{name}'; build it with `python -m benchmarks.make_results --section {name}`"
+        )
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
@@ -126,8 +127,9 @@ def _git(*args: str) -> str:
         return "unknown"
 
 
-def write_document(name: str, data: dict[str, Any], command: str, data_dir: Path = DATA_DIR,
-                   extra: dict[str, Any] | None = None) -> Path:
+def write_document(
+    name: str, data: dict[str, Any], command: str, data_dir: Path = DATA_DIR, extra: dict[str, Any] | None = None
+) -> Path:
     """Write section ``name``'s JSON: the builder's ``data`` with the command, commit and date of the build."""
     doc: dict[str, Any] = {
         "section": name,
@@ -158,8 +160,10 @@ def migration_note(doc: dict[str, Any]) -> str:
     migrated = doc.get("migrated")
     if not migrated or migrated.get("rerun", True):
         return ""
-    return (f"_Figures carried over from {migrated['from']}, not rebuilt since; rebuild with "
-            f"`python -m benchmarks.make_results --section {doc['section']}`._")
+    return (
+        f"_Figures carried over from {migrated['from']}, not rebuilt since; rebuild with "
+        f"`python -m benchmarks.make_results --section {doc['section']}`._"
+    )
 
 
 def render_section(name: str, doc: dict[str, Any]) -> str:
@@ -205,8 +209,9 @@ def _write_atomic(path: Path, text: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.make_results",
-                                     description="build results sections (JSON) and render docs/RESULTS.md from them")
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.make_results", description="build results sections (JSON) and render docs/RESULTS.md from them"
+    )
     parser.add_argument("--section", nargs="+", default=None, metavar="NAME", help=f"sections to build ({', '.join(SECTIONS)})")
     parser.add_argument("--render-only", action="store_true", help="re-render every section from its JSON, measure nothing")
     parser.add_argument("--text", type=Path, default=None, help="markdown file of a hand-written section (with --section NAME)")

@@ -52,14 +52,29 @@ def auxiliary_data(log: Callable[[str], None] = lambda m: print(m, flush=True)) 
         for label, method, params in METHODS:
             seeds = SEEDS if method == "growl" else None
             t0 = time.perf_counter()
-            res = evaluate(method, frames(target), protocol, params, frames(train) if train else None, seeds,
-                           auxiliary=auxiliary, repeat=REPEAT)
+            res = evaluate(
+                method,
+                frames(target),
+                protocol,
+                params,
+                frames(train) if train else None,
+                seeds,
+                auxiliary=auxiliary,
+                repeat=REPEAT,
+            )
             f23, f1 = per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1")
             extra = ["--auxiliary " + " ".join(DATA_ARG.format(name=a) for a in aux), f"--repeat {REPEAT}"]
-            rows.append({"setting": setting, "method": label, "f1_23": stat_of(f23, keep_values=True),
-                         "f1_1": stat_of(f1, keep_values=True), "seeds": len(f23),
-                         "command": command(method, params, seeds, target, protocol, train, "head", extra),
-                         "seconds": time.perf_counter() - t0})
+            rows.append(
+                {
+                    "setting": setting,
+                    "method": label,
+                    "f1_23": stat_of(f23, keep_values=True),
+                    "f1_1": stat_of(f1, keep_values=True),
+                    "seeds": len(f23),
+                    "command": command(method, params, seeds, target, protocol, train, "head", extra),
+                    "seconds": time.perf_counter() - t0,
+                }
+            )
             log(f"auxiliary {target} {label}: {cell(rows[-1]['f1_23'])} / {cell(rows[-1]['f1_1'])}")
     return {"seeds": SEEDS, "settings": wanted, "repeat": REPEAT, "max_steps": MAX_STEPS, "rows": rows}
 
@@ -79,7 +94,9 @@ def auxiliary_section(data: dict[str, Any]) -> str:
             "of the grouping section. GROWL keeps the optimiser budget of the single-dataset runs "
             f"(`max_steps={max_steps}`), so the extra data is not extra training time.",
             "",
-            f"Generated with AUX_SEEDS={seeds}" + (f" AUX_SETTINGS={wanted}" if wanted else "") + " (benchmarks/results_auxiliary.py).",
+            f"Generated with AUX_SEEDS={seeds}"
+            + (f" AUX_SETTINGS={wanted}" if wanted else "")
+            + " (benchmarks/results_auxiliary.py).",
             "",
             "| setting | method | F1 @2/3 | F1 @1 | seeds |",
             "| --- | --- | --- | --- | --- |",

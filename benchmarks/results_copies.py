@@ -66,23 +66,42 @@ def copies_data(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> 
     for (data, label), (f23, f1, seconds) in zip(COPIES, growl):
         align = facing_alignment(frames(data))
         setting = f"`{data}`: {label}"
-        rows.append({"copy": setting, "alignment": align, "method": f"GROWL best ({SEEDS} seeds)",
-                     "f1_23": stat_of(f23, keep_values=True), "f1_1": stat_of(f1, keep_values=True)})
+        rows.append(
+            {
+                "copy": setting,
+                "alignment": align,
+                "method": f"GROWL best ({SEEDS} seeds)",
+                "f1_23": stat_of(f23, keep_values=True),
+                "f1_1": stat_of(f1, keep_values=True),
+            }
+        )
         commands.append({"command": command("growl", {}, SEEDS, data, "folds5", None, "head"), "seconds": seconds})
         log(f"copies {data} GROWL best: {np.mean(f23):.3f} / {np.mean(f1):.3f}")
         for name, method, params in BASELINES:
             t0 = time.perf_counter()
             s = evaluate(method, frames(data), "folds5", params)["summary"]
-            rows.append({"copy": setting, "alignment": align, "method": name,
-                         **{key: {"mean": float(s[t]["f1"]["mean"]), "std": float(s[t]["f1"]["std"])}
-                            for key, t in (("f1_23", "T=2/3"), ("f1_1", "T=1"))}})
-            commands.append({"command": command(method, params, None, data, "folds5", None, "head"), "seconds": time.perf_counter() - t0})
+            rows.append(
+                {
+                    "copy": setting,
+                    "alignment": align,
+                    "method": name,
+                    **{
+                        key: {"mean": float(s[t]["f1"]["mean"]), "std": float(s[t]["f1"]["std"])}
+                        for key, t in (("f1_23", "T=2/3"), ("f1_1", "T=1"))
+                    },
+                }
+            )
+            commands.append(
+                {"command": command(method, params, None, data, "folds5", None, "head"), "seconds": time.perf_counter() - t0}
+            )
             log(f"copies {data} {name}: {s['T=2/3']['f1']['mean']:.3f}")
     return {"seeds": SEEDS, "rows": rows, "commands": commands}
 
 
 def copies_section(data: dict[str, Any]) -> str:
-    rows = [f"| {r['copy']} | {r['alignment']:.3f} | {r['method']} | {cell(r['f1_23'])} | {cell(r['f1_1'])} |" for r in data["rows"]]
+    rows = [
+        f"| {r['copy']} | {r['alignment']:.3f} | {r['method']} | {cell(r['f1_23'])} | {cell(r['f1_1'])} |" for r in data["rows"]
+    ]
     cmds = [command_line(c["command"], c["seconds"]) for c in data["commands"]]
     seeds = data["seeds"]
     return "\n".join(
@@ -94,7 +113,7 @@ def copies_section(data: dict[str, Any]) -> str:
             "(`cocktail_party`, the copy every other section uses), with positions within a few centimetres but "
             "different orientations, whose origin DANTE does not document (../shared/datasets/cocktail_party_dante/"
             "README.md). Here every method runs folds5 on each copy separately; no model is trained on one copy "
-            "and tested on the other. \"facing alignment\" is the mean cosine between a group member's facing "
+            'and tested on the other. "facing alignment" is the mean cosine between a group member\'s facing '
             "direction and the direction to its group's centroid (`results_copies.facing_alignment`), over every "
             "member of every group: how much the copy's orientations say about the groups. F1: mean ± std over folds "
             f"for the baselines; for GROWL, mean ± std over {seeds} training seeds of the mean over folds.",

@@ -1,7 +1,8 @@
 """The ``grouping`` section of docs/RESULTS.md: every grouping method on every benchmark setting.
 
 ``grouping_data`` measures (benchmarks/results/grouping.json), ``grouping_section`` renders it and
-``f1_table`` (from the summary plot's module) is what other sections and the plot read from it. Extend ``GROUPING_METHODS`` to add rows (e.g. GROWL); ``SETTINGS`` lists the data and protocols.
+``f1_table`` (from the summary plot's module) is what other sections and the plot read from it.
+Extend ``GROUPING_METHODS`` to add rows (e.g. GROWL); ``SETTINGS`` lists the data and protocols.
 """
 
 from __future__ import annotations
@@ -86,21 +87,32 @@ def grouping_data() -> dict[str, Any]:
         for label, method, params, seeds in GROUPING_METHODS:
             t0 = time.perf_counter()
             result = evaluate(
-                method, frames(data, orientation), protocol, params,
-                frames(train, orientation) if train else None, seeds,
+                method,
+                frames(data, orientation),
+                protocol,
+                params,
+                frames(train, orientation) if train else None,
+                seeds,
             )
             elapsed = time.perf_counter() - t0
             s, n = result["summary"], result["summary"]["runs"]
             scores = {t: {k: _stat(s[t][k], n) for k in ("precision", "recall", "f1", "mean_frame_f1")} for t in ("T=2/3", "T=1")}
-            rows.append({
-                "setting": setting_label(data, protocol, train), "method": label, "runs": n,
-                "scores": {**scores, "growl_compat": {"f1": _stat(s["growl_compat"]["f1"], n)}},
-                "test_frames": sum(r["n_test"] for r in result["runs"]),
-                "degenerate": {k: sum(r["scores"]["T=2/3"]["degenerate"][k] for r in result["runs"])
-                               for k in ("no_detection", "no_truth", "both_empty")},
-                "selected_models": sorted({r["model_id"] for r in result["runs"]}),
-                "command": command(method, params, seeds, data, protocol, train, orientation), "seconds": elapsed,
-            })
+            rows.append(
+                {
+                    "setting": setting_label(data, protocol, train),
+                    "method": label,
+                    "runs": n,
+                    "scores": {**scores, "growl_compat": {"f1": _stat(s["growl_compat"]["f1"], n)}},
+                    "test_frames": sum(r["n_test"] for r in result["runs"]),
+                    "degenerate": {
+                        k: sum(r["scores"]["T=2/3"]["degenerate"][k] for r in result["runs"])
+                        for k in ("no_detection", "no_truth", "both_empty")
+                    },
+                    "selected_models": sorted({r["model_id"] for r in result["runs"]}),
+                    "command": command(method, params, seeds, data, protocol, train, orientation),
+                    "seconds": elapsed,
+                }
+            )
     return {"rows": rows}
 
 
@@ -109,11 +121,14 @@ def grouping_section(data: dict[str, Any]) -> str:
     for r in data["rows"]:
         s, d = r["scores"], r["degenerate"]
         cells = [cell(s[t][k]) for t in ("T=2/3", "T=1") for k in ("precision", "recall", "f1")]
-        rows.append(f"| {r['setting']} | {r['method']} | " + " | ".join(cells) + f" | {cell(s['growl_compat']['f1'])} | {r['runs']} |")
+        rows.append(
+            f"| {r['setting']} | {r['method']} | " + " | ".join(cells) + f" | {cell(s['growl_compat']['f1'])} | {r['runs']} |"
+        )
         details.append(
             f"| {r['setting']} | {r['method']} | {cell(s['T=2/3']['mean_frame_f1'])} | {cell(s['T=1']['mean_frame_f1'])} | "
             f"{r['test_frames']} | {d['no_detection']} / {d['no_truth']} / {d['both_empty']} | "
-            + "; ".join(f"`{m}`" for m in r["selected_models"]) + " |"
+            + "; ".join(f"`{m}`" for m in r["selected_models"])
+            + " |"
         )
         commands.append(command_line(r["command"], r["seconds"]))
     return "\n".join(
@@ -128,8 +143,8 @@ def grouping_section(data: dict[str, Any]) -> str:
             "file order, so one fold spans both). Hyperparameters are chosen on validation frames only: GCFF",
             "stride/MDL by F1 at T=2/3, REFORM classifier and hyperparameter by F1 at T=1, proximity distance",
             "by F1 at T=2/3. Orientation: head (SALSA `theta`). ± is the std over folds (ddof = 1); a single",
-            "split has none. \"GROWL-compat\" is the lenient scorer of the GROWL paper (common/growl_compat_metric.py),",
-            "shown only to explain the paper's numbers: it gives one-group 1.0. \"GCFF, fixed 70 cm / 30000 cm²\" is",
+            'split has none. "GROWL-compat" is the lenient scorer of the GROWL paper (common/growl_compat_metric.py),',
+            'shown only to explain the paper\'s numbers: it gives one-group 1.0. "GCFF, fixed 70 cm / 30000 cm²" is',
             "GCFF with its published Cocktail Party setting and no tuning (the setting GROWL's paper cites for its",
             "GCFF baseline, here in the units it was made for); on cocktail_party it was chosen by GCFF's authors",
             "on these very frames, so that row is not a held-out result.",

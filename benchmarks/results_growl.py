@@ -35,12 +35,18 @@ PAPER_REPEATS = int(os.environ.get("GROWL_PAPER_REPEATS", "30"))
 # test-time graph, lenient scorer, mean of per-frame F1. The paper's PDF table was not in our sources.
 PUBLISHED_PS_RUNS = (0.987, 0.927, 0.010, 0.992, 0.982)
 ABLATION_SETTINGS = tuple(
-    s for s in (("salsa_ps", "temporal", None), ("salsa_cpp", "cross", "salsa_ps"))
+    s
+    for s in (("salsa_ps", "temporal", None), ("salsa_cpp", "cross", "salsa_ps"))
     if s[0] in os.environ.get("GROWL_ABLATION_DATA", "salsa_ps,salsa_cpp").split(",")
 )
 TRANSFER_TARGETS = ("cocktail_party", "coffeebreak")
 TRANSFER_TRAIN = ("salsa_ps", "salsa_cpp")
-TRANSFER_METHODS: tuple[tuple[str, str, dict[str, Any]], ...] = (("GROWL best", "growl", {}), ("GCFF", "gcff", {}), ("REFORM", "reform", {}), ("proximity", "proximity", {}))
+TRANSFER_METHODS: tuple[tuple[str, str, dict[str, Any]], ...] = (
+    ("GROWL best", "growl", {}),
+    ("GCFF", "gcff", {}),
+    ("REFORM", "reform", {}),
+    ("proximity", "proximity", {}),
+)
 
 Log = Callable[[str], None]
 
@@ -60,13 +66,18 @@ def seeds_data(log: Log = _print) -> dict[str, Any]:
         base = {m: v for m, v in baselines.get(setting, {}).items() if not m.startswith("GROWL") and m != "one-group"}
         best23 = max(base.items(), key=lambda kv: kv[1][0]) if base else None
         best1 = max(base.items(), key=lambda kv: kv[1][1]) if base else None
-        rows.append({
-            "setting": setting, "f1_23": stat_of(f23, keep_values=True), "f1_1": stat_of(f1, keep_values=True),
-            "best_baseline_23": {"method": best23[0], "f1": best23[1][0]} if best23 else None,
-            "best_baseline_1": {"method": best1[0], "f1": best1[1][1]} if best1 else None,
-            "beats_both": bool(best23 and best1 and np.mean(f23) > best23[1][0] and np.mean(f1) > best1[1][1]),
-            "command": command("growl", {}, SEEDS, data, protocol, train, "head"), "seconds": seconds,
-        })
+        rows.append(
+            {
+                "setting": setting,
+                "f1_23": stat_of(f23, keep_values=True),
+                "f1_1": stat_of(f1, keep_values=True),
+                "best_baseline_23": {"method": best23[0], "f1": best23[1][0]} if best23 else None,
+                "best_baseline_1": {"method": best1[0], "f1": best1[1][1]} if best1 else None,
+                "beats_both": bool(best23 and best1 and np.mean(f23) > best23[1][0] and np.mean(f1) > best1[1][1]),
+                "command": command("growl", {}, SEEDS, data, protocol, train, "head"),
+                "seconds": seconds,
+            }
+        )
         log(f"seeds {setting}: {np.mean(f23):.3f} / {np.mean(f1):.3f}")
     return {"seeds": SEEDS, "rows": rows}
 
@@ -77,7 +88,11 @@ def paper_data(log: Log = _print) -> dict[str, Any]:
     ps, cpp = frames("salsa_ps"), frames("salsa_cpp")
     splits = paper_splits(ps, seeds=PAPER_REPEATS)
     rows = []
-    methods: tuple[tuple[str, str, dict[str, Any]], ...] = (("GROWL paper", "growl-paper", {}), ("GROWL best", "growl", {}), ("GCFF", "gcff", {}))
+    methods: tuple[tuple[str, str, dict[str, Any]], ...] = (
+        ("GROWL paper", "growl-paper", {}),
+        ("GROWL best", "growl", {}),
+        ("GCFF", "gcff", {}),
+    )
     for label, method, params in methods:
         t0 = time.perf_counter()
         scores: dict[str, list[dict[str, Any]]] = {"ps": [], "cpp": [], "all": []}
@@ -91,17 +106,31 @@ def paper_data(log: Log = _print) -> dict[str, Any]:
             scores["ps"].append(score_predictions(split.test, pred_ps))
             scores["cpp"].append(score_predictions(cpp, pred_cpp))
             scores["all"].append(score_predictions(list(split.test) + cpp, pred_ps + pred_cpp))
-        rows.append({
-            "method": label,
-            "scores": {part: {"T=2/3": stat_of([x["T=2/3"]["f1"] for x in s]), "T=1": stat_of([x["T=1"]["f1"] for x in s]),
-                              "compat": stat_of([x["growl_compat"]["f1"] for x in s])} for part, s in scores.items()},
-            "published": stat_of(PUBLISHED_PS_RUNS) if method == "growl-paper" else None,
-            "seconds": time.perf_counter() - t0,
-        })
+        rows.append(
+            {
+                "method": label,
+                "scores": {
+                    part: {
+                        "T=2/3": stat_of([x["T=2/3"]["f1"] for x in s]),
+                        "T=1": stat_of([x["T=1"]["f1"] for x in s]),
+                        "compat": stat_of([x["growl_compat"]["f1"] for x in s]),
+                    }
+                    for part, s in scores.items()
+                },
+                "published": stat_of(PUBLISHED_PS_RUNS) if method == "growl-paper" else None,
+                "seconds": time.perf_counter() - t0,
+            }
+        )
         log(f"paper protocol {label}: {time.perf_counter() - t0:.0f} s")
     commands = [
-        {"command": "python -m benchmarks.make_results --section growl-paper", "note": f"GROWL_PAPER_REPEATS={PAPER_REPEATS} random splits"},
-        {"command": command("growl-paper", {}, PAPER_REPEATS, "salsa_ps", "paper", None, "head"), "note": "the salsa_ps test part only"},
+        {
+            "command": "python -m benchmarks.make_results --section growl-paper",
+            "note": f"GROWL_PAPER_REPEATS={PAPER_REPEATS} random splits",
+        },
+        {
+            "command": command("growl-paper", {}, PAPER_REPEATS, "salsa_ps", "paper", None, "head"),
+            "note": "the salsa_ps test part only",
+        },
     ]
     return {"repeats": PAPER_REPEATS, "rows": rows, "commands": commands}
 
@@ -123,9 +152,17 @@ def transfer_data(log: Log = _print) -> list[dict[str, Any]]:
                 res = evaluate(method, frames(target), "cross", params, salsa, seeds)
                 f23, f1, seconds = per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1"), time.perf_counter() - t0
                 model = res["runs"][0]["model_id"]
-            rows.append({"setting": f"SALSA (ps + cpp) -> {target}", "method": label,
-                         "f1_23": stat_of(f23, keep_values=method == "growl"), "f1_1": stat_of(f1), "model": model,
-                         "command": command(method, params, seeds, target, "cross", TRANSFER_TRAIN, "head"), "seconds": seconds})
+            rows.append(
+                {
+                    "setting": f"SALSA (ps + cpp) -> {target}",
+                    "method": label,
+                    "f1_23": stat_of(f23, keep_values=method == "growl"),
+                    "f1_1": stat_of(f1),
+                    "model": model,
+                    "command": command(method, params, seeds, target, "cross", TRANSFER_TRAIN, "head"),
+                    "seconds": seconds,
+                }
+            )
             log(f"transfer {target} {label}: {np.mean(f23):.3f}")
     return rows
 
@@ -142,7 +179,9 @@ def ablation_data(log: Log = _print) -> dict[str, Any]:
             t0 = time.perf_counter()
             s = evaluate(method, frames(data), protocol, params, frames(train) if train else None, None)["summary"]
             scores[name].append({"T=2/3": s["T=2/3"]["f1"]["mean"], "T=1": s["T=1"]["f1"]["mean"]})
-            commands.append({"command": command(method, params, None, data, protocol, train, "head"), "seconds": time.perf_counter() - t0})
+            commands.append(
+                {"command": command(method, params, None, data, protocol, train, "head"), "seconds": time.perf_counter() - t0}
+            )
             log(f"ablation {name} {data}: {scores[name][-1]}")
     rows = [{"label": label, "name": name, "f1": scores[name]} for name, (label, _) in ABLATIONS.items()]
     return {"data": [s[0] for s in ABLATION_SETTINGS], "settings": settings, "rows": rows, "commands": commands}
@@ -160,8 +199,15 @@ def figures_data() -> list[dict[str, str]]:
     fit, val = temporal_holdout(frames("salsa_ps"))
     est = make_method("growl").fit(fit, val)
     frame = cpp[len(cpp) // 2]
-    write_png(FIGURES / "growl_frame.png", draw_frame_comparison(frame, est.predict(frame), est.pair_probabilities(frame),
-                                                                  title=f"GROWL best trained on salsa_ps, salsa_cpp frame {frame.frame}"))
+    write_png(
+        FIGURES / "growl_frame.png",
+        draw_frame_comparison(
+            frame,
+            est.predict(frame),
+            est.pair_probabilities(frame),
+            title=f"GROWL best trained on salsa_ps, salsa_cpp frame {frame.frame}",
+        ),
+    )
     out.append({"alt": "GROWL on a held-out salsa_cpp frame", "path": "figures/growl_frame.png"})
     return out
 
@@ -170,17 +216,26 @@ def growl_data(log: Log = _print) -> dict[str, Any]:
     """The ``growl`` section's figures: transfer (GROWL from the run store), ablations, speed, figures."""
     from benchmarks.bench_growl import inference_data
 
-    return {"seeds": SEEDS, "transfer": transfer_data(log), "ablations": ablation_data(log),
-            "speed": inference_data(), "figures": figures_data()}
+    return {
+        "seeds": SEEDS,
+        "transfer": transfer_data(log),
+        "ablations": ablation_data(log),
+        "speed": inference_data(),
+        "figures": figures_data(),
+    }
 
 
 def seeds_section(data: dict[str, Any]) -> str:
     """The ``growl-seeds`` section: ``best`` over the seeds on each honest protocol."""
     rows, cmds = [], []
     for r in data["rows"]:
-        b23, b1 = r["best_baseline_23"] or {"method": "-", "f1": float("nan")}, r["best_baseline_1"] or {"method": "-", "f1": float("nan")}
+        b23, b1 = (
+            r["best_baseline_23"] or {"method": "-", "f1": float("nan")},
+            r["best_baseline_1"] or {"method": "-", "f1": float("nan")},
+        )
         rows.append(
-            f"| {r['setting']} | {cell(r['f1_23'])} | {cell(r['f1_1'])} | {values_cell(r['f1_23'])} | {b23['f1']:.3f} ({b23['method']}) | "
+            f"| {r['setting']} | {cell(r['f1_23'])} | {cell(r['f1_1'])} | {values_cell(r['f1_23'])} | "
+            f"{b23['f1']:.3f} ({b23['method']}) | "
             f"{b1['f1']:.3f} ({b1['method']}) | {'yes' if r['beats_both'] else 'no'} |"
         )
         cmds.append(command_line(r["command"], r["seconds"]))
@@ -193,7 +248,8 @@ def seeds_section(data: dict[str, Any]) -> str:
             "Per seed the protocol's score (mean over folds for folds5), then mean ± std over seeds. The best",
             "baseline is read from the grouping section's table (same frames, same protocol).",
             "",
-            "| setting | GROWL best F1 @2/3 | GROWL best F1 @1 | per seed F1 @2/3 | best baseline F1 @2/3 | best baseline F1 @1 | beats both |",
+            "| setting | GROWL best F1 @2/3 | GROWL best F1 @1 | per seed F1 @2/3 | "
+            "best baseline F1 @2/3 | best baseline F1 @1 | beats both |",
             "| --- | --- | --- | --- | --- | --- | --- |",
             *rows,
             "",
@@ -217,11 +273,12 @@ def paper_section(data: dict[str, Any]) -> str:
             "",
             "Training: a random 60 % of salsa_ps frames (a fifth of it held out as validation); test: the other",
             "40 % (ps), all of salsa_cpp (cpp), and salsa_all minus the training frames (all). Mean ± std over",
-            "repeats; compat = the paper's lenient scorer (common/growl_compat_metric.py). \"Published\" is the",
+            'repeats; compat = the paper\'s lenient scorer (common/growl_compat_metric.py). "Published" is the',
             "public GROWL repository's own CSV of 5 runs on the ps test part (REFERENCES.md §1.8; the paper's PDF",
             "table was not among our sources), scored by that lenient scorer.",
             "",
-            "| method | ps F1 @2/3 | ps F1 @1 | ps compat | cpp F1 @2/3 | cpp F1 @1 | cpp compat | all F1 @2/3 | all F1 @1 | all compat | published (ps, compat) |",
+            "| method | ps F1 @2/3 | ps F1 @1 | ps compat | cpp F1 @2/3 | cpp F1 @1 | cpp compat | "
+            "all F1 @2/3 | all F1 @1 | all compat | published (ps, compat) |",
             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
             *rows,
             "",
@@ -251,8 +308,10 @@ def growl_section(data: dict[str, Any]) -> str:
     ablation_rows = [
         "| configuration | name | " + " | ".join(f"{h} F1 @2/3 / @1" for h in ab["settings"]) + " |",
         "|" + " --- |" * (2 + len(ab["settings"])),
-        *(f"| {r['label']} | `{r['name']}` | " + " | ".join(f"{c['T=2/3']:.3f} / {c['T=1']:.3f}" for c in r["f1"]) + " |"
-          for r in ab["rows"]),
+        *(
+            f"| {r['label']} | `{r['name']}` | " + " | ".join(f"{c['T=2/3']:.3f} / {c['T=1']:.3f}" for c in r["f1"]) + " |"
+            for r in ab["rows"]
+        ),
     ]
     return "\n".join(
         [

@@ -50,14 +50,24 @@ def _params(budget: int, with_synthetic: bool) -> dict[str, object]:
     return {"config": CONFIG, "max_steps": budget} if with_synthetic else {"config": CONFIG}
 
 
-def _run(target: str, protocol: str, train: tuple[str, ...], repeat: int, with_synthetic: bool) -> tuple[list[float], list[float], float, int]:
+def _run(
+    target: str, protocol: str, train: tuple[str, ...], repeat: int, with_synthetic: bool
+) -> tuple[list[float], list[float], float, int]:
     """One evaluation (a worker process): per-seed F1 at 2/3 and 1, seconds, and the step budget."""
     train_frames = [f for name in train for f in frames(name)] or None
     budget = planned_steps(get_config(CONFIG), len(make_splits(protocol, frames(target), train_frames)[0].train))
     aux = FormationSampler().frames(SYNTHETIC_FRAMES, seed=SYNTHETIC_SEED) if with_synthetic else []
     t0 = time.perf_counter()
-    res = evaluate("growl", frames(target), protocol, _params(budget, with_synthetic), train_frames,
-                   SEEDS, auxiliary=aux, repeat=repeat if with_synthetic else 1)
+    res = evaluate(
+        "growl",
+        frames(target),
+        protocol,
+        _params(budget, with_synthetic),
+        train_frames,
+        SEEDS,
+        auxiliary=aux,
+        repeat=repeat if with_synthetic else 1,
+    )
     return per_seed_means(res, "T=2/3"), per_seed_means(res, "T=1"), time.perf_counter() - t0, budget
 
 
@@ -72,14 +82,29 @@ def synthetic_data(log: Callable[[str], None] = lambda m: print(m, flush=True)) 
     for (target, protocol, train, repeat, synth), (f23, f1, seconds, budget) in zip(jobs, results):
         setting = f"{target} ({protocol}{', trained on ' + ' + '.join(train) if train else ''})"
         extra = [f"--auxiliary {SYNTHETIC_FILE}", f"--repeat {repeat}"] if synth else []
-        rows.append({"setting": setting, "label": f"+ {SYNTHETIC_FRAMES} synthetic" if synth else "real only",
-                     "f1_23": stat_of(f23, keep_values=True), "f1_1": stat_of(f1, keep_values=True), "seeds": len(f23),
-                     "command": command("growl", _params(budget, synth), SEEDS, target, protocol, train, "head", extra),
-                     "seconds": seconds})
+        rows.append(
+            {
+                "setting": setting,
+                "label": f"+ {SYNTHETIC_FRAMES} synthetic" if synth else "real only",
+                "f1_23": stat_of(f23, keep_values=True),
+                "f1_1": stat_of(f1, keep_values=True),
+                "seeds": len(f23),
+                "command": command("growl", _params(budget, synth), SEEDS, target, protocol, train, "head", extra),
+                "seconds": seconds,
+            }
+        )
         log(f"synthetic {setting} {rows[-1]['label']}: {cell(rows[-1]['f1_23'])} / {cell(rows[-1]['f1_1'])}")
-    synthesize = f"python -m services.grouper synthesize --frames {SYNTHETIC_FRAMES} --seed {SYNTHETIC_SEED} --out {SYNTHETIC_FILE}"
-    return {"config": CONFIG, "synthetic_frames": SYNTHETIC_FRAMES, "seeds": SEEDS, "settings": wanted,
-            "synthesize_command": synthesize, "rows": rows}
+    synthesize = (
+        f"python -m services.grouper synthesize --frames {SYNTHETIC_FRAMES} --seed {SYNTHETIC_SEED} --out {SYNTHETIC_FILE}"
+    )
+    return {
+        "config": CONFIG,
+        "synthetic_frames": SYNTHETIC_FRAMES,
+        "seeds": SEEDS,
+        "settings": wanted,
+        "synthesize_command": synthesize,
+        "rows": rows,
+    }
 
 
 def synthetic_section(data: dict[str, Any]) -> str:
@@ -90,7 +115,8 @@ def synthetic_section(data: dict[str, Any]) -> str:
         [
             "## GROWL with synthetic F-formations",
             "",
-            f"GROWL `{config}` (one network of `best`) trained on the protocol's real training frames, and on those plus {n_synthetic} synthetic "
+            f"GROWL `{config}` (one network of `best`) trained on the protocol's real training frames, "
+            f"and on those plus {n_synthetic} synthetic "
             "scenes (`python -m services.grouper synthesize`, services/grouper/synthetic_formations.py): groups on rings "
             "and arcs around an empty o-space centre, vis-a-vis, L- and V-shaped pairs, people alone and onlookers, "
             "a quarter of the scenes with headings snapped to 45 or 90 degrees. The synthetic run keeps the real "
@@ -99,7 +125,8 @@ def synthetic_section(data: dict[str, Any]) -> str:
             "the baselines' rows for the same settings are in the grouping and GROWL sections (GCFF and REFORM have "
             "nothing to learn from extra frames: they tune on validation frames only).",
             "",
-            f"Generated with SYNTH_SEEDS={seeds}" + (f" SYNTH_SETTINGS={wanted}" if wanted else "")
+            f"Generated with SYNTH_SEEDS={seeds}"
+            + (f" SYNTH_SETTINGS={wanted}" if wanted else "")
             + " (benchmarks/results_synthetic.py).",
             "",
             f"| setting | GROWL {config} trained on | F1 @2/3 | F1 @1 | seeds |",

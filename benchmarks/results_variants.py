@@ -31,25 +31,35 @@ LABELS = {name: label for name, (label, _) in {**ABLATIONS, **VARIANTS}.items()}
 def variants_data(log: Callable[[str], None] = lambda m: print(m, flush=True)) -> dict[str, Any]:
     """``best``, ``best-single`` and every candidate on every setting, from (or added to) the run store."""
     names = (*REFERENCES, *VARIANTS)
-    settings: list[tuple[str, str, tuple[str, ...]]] = [(data, protocol, (train,) if train else ()) for data, protocol, train, _ in SETTINGS]
+    settings: list[tuple[str, str, tuple[str, ...]]] = [
+        (data, protocol, (train,) if train else ()) for data, protocol, train, _ in SETTINGS
+    ]
     settings += [(target, "cross", TRANSFER_TRAIN) for target in TRANSFER_TARGETS]
     jobs = [(name, *setting) for setting in settings for name in names]
     rows = []
     for (name, data, protocol, train), (f23, f1, seconds) in zip(jobs, seed_runs(jobs)):
         transfer = protocol == "cross" and tuple(train) == TRANSFER_TRAIN
         setting = f"SALSA (ps + cpp) -> {data}" if transfer else setting_label(data, protocol, train[0] if train else None)
-        rows.append({
-            "setting": setting, "config": name, "label": "GROWL best" if name == "best" else f"{LABELS[name]} (`{name}`)",
-            "f1_23": stat_of(f23, keep_values=True), "f1_1": stat_of(f1),
-            "command": command("growl", {} if name == "best" else {"config": name}, SEEDS, data, protocol, train, "head"),
-            "seconds": seconds,
-        })
+        rows.append(
+            {
+                "setting": setting,
+                "config": name,
+                "label": "GROWL best" if name == "best" else f"{LABELS[name]} (`{name}`)",
+                "f1_23": stat_of(f23, keep_values=True),
+                "f1_1": stat_of(f1),
+                "command": command("growl", {} if name == "best" else {"config": name}, SEEDS, data, protocol, train, "head"),
+                "seconds": seconds,
+            }
+        )
         log(f"variant {name} {setting}: {np.mean(f23):.3f} / {np.mean(f1):.3f}")
     return {"seeds": SEEDS, "rows": rows}
 
 
 def variants_section(data: dict[str, Any]) -> str:
-    rows = [f"| {r['setting']} | {r['label']} | {cell(r['f1_23'])} | {cell(r['f1_1'])} | {values_cell(r['f1_23'])} |" for r in data["rows"]]
+    rows = [
+        f"| {r['setting']} | {r['label']} | {cell(r['f1_23'])} | {cell(r['f1_1'])} | {values_cell(r['f1_23'])} |"
+        for r in data["rows"]
+    ]
     cmds = [command_line(r["command"], r["seconds"]) for r in data["rows"]]
     return "\n".join(
         [
@@ -62,7 +72,8 @@ def variants_section(data: dict[str, Any]) -> str:
             "`best` adopted the seed ensemble (`best-single` merged three times) this way, for the issue's seed-stability "
             "target: compare the spread of the two rows of each setting.",
             "",
-            f"Generated with GROWL_SEEDS={data['seeds']} (benchmarks/results_variants.py; runs stored by benchmarks/growl_seed_runs.py).",
+            f"Generated with GROWL_SEEDS={data['seeds']} "
+            "(benchmarks/results_variants.py; runs stored by benchmarks/growl_seed_runs.py).",
             "",
             "| setting | configuration | F1 @2/3 | F1 @1 | per seed @2/3 |",
             "| --- | --- | --- | --- | --- |",

@@ -16,14 +16,25 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _row(setting: str, method: str, f23: float, f1: float, std: float | None) -> dict:
-    return {"setting": setting, "method": method,
-            "scores": {"T=2/3": {"f1": {"mean": f23, "std": std}}, "T=1": {"f1": {"mean": f1, "std": std}}}}
+    return {
+        "setting": setting,
+        "method": method,
+        "scores": {"T=2/3": {"f1": {"mean": f23, "std": std}}, "T=1": {"f1": {"mean": f1, "std": std}}},
+    }
 
 
 GROUPING_DOC = {
-    "section": "grouping", "command": "python -m benchmarks.make_results --section grouping", "commit": "x", "date": "d",
-    "data": {"rows": [_row("a (temporal)", "GCFF", 0.85, 0.65, None), _row("a (temporal)", "GROWL best", 0.9, 0.8, 0.01),
-                      _row("b (folds5)", "GCFF", 0.7, 0.5, 0.1)]},
+    "section": "grouping",
+    "command": "python -m benchmarks.make_results --section grouping",
+    "commit": "x",
+    "date": "d",
+    "data": {
+        "rows": [
+            _row("a (temporal)", "GCFF", 0.85, 0.65, None),
+            _row("a (temporal)", "GROWL best", 0.9, 0.8, 0.01),
+            _row("b (folds5)", "GCFF", 0.7, 0.5, 0.1),
+        ]
+    },
 }
 
 
@@ -53,13 +64,33 @@ def test_plot_summary_command_draws_the_json(tmp_path):
     path = tmp_path / "grouping.json"
     path.write_text(json.dumps(GROUPING_DOC), encoding="utf-8")
     out = tmp_path / "f1.png"
-    proc = subprocess.run([sys.executable, "-m", "services.grouper", "plot", "summary", "--results", str(path), "--out", str(out)],
-                          cwd=REPO, capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-m", "services.grouper", "plot", "summary", "--results", str(path), "--out", str(out)],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 0, proc.stderr
     img = cv2.imread(str(out))
     assert img is not None and (img == draw_summary(read_f1_table(path))).all()
-    proc = subprocess.run([sys.executable, "-m", "services.grouper", "plot", "summary", "--results", str(tmp_path / "nope.json"),
-                           "--out", str(out)], cwd=REPO, capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "services.grouper",
+            "plot",
+            "summary",
+            "--results",
+            str(tmp_path / "nope.json"),
+            "--out",
+            str(out),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.returncode == 2 and "nope.json: no such file" in proc.stderr
 
 
@@ -79,9 +110,23 @@ def test_matched_slots_give_found_groups_their_true_colour():
 def test_plot_frame_command_writes_png(tmp_path):
     out = tmp_path / "f.png"
     proc = subprocess.run(
-        [sys.executable, "-m", "services.grouper", "plot", "frame", "--data", str(dataset("cocktail_party")),
-         "--method", "proximity", "--out", str(out)],
-        cwd=REPO, capture_output=True, text=True, timeout=60,
+        [
+            sys.executable,
+            "-m",
+            "services.grouper",
+            "plot",
+            "frame",
+            "--data",
+            str(dataset("cocktail_party")),
+            "--method",
+            "proximity",
+            "--out",
+            str(out),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert proc.returncode == 0, proc.stderr
     img = cv2.imread(str(out))
@@ -91,9 +136,23 @@ def test_plot_frame_command_writes_png(tmp_path):
 @pytest.mark.shared_data
 def test_plot_rejects_unknown_frame(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "services.grouper", "plot", "frame", "--data", str(dataset("cocktail_party")),
-         "--frame", "nope", "--out", str(tmp_path / "f.png")],
-        cwd=REPO, capture_output=True, text=True, timeout=60,
+        [
+            sys.executable,
+            "-m",
+            "services.grouper",
+            "plot",
+            "frame",
+            "--data",
+            str(dataset("cocktail_party")),
+            "--frame",
+            "nope",
+            "--out",
+            str(tmp_path / "f.png"),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert proc.returncode == 2 and "nope" in proc.stderr
 

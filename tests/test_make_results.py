@@ -24,7 +24,9 @@ def test_render_only_reproduces_the_committed_results_file(tmp_path):
 
 def test_every_section_has_its_json_in_registry_order():
     text = make_results.RESULTS.read_text(encoding="utf-8")
-    begins = [line.removeprefix("<!-- BEGIN ").removesuffix(" -->") for line in text.splitlines() if line.startswith("<!-- BEGIN ")]
+    begins = [
+        line.removeprefix("<!-- BEGIN ").removesuffix(" -->") for line in text.splitlines() if line.startswith("<!-- BEGIN ")
+    ]
     assert begins == list(make_results.SECTIONS)
     for name in make_results.SECTIONS:
         doc = make_results.load_document(name)
@@ -32,14 +34,19 @@ def test_every_section_has_its_json_in_registry_order():
         assert doc["commit"] and doc["date"]
         if "migrated" in doc:  # carried over from the markdown: said so in the JSON and in the section
             assert doc["migrated"] == MIGRATED
-            assert "_Figures carried over from docs/RESULTS.md at commit af790cd, not rebuilt" in text.split(f"<!-- BEGIN {name} -->")[1].split("<!-- END")[0]
+            assert (
+                "_Figures carried over from docs/RESULTS.md at commit af790cd, not rebuilt"
+                in text.split(f"<!-- BEGIN {name} -->")[1].split("<!-- END")[0]
+            )
 
 
 def test_training_time_renderer_gives_its_table():
-    data = {"rows": [
-        {"what": "GROWL paper", "frames": [310, 77], "plan": {"members": 1, "epochs": 100}, "seconds": 9.04},
-        {"what": "GCFF", "frames": [310, 77], "plan": None, "seconds": 8.06},
-    ]}
+    data = {
+        "rows": [
+            {"what": "GROWL paper", "frames": [310, 77], "plan": {"members": 1, "epochs": 100}, "seconds": 9.04},
+            {"what": "GCFF", "frames": [310, 77], "plan": None, "seconds": 8.06},
+        ]
+    }
     text = training_section(data)
     assert text.startswith("## GROWL training time\n")
     assert text.endswith(
@@ -56,13 +63,24 @@ def test_grouping_renderer_writes_one_run_without_std_and_folds_with_it():
 
     def row(method, runs, std):
         t = {k: stat(v, std) for k, v in (("precision", 0.9), ("recall", 0.8), ("f1", 0.85), ("mean_frame_f1", 0.84))}
-        return {"setting": "x (folds5)", "method": method, "runs": runs, "scores": {"T=2/3": t, "T=1": t, "growl_compat": {"f1": stat(1.0, std)}},
-                "test_frames": 12, "degenerate": {"no_detection": 1, "no_truth": 0, "both_empty": 2},
-                "selected_models": ["m(a=1)", "m(a=2)"], "command": "python -m x", "seconds": 12.4}
+        return {
+            "setting": "x (folds5)",
+            "method": method,
+            "runs": runs,
+            "scores": {"T=2/3": t, "T=1": t, "growl_compat": {"f1": stat(1.0, std)}},
+            "test_frames": 12,
+            "degenerate": {"no_detection": 1, "no_truth": 0, "both_empty": 2},
+            "selected_models": ["m(a=1)", "m(a=2)"],
+            "command": "python -m x",
+            "seconds": 12.4,
+        }
 
     text = grouping_section({"rows": [row("A", 1, None), row("B", 5, 0.05)]})
     assert "| x (folds5) | A | 0.900 | 0.800 | 0.850 | 0.900 | 0.800 | 0.850 | 1.000 | 1 |" in text
-    assert "| x (folds5) | B | 0.900 ± 0.050 | 0.800 ± 0.050 | 0.850 ± 0.050 | 0.900 ± 0.050 | 0.800 ± 0.050 | 0.850 ± 0.050 | 1.000 ± 0.050 | 5 |" in text
+    assert (
+        "| x (folds5) | B | 0.900 ± 0.050 | 0.800 ± 0.050 | 0.850 ± 0.050 | 0.900 ± 0.050 | 0.800 ± 0.050 | 0.850 ± 0.050 | "
+        "1.000 ± 0.050 | 5 |" in text
+    )
     assert "| x (folds5) | A | 0.840 | 0.840 | 12 | 1 / 0 / 2 | `m(a=1)`; `m(a=2)` |" in text
     assert text.endswith("    python -m x   # 12 s")
 
@@ -80,10 +98,14 @@ def fake_registry(monkeypatch, tmp_path):
     module.build_one = build_one
     module.render_one = lambda data: f"## One\n\nvalue {data['value']:.2f}\n"
     monkeypatch.setitem(sys.modules, "fake_sections", module)
-    monkeypatch.setattr(make_results, "SECTIONS", {
-        "one": make_results.Section("fake_sections:build_one", "fake_sections:render_one"),
-        "log": make_results.Section(None, make_results.TEXT_RENDERER),
-    })
+    monkeypatch.setattr(
+        make_results,
+        "SECTIONS",
+        {
+            "one": make_results.Section("fake_sections:build_one", "fake_sections:render_one"),
+            "log": make_results.Section(None, make_results.TEXT_RENDERER),
+        },
+    )
     return module, tmp_path / "results", tmp_path / "RESULTS.md"
 
 
@@ -98,8 +120,10 @@ def test_section_builds_its_json_then_renders_from_it(fake_registry, capsys):
     doc = json.loads((data_dir / "one.json").read_text())
     assert doc["section"] == "one" and doc["data"] == {"value": 0.5}
     assert doc["command"] == "python -m benchmarks.make_results --section one" and len(doc["commit"]) == 40 and doc["date"]
-    assert out.read_text() == (make_results.HEADER + "\n<!-- BEGIN one -->\n## One\n\nvalue 0.50\n<!-- END one -->\n\n"
-                               "<!-- BEGIN log -->\n## Research log\n\n- a note\n<!-- END log -->\n")
+    assert out.read_text() == (
+        make_results.HEADER + "\n<!-- BEGIN one -->\n## One\n\nvalue 0.50\n<!-- END one -->\n\n"
+        "<!-- BEGIN log -->\n## Research log\n\n- a note\n<!-- END log -->\n"
+    )
     # --render-only measures nothing: the JSON is the source, edited here by hand
     doc["data"]["value"] = 0.25
     (data_dir / "one.json").write_text(json.dumps(doc))
@@ -109,11 +133,14 @@ def test_section_builds_its_json_then_renders_from_it(fake_registry, capsys):
 
 def test_migrated_json_renders_with_its_note(fake_registry):
     _, data_dir, _ = fake_registry
-    make_results.write_document("one", {"value": 0.5}, "python -m benchmarks.make_results --section one", data_dir,
-                                extra={"migrated": MIGRATED})
+    make_results.write_document(
+        "one", {"value": 0.5}, "python -m benchmarks.make_results --section one", data_dir, extra={"migrated": MIGRATED}
+    )
     block = make_results.render_section("one", make_results.load_document("one", data_dir))
-    assert block == ("<!-- BEGIN one -->\n## One\n\nvalue 0.50\n\n_Figures carried over from docs/RESULTS.md at commit "
-                     "af790cd, not rebuilt since; rebuild with `python -m benchmarks.make_results --section one`._\n<!-- END one -->")
+    assert block == (
+        "<!-- BEGIN one -->\n## One\n\nvalue 0.50\n\n_Figures carried over from docs/RESULTS.md at commit "
+        "af790cd, not rebuilt since; rebuild with `python -m benchmarks.make_results --section one`._\n<!-- END one -->"
+    )
     make_results.write_document("one", {"value": 0.5}, "cmd", data_dir)
     assert "carried over" not in make_results.render_section("one", make_results.load_document("one", data_dir))
 
@@ -141,8 +168,14 @@ def test_seed_study_quotes_the_grouping_sections_json(monkeypatch):
     def row(setting, method, f23, f1):
         return {"setting": setting, "method": method, "scores": {"T=2/3": {"f1": {"mean": f23}}, "T=1": {"f1": {"mean": f1}}}}
 
-    grouping = {"rows": [row("salsa_ps (temporal)", "GCFF", 0.88, 0.70), row("salsa_ps (temporal)", "REFORM", 0.80, 0.75),
-                         row("salsa_ps (temporal)", "one-group", 0.99, 0.99), row("salsa_ps (temporal)", "GROWL best", 0.95, 0.95)]}
+    grouping = {
+        "rows": [
+            row("salsa_ps (temporal)", "GCFF", 0.88, 0.70),
+            row("salsa_ps (temporal)", "REFORM", 0.80, 0.75),
+            row("salsa_ps (temporal)", "one-group", 0.99, 0.99),
+            row("salsa_ps (temporal)", "GROWL best", 0.95, 0.95),
+        ]
+    }
     asked = []
     monkeypatch.setattr(results_growl, "load_data", lambda name: asked.append(name) or grouping)
     monkeypatch.setattr(results_growl, "SETTINGS", [("salsa_ps", "temporal", None, "head")])
@@ -152,8 +185,10 @@ def test_seed_study_quotes_the_grouping_sections_json(monkeypatch):
     r = data["rows"][0]
     assert r["best_baseline_23"] == {"method": "GCFF", "f1": 0.88} and r["best_baseline_1"] == {"method": "REFORM", "f1": 0.75}
     assert r["beats_both"] is True and r["f1_23"]["values"] == [0.90, 0.92]
-    assert "| salsa_ps (temporal) | 0.910 ± 0.014 | 0.760 ± 0.028 | 0.900, 0.920 | 0.880 (GCFF) | 0.750 (REFORM) | yes |" in \
-        results_growl.seeds_section(data)
+    assert (
+        "| salsa_ps (temporal) | 0.910 ± 0.014 | 0.760 ± 0.028 | 0.900, 0.920 | 0.880 (GCFF) | 0.750 (REFORM) | yes |"
+        in results_growl.seeds_section(data)
+    )
 
 
 def test_run_store_does_not_import_a_section_module():

@@ -33,8 +33,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     f.add_argument("--orientation", choices=("head", "body"), default="head")
     f.add_argument("--out", required=True, help="PNG to write")
     s = sub.add_parser("summary", help="F1 per method per setting, from the grouping results (JSON)")
-    s.add_argument("--results", default=str(DEFAULT_GROUPING_JSON),
-                   help="the grouping section's JSON (default %(default)s, from the repository root)")
+    s.add_argument(
+        "--results",
+        default=str(DEFAULT_GROUPING_JSON),
+        help="the grouping section's JSON (default %(default)s, from the repository root)",
+    )
     s.add_argument("--out", required=True, help="PNG to write")
 
 

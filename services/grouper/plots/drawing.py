@@ -19,8 +19,16 @@ BLACK = (0, 0, 0)
 GREY = (170, 170, 170)
 # distinguishable BGR colours for groups (singletons are grey)
 PALETTE = [
-    (180, 119, 31), (14, 127, 255), (44, 160, 44), (40, 39, 214), (189, 103, 148),
-    (75, 86, 140), (194, 119, 227), (34, 189, 188), (207, 190, 23), (127, 127, 127),
+    (180, 119, 31),
+    (14, 127, 255),
+    (44, 160, 44),
+    (40, 39, 214),
+    (189, 103, 148),
+    (75, 86, 140),
+    (194, 119, 227),
+    (34, 189, 188),
+    (207, 190, 23),
+    (127, 127, 127),
 ]
 FONT = cv2.FONT_HERSHEY_SIMPLEX
 # Hershey fonts draw ASCII only (anything else comes out as "?"), so labels are spelled out first
@@ -44,9 +52,7 @@ def _colour_of(frame: Frame, groups: Sequence[Group], slots: Sequence[int] | Non
 def matched_slots(truth: Sequence[Group], predicted: Sequence[Group]) -> list[int]:
     """Palette slot per predicted group: the slot of the true group it overlaps most (each used once),
     so a correctly found group has the same colour in both panels; others get fresh slots."""
-    pairs = sorted(
-        ((len(set(p) & set(t)), i, j) for i, p in enumerate(predicted) for j, t in enumerate(truth)), reverse=True
-    )
+    pairs = sorted(((len(set(p) & set(t)), i, j) for i, p in enumerate(predicted) for j, t in enumerate(truth)), reverse=True)
     slots: dict[int, int] = {}
     used: set[int] = set()
     for overlap, i, j in pairs:
@@ -127,7 +133,12 @@ def draw_frame_comparison(
     bounds = (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
     left = draw_scene(frame, frame.groups, None, size, "ground truth", bounds)
     right = draw_scene(
-        frame, predicted, probs, size, "predicted" + (" + pair probabilities" if probs is not None else ""), bounds,
+        frame,
+        predicted,
+        probs,
+        size,
+        "predicted" + (" + pair probabilities" if probs is not None else ""),
+        bounds,
         matched_slots(frame.groups, predicted),
     )
     body = np.concatenate([left, np.full((size, 6, 3), 90, np.uint8), right], axis=1)
@@ -148,7 +159,9 @@ def draw_summary(table: dict[str, dict[str, tuple[float, float]]], width: int = 
     block_h = len(methods) * (2 * bar_h + 4) + gap + 18
     height = top + len(table) * block_h + 40
     img = np.full((height, width, 3), 255, np.uint8)
-    cv2.putText(img, "F1 (Setti) per setting and method: dark bar T=2/3, light bar T=1", (10, 25), FONT, 0.6, BLACK, 1, cv2.LINE_AA)
+    cv2.putText(
+        img, "F1 (Setti) per setting and method: dark bar T=2/3, light bar T=1", (10, 25), FONT, 0.6, BLACK, 1, cv2.LINE_AA
+    )
     plot_w = width - label_w - 60
     x0 = label_w
     for v in (0.0, 0.25, 0.5, 0.75, 1.0):
@@ -170,7 +183,9 @@ def draw_summary(table: dict[str, dict[str, tuple[float, float]]], width: int = 
             cv2.rectangle(img, (x0, y), (int(x0 + f23 * plot_w), y + bar_h), c, -1)
             cv2.putText(img, f"{f23:.3f}", (int(x0 + f23 * plot_w) + 4, y + bar_h - 1), FONT, 0.35, BLACK, 1, cv2.LINE_AA)
             cv2.rectangle(img, (x0, y + bar_h), (int(x0 + f1 * plot_w), y + 2 * bar_h), light, -1)
-            cv2.putText(img, f"{f1:.3f}", (int(x0 + f1 * plot_w) + 4, y + 2 * bar_h - 1), FONT, 0.35, (90, 90, 90), 1, cv2.LINE_AA)
+            cv2.putText(
+                img, f"{f1:.3f}", (int(x0 + f1 * plot_w) + 4, y + 2 * bar_h - 1), FONT, 0.35, (90, 90, 90), 1, cv2.LINE_AA
+            )
             y += 2 * bar_h + 4
         y += gap
     return img

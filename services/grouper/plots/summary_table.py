@@ -41,8 +41,10 @@ def read_f1_table(path: str | Path) -> F1Table:
     """:func:`f1_table` of the grouping section's JSON document at ``path``."""
     path = Path(path)
     if not path.is_file():
-        raise SummaryDataError(f"{path}: no such file (the grouping section's JSON, written by "
-                               "`python -m benchmarks.make_results --section grouping`)")
+        raise SummaryDataError(
+            f"{path}: no such file (the grouping section's JSON, written by "
+            "`python -m benchmarks.make_results --section grouping`)"
+        )
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
