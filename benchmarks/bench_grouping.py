@@ -114,7 +114,7 @@ def speed_section(data: dict) -> str:
             "were running, so treat differences under ~2x as noise). Measured by",
             "`python -m benchmarks.bench_grouping` (this section: `python -m benchmarks.make_results --section grouping-speed`).",
             "REFORM is fitted on salsa_ps (60 % train / 20 % validation); its KNN variant searches a 10 000-pair",
-            "training subsample by brute force. GROWL is the bundled `best` model; it scores only pairs within",
+            "training subsample with scikit-learn's KD-tree. GROWL is the bundled `best` model; it scores only pairs within",
             "6 m (sparse inference, `services/grouper/growl/inference.py`), which gives the same groups as",
             "scoring every pair (tests/test_growl_sparse.py).",
             "",
