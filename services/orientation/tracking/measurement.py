@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
+from typing import NamedTuple
 
 # A floor position farther than this from the origin (m) is a corrupt value, not a person: dropped,
 # so that the squares in the gating never overflow.
@@ -28,9 +29,9 @@ class MeasuredPerson:
     external_id: str | None = None
 
 
-@dataclass(frozen=True)
-class ScreenedMeasurement:
-    """A usable measurement: its index in the frame's list, and what of it may be used."""
+class ScreenedMeasurement(NamedTuple):
+    """A usable measurement: its index in the frame's list, and what of it may be used (a named
+    tuple: one is built per person per frame, and a frozen dataclass costs about three times as much to build)."""
 
     index: int
     x: float
@@ -41,6 +42,9 @@ class ScreenedMeasurement:
 
 
 def _finite(value: object) -> bool:
+    """A finite real number (numpy scalars included, bools not)."""
+    if type(value) is float:  # the common case first: the abstract-class check below costs ~10x more
+        return math.isfinite(value)
     return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(float(value))
 
 
