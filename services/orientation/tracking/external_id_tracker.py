@@ -53,7 +53,9 @@ class ExternalIdTracker:
         with_id = []
         for m in kept:
             if m.external_id is None:
-                reasons.append(f"frame {stamp_ns} measurement {m.index}: no usable external id: dropped (third-person mode)")
+                reasons.append(
+                    f"frame {stamp_ns} measurement {m.input_index}: no usable external id: dropped (third-person mode)"
+                )
             else:
                 with_id.append(m)
 
@@ -76,7 +78,7 @@ class ExternalIdTracker:
         for m in with_id:
             t = records[m.external_id]  # type: ignore[index]
             out.append(
-                TrackedPerson(t.track_id, m.x, m.y, t.vx, t.vy, m.theta, t.age_s, t.hits, True, 0.0, m.index, m.external_id)
+                TrackedPerson(t.track_id, m.x, m.y, t.vx, t.vy, m.theta, t.age_s, t.hits, True, 0.0, m.input_index, m.external_id)
             )
         self._last_tracks = tuple(out)
         return TrackingResult(stamp_ns, self._last_tracks, tuple(ended), tuple(reasons))

@@ -33,7 +33,7 @@ class ScreenedMeasurement(NamedTuple):
     """A usable measurement: its index in the frame's list, and what of it may be used (a named
     tuple: one is built per person per frame, and a frozen dataclass costs about three times as much to build)."""
 
-    index: int
+    input_index: int
     x: float
     y: float
     theta: float | None  # None: not finite, the position is still used
@@ -97,8 +97,8 @@ def screen(people: object, stamp_ns: int) -> tuple[list[ScreenedMeasurement], li
     duplicated = sorted(k for k, c in counts.items() if c > 1)
     if duplicated:
         for ext in duplicated:
-            idx = [m.index for m in kept if m.external_id == ext]
+            idx = [m.input_index for m in kept if m.external_id == ext]
             reasons.append(f"frame {stamp_ns}: external id {ext!r} appears in measurements {idx}: id ignored on all of them")
         dup = set(duplicated)
-        kept = [ScreenedMeasurement(m.index, m.x, m.y, m.theta, m.confidence, None) if m.external_id in dup else m for m in kept]
+        kept = [m._replace(external_id=None) if m.external_id in dup else m for m in kept]
     return kept, reasons

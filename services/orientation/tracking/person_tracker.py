@@ -80,7 +80,7 @@ class PersonTracker:
         for r in range(len(table)):
             table.measured_index[r] = None
         for r, c in a.matches:
-            table.measured_index[r] = kept[c].index
+            table.measured_index[r] = kept[c].input_index
             table.external_ids[r] = kept[c].external_id
         with_facing = [(r, kept[c]) for r, c in a.matches if kept[c].theta is not None]
         if with_facing:
@@ -102,7 +102,7 @@ class PersonTracker:
             [new_track_id() for _ in born], z[list(a.unmatched_measurements)], stamp_ns, [m.external_id for m in born]
         )
         for r, m in zip(new_rows.tolist(), born):
-            table.measured_index[r] = m.index
+            table.measured_index[r] = m.input_index
         born_facing = [(r, m) for r, m in zip(new_rows.tolist(), born) if m.theta is not None]
         if born_facing:
             table.update_facing(
