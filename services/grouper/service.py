@@ -40,8 +40,7 @@ def load_method(method: str, params: dict[str, Any], model: str | None) -> Group
         params = {**params, "model": model}
     estimator = make_method(method, **params)
     warm = Frame("warm-up", (Person("a", 0.0, 0.0, 0.0), Person("b", 0.8, 0.0, 3.14), Person("c", 4.0, 4.0, 1.0)))
-    estimator.predict(warm)
-    estimator.pair_probabilities(warm)
+    estimator.predict_with_probabilities(warm)  # the one call GrouperStep makes per frame
     return estimator
 
 
