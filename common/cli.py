@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
-from typing import Sequence
+from typing import NoReturn, Sequence
 
 
 class UserError(Exception):
@@ -23,7 +23,7 @@ class UserError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # argparse's default prints usage too; keep it one line
+    def error(self, message: str) -> NoReturn:  # argparse's default prints usage too; keep it one line
         sys.stderr.write(f"{self.prog}: error: {message}\n")
         raise SystemExit(2)
 
@@ -46,6 +46,8 @@ def dispatch(prog: str, commands: dict[str, tuple[str, str]], default: str | Non
             modules[name].add_arguments(p)
     args = parser.parse_args(argv)
     module = modules.get(args.command)
+    if module is None:  # argparse rejects unknown commands first, so only a bug in this function gets here
+        raise RuntimeError(f"{prog}: command {args.command!r} parsed but its module {commands[args.command][0]} not imported")
     try:
         return int(module.run(args) or 0)
     except (UserError, ValueError, FileNotFoundError) as exc:

@@ -58,7 +58,7 @@ def service_infos(session, keys, timeout_s: float = 2.0) -> dict:
 
     from common.messages import MessageError, service_info
 
-    out = {}
+    out: dict[str, service_info.ServiceInfo | dict[str, str]] = {}
     for reply in session.get(keys.info_all, timeout=timeout_s, consolidation=zenoh.ConsolidationMode.NONE):
         if reply.ok is None:
             continue

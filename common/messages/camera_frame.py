@@ -129,7 +129,7 @@ def _decode_truth(value: Any, where: str) -> FrameTruth | None:
         tuple(codec.as_str(pid, f"{where}.groups[{i}][{j}]") for j, pid in enumerate(codec.as_list(g, f"{where}.groups[{i}]")))
         for i, g in enumerate(codec.as_list(m.get("groups", []), f"{where}.groups"))
     )
-    people = []
+    people: list[dict[str, float | str]] = []
     for i, p in enumerate(codec.as_list(m.get("people", []), f"{where}.people")):
         pm = codec.as_map(p, f"{where}.people[{i}]")
         people.append({

@@ -17,10 +17,14 @@ import sys
 import time
 import uuid
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from common.keys import Keys
 from common.paths import code_root
 from common.runtime.zenoh_config import ZenohSettings, open_session
+
+if TYPE_CHECKING:
+    import zenoh
 
 SERVICES = ("detector", "orientation", "grouper")
 
@@ -57,7 +61,7 @@ class LocalPipeline:
                     **(env or {})}
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, Path] = {}
-        self.session = None
+        self.session: zenoh.Session | None = None  # opened by start_router
         self._n = 0
 
     # -- processes ----------------------------------------------------------------------------
@@ -105,7 +109,7 @@ class LocalPipeline:
             return -9
 
     def stop_all(self) -> dict[str, int]:
-        codes = {}
+        codes: dict[str, int] = {}
         for name in ("demo", "grouper", "orientation", "detector"):
             if name in self.procs:
                 codes[name] = self.stop(name)

@@ -62,7 +62,10 @@ class _Builder:
     def blob(self, centre, radii, material: int, axes: np.ndarray | None = None) -> None:
         self.c.append(np.asarray(centre, dtype=np.float64))
         self.a.append(np.eye(3) if axes is None else axes)
-        self.r.append(tuple(float(x) for x in radii))
+        r = [float(x) for x in radii]
+        if len(r) != 3:
+            raise ValueError(f"blob radii: need 3 semi-axes (x, y, z), got {len(r)}: {r}")
+        self.r.append((r[0], r[1], r[2]))
         self.m.append(material)
 
     def limb(self, p: np.ndarray, q: np.ndarray, thickness: float, material: int, thickness2: float | None = None) -> None:

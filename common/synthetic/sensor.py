@@ -13,13 +13,18 @@ mixed ("flying") pixels on discontinuities, whose depth lies between foreground 
 
 from __future__ import annotations
 
+from typing import TypeVar
+
 import numpy as np
+
+# depth in metres: an image, or one distance (the detector sizes its dilation from a scalar)
+_Depth = TypeVar("_Depth", np.ndarray, float)
 
 MIN_RANGE_M = 0.5
 MAX_RANGE_M = 8.0
 
 
-def kinect_sigma_m(z: np.ndarray) -> np.ndarray:
+def kinect_sigma_m(z: _Depth) -> _Depth:
     """Axial noise standard deviation in metres at depth ``z`` metres."""
     return 0.0012 + 0.0019 * (z - 0.4) ** 2
 

@@ -53,6 +53,8 @@ class GroupsClient:
         out = QueryResult()
         for reply in self.session.get(selector, timeout=timeout, consolidation=mode, target=zenoh.QueryTarget.ALL):
             if reply.ok is None:
+                if reply.err is None:  # zenoh promises one of the two
+                    raise RuntimeError(f"{selector}: a zenoh reply carried neither a sample nor an error")
                 out.errors.append(reply.err.payload.to_string())
                 continue
             try:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -31,7 +32,7 @@ import numpy as np
 
 from common.camera import CameraModel, ray_relative_from_world
 from common.synthetic.body import person_ellipsoids
-from common.synthetic.layout import Box, Props, SceneActor, Wall, sample_appearance
+from common.synthetic.layout import Box, Colour, Props, SceneActor, Wall, sample_appearance
 from common.synthetic.raycast import RayCaster
 from common.synthetic.render import cast_scene
 from common.synthetic.sensor import apply_depth_sensor
@@ -60,9 +61,17 @@ def _person_box(actor: SceneActor, camera: CameraModel) -> tuple[float, float, f
     return (us[cols[0]] - 0.5, vs[rows[0]] - 0.5, us[cols[-1]] + 1.5, vs[rows[-1]] + 1.5)
 
 
-def _rot_box(rng, centre, half, colour=None) -> Box:
-    c = tuple(int(v) for v in rng.integers(30, 220, 3)) if colour is None else colour
-    return Box(tuple(float(v) for v in centre), tuple(float(v) for v in half), float(rng.uniform(-math.pi, math.pi)), c)
+def _xyz(values: Sequence[float], what: str) -> tuple[float, float, float]:
+    if len(values) != 3:
+        raise ValueError(f"box {what}: need 3 values (x, y, z), got {len(values)}: {values}")
+    return float(values[0]), float(values[1]), float(values[2])
+
+
+def _rot_box(rng: np.random.Generator, centre: Sequence[float], half: Sequence[float], colour: Colour | None = None) -> Box:
+    if colour is None:
+        r, g, b = (int(v) for v in rng.integers(30, 220, 3))
+        colour = (r, g, b)
+    return Box(_xyz(centre, "centre"), _xyz(half, "half size"), float(rng.uniform(-math.pi, math.pi)), colour)
 
 
 STYLES = ("plain", "randomised")

@@ -28,7 +28,7 @@ MANIFEST_NAME = "manifest.json"
 RUNTIMES = ("torch", "cv2")
 
 
-def export_onnx(model: BiternionNet, path: str | Path) -> None:
+def export_onnx(model: BiternionNet | BiternionEnsemble, path: str | Path) -> None:
     """Write ``model`` as ONNX (opset 17, dynamic batch) for the torch-free ``cv2`` runtime.
     Needs the ``onnx`` package (test extra) at export time only."""
     model = model.eval()
@@ -83,9 +83,9 @@ def model_files_manifest(model: BiternionNet | BiternionEnsemble, out_dir: Path,
 def build_network(recipe: dict[str, Any]) -> BiternionNet | BiternionEnsemble:
     """The untrained network a manifest's recipe describes: one ``BiternionNet`` (``width``,
     ``hidden``), or a ``BiternionEnsemble`` of ``members`` of them."""
-    options = {"width": int(recipe.get("width", 16)), "hidden": int(recipe.get("hidden", 128))}
+    width, hidden = int(recipe.get("width", 16)), int(recipe.get("hidden", 128))
     members = int(recipe.get("members", 1))
-    return BiternionNet(**options) if members == 1 else BiternionEnsemble(members, **options)
+    return BiternionNet(width=width, hidden=hidden) if members == 1 else BiternionEnsemble(members, width=width, hidden=hidden)
 
 
 class _Cv2Net:
@@ -115,7 +115,7 @@ class OrientationEstimator:
         crop_mode: how boxes are resampled to crops ("stretch" or "aspect", from the manifest).
     """
 
-    def __init__(self, model: BiternionNet, sha256: str, flip_tta: bool = False, manifest: dict | None = None,
+    def __init__(self, model: BiternionNet | BiternionEnsemble, sha256: str, flip_tta: bool = False, manifest: dict | None = None,
                  cv2_net: "_Cv2Net | None" = None) -> None:
         self.model = model.eval()
         self.cv2_net = cv2_net
@@ -191,13 +191,13 @@ class OrientationEstimator:
         out = []
         with torch.inference_mode():
             for s in range(0, len(crops_mm), 256):
-                x = torch.from_numpy(net_input(crops_mm[s:s + 256]))
+                xt = torch.from_numpy(net_input(crops_mm[s:s + 256]))
                 if tta:  # crops and their mirror images in one batch; mirror back: phi -> -phi
-                    both = self.model(torch.cat([x, torch.flip(x, dims=[3])]))
-                    b = both[: len(x)] + both[len(x):] * torch.tensor([1.0, -1.0])
+                    both_t = self.model(torch.cat([xt, torch.flip(xt, dims=[3])]))
+                    bt = both_t[: len(xt)] + both_t[len(xt):] * torch.tensor([1.0, -1.0])
                 else:
-                    b = self.model(x)
-                out.append(angle(b).numpy().astype(np.float64))
+                    bt = self.model(xt)
+                out.append(angle(bt).numpy().astype(np.float64))
         return np.concatenate(out) if out else np.zeros(0)
 
     def predict(self, depth_mm: np.ndarray, boxes: Sequence[Sequence[float]]) -> np.ndarray:

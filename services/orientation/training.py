@@ -88,7 +88,7 @@ def train_network(train_crops: np.ndarray, train_labels: np.ndarray, val_crops: 
     opt = torch.optim.AdamW(model.parameters(), lr=recipe.lr, weight_decay=recipe.weight_decay)
     steps_per_epoch = max(1, int(np.ceil(len(train_crops) / recipe.batch)))
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=recipe.lr, total_steps=recipe.epochs * steps_per_epoch)
-    best = (float("inf"), -1, None)
+    best: tuple[float, int, dict[str, torch.Tensor] | None] = (float("inf"), -1, None)  # (val MAE, epoch, weights)
     history = []
     ema = copy.deepcopy(model) if recipe.ema > 0 else None
     updates = 0

@@ -61,8 +61,8 @@ class DemoScenario:
             for _ in range(self.frames_per_scene):
                 shown = [replace(a, theta=a.theta + float(self.rng.normal(0.0, SWAY_RAD))) for a in actors]
                 sf = render(shown, self.camera, self.rng, props=props, scale=self.render_scale)
-                people = tuple({"id": a.id, "x": float(a.x), "y": float(a.y), "theta": float(a.theta)}
-                               for a in sf.visible_actors)
+                people: tuple[dict[str, float | str], ...] = tuple(
+                    {"id": a.id, "x": float(a.x), "y": float(a.y), "theta": float(a.theta)} for a in sf.visible_actors)
                 truth = FrameTruth(boxes=dict(sf.boxes), groups=tuple(tuple(g) for g in sf.groups), people=people)
                 yield DemoFrame(scene, sf.rgb, sf.depth_mm, truth)
                 actors = [_walk(a, dt) for a in actors]

@@ -137,8 +137,9 @@ class DepthBlobDetector(DetectorBackend):
         flat = gi * ny + gj
         band = (Z >= self.band_m[0]) & (Z <= self.band_m[1])
         occupied = np.bincount(flat[band], minlength=nx * ny).reshape(nx, ny)
-        occ = ((occupied > 0) & ~tall).astype(np.uint8)
-        occ = cv2.morphologyEx(occ, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+        occupied_free = ((occupied > 0) & ~tall).astype(np.uint8)
+        # the stub widens the result to any numeric array; it is uint8 like its input (asarray does not copy)
+        occ = np.asarray(cv2.morphologyEx(occupied_free, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8)), np.uint8)
         occ &= ~self._grow_by_noise(tall.astype(np.uint8))
         n_labels, labels = cv2.connectedComponents(occ, connectivity=8)
         if n_labels <= 1:

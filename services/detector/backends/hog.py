@@ -27,7 +27,8 @@ class HogDetector(DetectorBackend):
         if not (scale > 1.0 and win_stride >= 1 and 0 <= shrink < 0.5 and upscale > 0):
             raise ValueError(f"hog: bad parameters scale={scale}, win_stride={win_stride}, shrink={shrink}, upscale={upscale}")
         self.hog = cv2.HOGDescriptor()
-        self.hog.setSVMDetector(cv2.HOGDescriptor_getDefaultPeopleDetector())
+        # the stub types the detector as Sequence[float]; at runtime it is already a float32 array (no copy)
+        self.hog.setSVMDetector(np.asarray(cv2.HOGDescriptor.getDefaultPeopleDetector(), np.float32))
         self.scale, self.win_stride, self.padding = float(scale), int(win_stride), int(padding)
         self.hit_threshold, self.shrink, self.nms_iou, self.upscale = float(hit_threshold), float(shrink), float(nms_iou), float(upscale)
 
@@ -45,11 +46,11 @@ class HogDetector(DetectorBackend):
                                                    padding=(self.padding,) * 2, scale=self.scale)
         if len(rects) == 0:
             return []
-        rects = np.asarray(rects, np.float64) / self.upscale
-        weights = np.asarray(weights, np.float64).reshape(-1)
-        boxes = np.stack([rects[:, 0] + self.shrink * rects[:, 2], rects[:, 1] + self.shrink * rects[:, 3],
-                          rects[:, 0] + (1 - self.shrink) * rects[:, 2], rects[:, 1] + (1 - self.shrink) * rects[:, 3]], axis=1)
+        xywh = np.asarray(rects, np.float64) / self.upscale  # (N, 4) x, y, w, h in input-image pixels
+        margins = np.asarray(weights, np.float64).reshape(-1)
+        boxes = np.stack([xywh[:, 0] + self.shrink * xywh[:, 2], xywh[:, 1] + self.shrink * xywh[:, 3],
+                          xywh[:, 0] + (1 - self.shrink) * xywh[:, 2], xywh[:, 1] + (1 - self.shrink) * xywh[:, 3]], axis=1)
         # SVM margins -> (0, 1) scores
-        scores = 1.0 / (1.0 + np.exp(-weights))
+        scores = 1.0 / (1.0 + np.exp(-margins))
         keep = nms(boxes, scores, self.nms_iou)
         return [Detection(clip_box(boxes[i], camera), float(scores[i])) for i in keep]

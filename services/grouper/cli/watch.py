@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
     inbox = Inbox()
-    frames: collections.OrderedDict[int, tuple[bytes, object]] = collections.OrderedDict()
+    frames: collections.OrderedDict[int, tuple[bytes, camera_frame.CameraFrame]] = collections.OrderedDict()
     truths, found, latencies = [], [], []
     received = 0
     last_members = None

@@ -10,12 +10,21 @@ small frames is paid once.
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Sequence, TypeVar
 
 import torch
 from torch import nn
 
 from services.grouper.growl.model import GROWLNet, PairDecoder, SAGEMean
+
+_Part = TypeVar("_Part", bound=nn.Module)
+
+
+def _member_part(part: _Part | None, what: str) -> _Part:
+    """A member's optional ``part`` that the target has: every member must have it too."""
+    if part is None:
+        raise ValueError(f"merge_members: the target has {what} but a member has none (build both from one configuration)")
+    return part
 
 
 def _stack_rows(layers: Sequence[nn.Linear], target: nn.Linear) -> None:
@@ -41,7 +50,7 @@ def _merge_sage(members: Sequence[SAGEMean], target: SAGEMean, shared_input: boo
     node_part = [m.neigh_linear.weight[:, :in_dim] for m in members]
     rows = torch.cat(node_part, dim=0) if shared_input else torch.block_diag(*node_part)
     if target.edge_linear is not None:
-        _stack_rows([m.edge_linear for m in members], target.edge_linear)
+        _stack_rows([_member_part(m.edge_linear, "an edge layer") for m in members], target.edge_linear)
         rows = torch.cat([rows, torch.block_diag(*[m.neigh_linear.weight[:, in_dim:] for m in members])], dim=1)
     target.neigh_linear.weight.copy_(rows)
 
@@ -52,11 +61,12 @@ def _merge_decoder(members: Sequence[PairDecoder], target: PairDecoder, context:
     _block_diagonal([m.first for m in members], target.first)
     _block_diagonal([m.second for m in members], target.second)
     if target.pair is not None:  # the pair layer has no bias
-        shared = members[0].pair.in_features - 2 * context
+        pair_layers = [_member_part(m.pair, "a decoder pair layer") for m in members]
+        shared = pair_layers[0].in_features - 2 * context
         # columns: [shared pair features, rows stacked | K mean blocks | K max blocks, each member's own]
         # (with no context the blocks are empty and this is plain row stacking)
-        blocks = [torch.block_diag(*[m.pair.weight[:, shared + h * context : shared + (h + 1) * context] for m in members]) for h in (0, 1)]
-        target.pair.weight.copy_(torch.cat([torch.cat([m.pair.weight[:, :shared] for m in members], dim=0), *blocks], dim=1))
+        blocks = [torch.block_diag(*[p.weight[:, shared + h * context : shared + (h + 1) * context] for p in pair_layers]) for h in (0, 1)]
+        target.pair.weight.copy_(torch.cat([torch.cat([p.weight[:, :shared] for p in pair_layers], dim=0), *blocks], dim=1))
     k = len(members)
     target.out.weight.copy_(torch.cat([m.out.weight for m in members], dim=1) / k)
     target.out.bias.copy_(torch.stack([m.out.bias for m in members]).mean(0))
@@ -76,8 +86,9 @@ def merge_members(members: Sequence[GROWLNet], target: GROWLNet) -> GROWLNet:
     _merge_sage([m.layer2 for m in members], target.layer2, shared_input=False)
     context = 0
     if target.triplets is not None:
-        _stack_rows([m.triplets.seen_by_i for m in members], target.triplets.seen_by_i)
-        _stack_rows([m.triplets.seen_by_j for m in members], target.triplets.seen_by_j)
-        context = members[0].triplets.hidden
+        member_triplets = [_member_part(m.triplets, "third-person pair context") for m in members]
+        _stack_rows([t.seen_by_i for t in member_triplets], target.triplets.seen_by_i)
+        _stack_rows([t.seen_by_j for t in member_triplets], target.triplets.seen_by_j)
+        context = member_triplets[0].hidden
     _merge_decoder([m.decoder for m in members], target.decoder, context)
     return target.eval()

@@ -177,7 +177,7 @@ def encode(
         if radius is not None:
             adj *= (pf[..., 0] <= radius).astype(np.float32)
         adjacency[k, :n, :n] = adj
-        if lab is not None:
+        if lab is not None and labels is not None:  # lab exists exactly when labels were given
             lab[k, :n, :n] = labels[k]
     return FrameBatch(
         torch.from_numpy(nodes),

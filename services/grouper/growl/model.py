@@ -136,6 +136,8 @@ class PairDecoder(nn.Module):
         z = torch.index_select(a, 0, pair_index[0])
         z.add_(torch.index_select(b, 0, pair_index[1]))
         if self.pair is not None:
+            if pairs is None:
+                raise ValueError("this decoder has a pair layer and needs the pair inputs (pairs=None given)")
             z.addmm_(pairs, self.pair.weight.t())  # + W_e e_ij (the pair layer has no bias)
         s = self.out(z.relu_()).squeeze(-1)
         if not self.symmetric:
@@ -239,7 +241,13 @@ class GROWLNet(nn.Module):
 
     def _decoder_input(self, pairs: torch.Tensor | None, context: torch.Tensor | None) -> torch.Tensor | None:
         """What the decoder's pair layer reads: the pair features (if enabled), then the context."""
-        parts = ([pairs] if self.decoder_pairs else []) + ([context] if context is not None else [])
+        parts: list[torch.Tensor] = []
+        if self.decoder_pairs:
+            if pairs is None:
+                raise ValueError("this network feeds its decoder the pair features (decoder_pairs): pairs=None given")
+            parts.append(pairs)
+        if context is not None:
+            parts.append(context)
         return torch.cat(parts, dim=-1) if len(parts) > 1 else (parts[0] if parts else None)
 
     def forward_pairs(

@@ -74,8 +74,17 @@ def pair_loss(logits: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor, k
         return per_pair[pos].mean() if pos.any() else logits.sum() * 0.0
     if kind == "balanced":
         terms = [per_pair[m].mean() for m in (pos, neg) if m.any()]
-        return sum(terms) / len(terms)
+        if not terms:
+            raise ValueError("balanced loss: the batch has no valid pairs")
+        return sum(terms[1:], terms[0]) / len(terms)
     raise ValueError(f"unknown loss '{kind}'")
+
+
+def batch_labels(batch: features.FrameBatch) -> torch.Tensor:
+    """The training target of ``batch``: present only when ``features.encode`` was given labels."""
+    if batch.labels is None:
+        raise ValueError("this batch has no same-group labels: encode it with labels to compute a loss")
+    return batch.labels
 
 
 def smoothed_argmax(values: Sequence[float], window: int) -> int:
@@ -125,7 +134,7 @@ def validation_loss(net: GROWLNet, config: GrowlConfig, frames: Sequence[Frame],
         scenes = [features.frame_arrays(f) for f in chunk]
         batch = features.encode(scenes, config.encoding, config.radius, [f.same_group_matrix() for f in chunk])
         logits = net(batch.nodes, batch.adjacency, batch.pairs)
-        total += float(pair_loss(logits, batch.labels, batch.pair_mask, config.loss)) * len(chunk)
+        total += float(pair_loss(logits, batch_labels(batch), batch.pair_mask, config.loss)) * len(chunk)
         count += len(chunk)
     net.train(was_training)
     return total / max(count, 1)
@@ -226,7 +235,7 @@ def train(
                 labels.append(same)
             batch = features.encode(scenes, config.encoding, config.radius, labels)
             logits = net(batch.nodes, batch.adjacency, batch.pairs)
-            loss = pair_loss(logits, batch.labels, batch.pair_mask, config.loss)
+            loss = pair_loss(logits, batch_labels(batch), batch.pair_mask, config.loss)
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()

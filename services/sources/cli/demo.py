@@ -34,14 +34,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
-    from common.camera import DEFAULT_CAMERA
+    from common.camera import DEFAULT_CAMERA, CameraModel
     from common.messages import camera_frame
     from services.sources.demo_camera import DemoScenario, camera_frame_message
     from services.sources.pacing import Pacer, declare_source_publisher, stop_on_signals
 
-    import dataclasses
-
-    camera = dataclasses.replace(DEFAULT_CAMERA, **camera_pose_from_args(args))
+    # the same override path as the detector and orientation steps (from_dict checks each value)
+    camera = CameraModel.from_dict({**DEFAULT_CAMERA.to_dict(), **camera_pose_from_args(args)})
     keys = keys_from_args(args)
     layout = {"n_walkers": (0, 0)} if args.no_walkers else {}
     scenario = DemoScenario(args.seed, args.rate, args.hold, camera, args.render_scale, layout)
