@@ -66,6 +66,9 @@ SECTIONS: dict[str, Section] = {
     "growl-variants": Section("benchmarks.results_variants:variants_data", "benchmarks.results_variants:variants_section"),
     "cocktail-party-copies": Section("benchmarks.results_copies:copies_data", "benchmarks.results_copies:copies_section"),
     "growl-training-time": Section("benchmarks.bench_growl:training_data", "benchmarks.bench_growl:training_section"),
+    "grouper-step": Section(
+        "benchmarks.bench_grouper_step:grouper_step_data", "benchmarks.bench_grouper_step:grouper_step_section"
+    ),
 }
 
 HEADER = """# Results

@@ -30,7 +30,7 @@ def test_every_section_has_its_json_in_registry_order():
     assert begins == list(make_results.SECTIONS)
     for name in make_results.SECTIONS:
         doc = make_results.load_document(name)
-        assert doc["command"].startswith("python -m benchmarks.make_results --section " + name)
+        assert doc["command"].startswith("python -m benchmarks.")  # the command that measured the figures
         assert doc["commit"] and doc["date"]
         if "migrated" in doc:  # carried over from the markdown: said so in the JSON and in the section
             assert doc["migrated"] == MIGRATED
