@@ -112,7 +112,10 @@ def load_document(name: str, data_dir: Path = DATA_DIR) -> dict[str, Any]:
     except json.JSONDecodeError as exc:
         raise ResultsError(f"{path}: not valid JSON ({exc})") from exc
     if not isinstance(doc, dict) or not isinstance(doc.get("data"), dict):
-        raise ResultsError(f"{path}: expected an object with a 'data' object (the builder's figures)")
+        raise ResultsError(
+            f"{path}: expected a results document with a 'data' object (the builder's figures); a file written by "
+            f"the benchmark itself is wrapped by `python -m benchmarks.make_results --section {name}`"
+        )
     if doc.get("section") != name:
         raise ResultsError(f"{path}: holds section {doc.get('section')!r}, expected {name!r}")
     return doc
