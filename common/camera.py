@@ -25,8 +25,9 @@ Angles
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -118,13 +119,17 @@ class CameraModel:
         camera-frame ray of pixel (v_j, u_i) is (xn[i], yn[j], 1) and depth = the ray parameter."""
         return (np.asarray(us, dtype=np.float64) - self.cx) / self.fx, (np.asarray(vs, dtype=np.float64) - self.cy) / self.fy
 
-    def scaled(self, factor: float) -> "CameraModel":
+    def scaled(self, factor: float) -> CameraModel:
         """The same camera at another resolution (``factor`` 0.5 = half width and height)."""
         return CameraModel(
-            fx=self.fx * factor, fy=self.fy * factor,
-            cx=(self.cx + 0.5) * factor - 0.5, cy=(self.cy + 0.5) * factor - 0.5,
-            width=int(round(self.width * factor)), height=int(round(self.height * factor)),
-            height_m=self.height_m, pitch_rad=self.pitch_rad,
+            fx=self.fx * factor,
+            fy=self.fy * factor,
+            cx=(self.cx + 0.5) * factor - 0.5,
+            cy=(self.cy + 0.5) * factor - 0.5,
+            width=int(round(self.width * factor)),
+            height=int(round(self.height * factor)),
+            height_m=self.height_m,
+            pitch_rad=self.pitch_rad,
         )
 
     # -- messages -----------------------------------------------------------------------------
@@ -137,12 +142,20 @@ class CameraModel:
         return d
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "CameraModel":
+    def from_dict(cls, d: Mapping[str, Any]) -> CameraModel:
         """Inverse of ``to_dict``; ``ValueError`` names a missing or malformed field."""
         if not isinstance(d, Mapping):
             raise ValueError(f"camera: expected a mapping, got {type(d).__name__}")
-        fields = {"fx": float, "fy": float, "cx": float, "cy": float, "width": int, "height": int,
-                  "height_m": float, "pitch_rad": float}
+        fields = {
+            "fx": float,
+            "fy": float,
+            "cx": float,
+            "cy": float,
+            "width": int,
+            "height": int,
+            "height_m": float,
+            "pitch_rad": float,
+        }
         values: dict[str, Any] = {}
         for name, kind in fields.items():
             if name not in d:
@@ -159,8 +172,7 @@ class CameraModel:
 
 
 #: The Kinect-like camera used by the synthetic scenes and the demo source.
-DEFAULT_CAMERA = CameraModel(fx=525.0, fy=525.0, cx=319.5, cy=239.5, width=640, height=480,
-                             height_m=1.2, pitch_rad=0.1)
+DEFAULT_CAMERA = CameraModel(fx=525.0, fy=525.0, cx=319.5, cy=239.5, width=640, height=480, height_m=1.2, pitch_rad=0.1)
 
 
 # -- angle conventions --------------------------------------------------------------------------

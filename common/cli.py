@@ -15,7 +15,8 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
-from typing import NoReturn, Sequence
+from collections.abc import Sequence
+from typing import NoReturn
 
 
 class UserError(Exception):
@@ -32,7 +33,7 @@ def dispatch(prog: str, commands: dict[str, tuple[str, str]], default: str | Non
     """Run ``prog COMMAND ...``; ``commands`` maps name -> (module, help). ``default`` runs when no
     command is given (the service itself)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    if default is not None and (not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help")):
+    if default is not None and (not argv or (argv[0].startswith("-") and argv[0] not in ("-h", "--help"))):
         argv.insert(0, default)
     parser = _Parser(prog=prog)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)

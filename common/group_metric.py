@@ -9,8 +9,8 @@ per-frame F1, which is reported beside it).
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Iterable, Sequence
 
 TWO_THIRDS = 2.0 / 3.0
 # Setti compares against 2/3 computed in floating point; an overlap of exactly 2 of 3 must pass.
@@ -60,9 +60,7 @@ def _non_singletons(groups: Iterable[Sequence[str]]) -> list[frozenset[str]]:
     return [frozenset(g) for g in groups if len(g) >= 2]
 
 
-def score_frame(
-    truth: Iterable[Sequence[str]], detected: Iterable[Sequence[str]], threshold: float = TWO_THIRDS
-) -> FrameScore:
+def score_frame(truth: Iterable[Sequence[str]], detected: Iterable[Sequence[str]], threshold: float = TWO_THIRDS) -> FrameScore:
     """Setti's per-frame precision and recall at match threshold ``threshold``."""
     g_list = _non_singletons(truth)
     d_list = _non_singletons(detected)

@@ -25,8 +25,8 @@ Consequence: "everyone in one group" scores 1.0.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Iterable, Sequence
 
 import numpy as np
 

@@ -100,9 +100,12 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{name}: alive, no info ({i})")
                 continue
             c = i.counters
-            print(f"{name}: {'alive' if name in alive else 'NOT alive'} pid {i.pid} model {i.model.get('id')} "
-                  f"sha256 {i.model.get('sha256', '')[:12] or '-'} | received {c['received']} processed {c['processed']} "
-                  f"published {c['published']} dropped {c['dropped']} rejected {c['rejected']} unmatched {c['unmatched']} | {i.status}")
+            print(
+                f"{name}: {'alive' if name in alive else 'NOT alive'} pid {i.pid} model {i.model.get('id')} "
+                f"sha256 {i.model.get('sha256', '')[:12] or '-'} | received {c['received']} processed {c['processed']} "
+                f"published {c['published']} dropped {c['dropped']} rejected {c['rejected']} "
+                f"unmatched {c['unmatched']} | {i.status}"
+            )
     missing = wanted - alive
     if missing:
         print(f"health: not alive after {args.timeout:.0f} s: {', '.join(sorted(missing))}", file=sys.stderr)

@@ -34,8 +34,9 @@ def check_chunk(value: str, what: str) -> str:
     if not isinstance(value, str) or not value:
         raise ValueError(f"{what} must be a non-empty string, got {value!r}")
     if not _CHUNK.match(value):
-        raise ValueError(f"{what} {value!r} may only contain letters, digits, '_', '-' and '.' "
-                         "(no '/', '*', '$', '?', '#', '@' or spaces)")
+        raise ValueError(
+            f"{what} {value!r} may only contain letters, digits, '_', '-' and '.' (no '/', '*', '$', '?', '#', '@' or spaces)"
+        )
     return value
 
 

@@ -7,7 +7,7 @@ proper clustering (docs/REFERENCES.md §1.10, §7.2) and not GROWL's order-depen
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from scipy import sparse

@@ -20,10 +20,16 @@ from common.runtime.zenoh_config import DEFAULT_ROUTER, ZenohSettings, build_con
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m common.router", description=__doc__.splitlines()[0])
-    parser.add_argument("--listen", default=os.environ.get("GROWL_ROUTER_LISTEN", DEFAULT_ROUTER),
-                        help="endpoints to listen on, comma separated (env GROWL_ROUTER_LISTEN; default %(default)s)")
-    parser.add_argument("--connect", default=os.environ.get("GROWL_ROUTER_CONNECT", ""),
-                        help="other routers to connect to, e.g. the robot's router from a laptop router")
+    parser.add_argument(
+        "--listen",
+        default=os.environ.get("GROWL_ROUTER_LISTEN", DEFAULT_ROUTER),
+        help="endpoints to listen on, comma separated (env GROWL_ROUTER_LISTEN; default %(default)s)",
+    )
+    parser.add_argument(
+        "--connect",
+        default=os.environ.get("GROWL_ROUTER_CONNECT", ""),
+        help="other routers to connect to, e.g. the robot's router from a laptop router",
+    )
     parser.add_argument("--cfg", action="append", default=[], metavar="KEY:JSON5", help="any Zenoh config path (repeatable)")
     args = parser.parse_args(argv)
     listen = tuple(e.strip() for e in args.listen.split(",") if e.strip())

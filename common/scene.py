@@ -7,8 +7,8 @@ only groups of two or more; anybody not in a group is a singleton.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -79,11 +79,11 @@ class Frame:
         np.fill_diagonal(same, False)
         return same
 
-    def with_groups(self, groups: Iterable[Sequence[str]]) -> "Frame":
+    def with_groups(self, groups: Iterable[Sequence[str]]) -> Frame:
         """A copy whose groups are replaced; singletons (groups of one) are dropped."""
         return replace(self, groups=normalise_groups(groups))
 
-    def with_orientation(self, source: str) -> "Frame":
+    def with_orientation(self, source: str) -> Frame:
         """A copy whose ``theta`` is the head (``"head"``, as stored) or body (``"body"``) orientation."""
         if source == "head":
             return self

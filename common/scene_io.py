@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 from common.scene import Frame, Person
 
@@ -91,9 +92,7 @@ def frame_from_dict(obj: Any, source: str = "<record>", line_no: int | None = No
             if m not in seen:
                 raise SceneFormatError(f"{where}: group #{g_index} member '{m}' is not among people")
             if m in owner:
-                raise SceneFormatError(
-                    f"{where}: person '{m}' is in two groups (#{owner[m]} and #{g_index})"
-                )
+                raise SceneFormatError(f"{where}: person '{m}' is in two groups (#{owner[m]} and #{g_index})")
             owner[m] = g_index
         groups.append(members)
     return Frame(frame=frame_id, people=tuple(people), groups=tuple(groups))

@@ -8,7 +8,7 @@ so they count as errors in Setti's metric rather than vanishing.
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 from common.detection import box_iou
 
@@ -30,8 +30,9 @@ def match_boxes(found: Mapping[str, Box], truth: Mapping[str, Box], min_iou: flo
     return out
 
 
-def relabel(groups: Sequence[Sequence[str]], boxes: Mapping[str, Box | None], truth_boxes: Mapping[str, Box],
-            min_iou: float = 0.5) -> list[list[str]]:
+def relabel(
+    groups: Sequence[Sequence[str]], boxes: Mapping[str, Box | None], truth_boxes: Mapping[str, Box], min_iou: float = 0.5
+) -> list[list[str]]:
     """``groups`` (in output ids) rewritten in truth ids via box matching."""
     mapping = match_boxes({k: b for k, b in boxes.items() if b is not None}, truth_boxes, min_iou)
     return [[mapping.get(pid, f"unmatched:{pid}") for pid in g] for g in groups]

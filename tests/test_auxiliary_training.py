@@ -31,8 +31,10 @@ def test_auxiliary_frames_join_training_only_and_target_frames_repeat() -> None:
 def test_a_twin_of_the_evaluated_frames_is_refused() -> None:
     target = [_frame(f"t{k}", [(k, 0.0), (k, 1.0), (k, 2.0)]) for k in range(10)]
     # the same people 4 cm away, other ids, one more person: a re-transcription of frame t7
-    twin = Frame("copy", tuple(Person(f"q{k}", x + 0.04, y, 1.0) for k, (x, y) in enumerate([(7, 0.0), (7, 1.0), (7, 2.0), (9, 9)])))
-    with pytest.raises(ValueError, match="copy of .* frame 't7'"):
+    twin = Frame(
+        "copy", tuple(Person(f"q{k}", x + 0.04, y, 1.0) for k, (x, y) in enumerate([(7, 0.0), (7, 1.0), (7, 2.0), (9, 9)]))
+    )
+    with pytest.raises(ValueError, match=r"copy of .* frame 't7'"):
         with_auxiliary_training(folds5_splits(target), [twin])
     far = Frame("far", tuple(Person(f"q{k}", x + 0.5, y, 1.0) for k, (x, y) in enumerate([(7, 0.0), (7, 1.0), (7, 2.0)])))
     assert len(with_auxiliary_training(folds5_splits(target), [far])[0].train) == len(folds5_splits(target)[0].train) + 1
@@ -60,9 +62,22 @@ def test_evaluate_trains_on_the_auxiliary_frames() -> None:
 def test_cli_refuses_the_evaluated_dataset_as_auxiliary() -> None:
     path = str(dataset("coffeebreak"))
     out = subprocess.run(
-        [sys.executable, "-m", "services.grouper", "evaluate", "--method", "proximity", "--data", path,
-         "--protocol", "folds5", "--auxiliary", path],
-        capture_output=True, text=True,
+        [
+            sys.executable,
+            "-m",
+            "services.grouper",
+            "evaluate",
+            "--method",
+            "proximity",
+            "--data",
+            path,
+            "--protocol",
+            "folds5",
+            "--auxiliary",
+            path,
+        ],
+        capture_output=True,
+        text=True,
     )
     assert out.returncode == 2
     assert "auxiliary training data contains a copy" in out.stderr

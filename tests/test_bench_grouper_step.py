@@ -31,11 +31,20 @@ def test_the_old_two_call_step_publishes_what_the_step_publishes():
 
 
 def test_section_renders_from_the_data_only():
-    data = {"command": "python -m benchmarks.bench_grouper_step", "model_id": "m1", "sha256": "", "torch_threads": 1,
-            "repeats": 5, "scenes_per_size": 2, "seed": 3, "seconds": 4.0,
-            "machine": {"cpus": 2, "processor": "x", "python": "3.11", "torch": "2"},
-            "rows": [{"people": 6, "before_ms": 2.0, "after_ms": 1.0, "speedup": 2.0, "timings_per_variant": 10,
-                      "same_output": True}]}
+    data = {
+        "command": "python -m benchmarks.bench_grouper_step",
+        "model_id": "m1",
+        "sha256": "",
+        "torch_threads": 1,
+        "repeats": 5,
+        "scenes_per_size": 2,
+        "seed": 3,
+        "seconds": 4.0,
+        "machine": {"cpus": 2, "processor": "x", "python": "3.11", "torch": "2"},
+        "rows": [
+            {"people": 6, "before_ms": 2.0, "after_ms": 1.0, "speedup": 2.0, "timings_per_variant": 10, "same_output": True}
+        ],
+    }
     text = grouper_step_section(data)
     assert "| 6 | 2.00 | 1.00 | 2.00x |" in text and "`m1`" in text
     assert "python -m benchmarks.bench_grouper_step" in text and "median over 5 repeats" in text

@@ -5,8 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from common.camera import (DEFAULT_CAMERA, CameraModel, angular_error, bearing, ray_relative_from_world,
-                           world_from_ray_relative)
+from common.camera import DEFAULT_CAMERA, CameraModel, angular_error, bearing, ray_relative_from_world, world_from_ray_relative
 
 
 def test_backproject_then_project_round_trips():

@@ -25,14 +25,16 @@ def test_vote_leaves_a_balanced_sequence_alone():
 
 
 def test_flip_persistence_classes():
-    got = flip_persistence([
-        [True, True, True, False, False],   # majority: a vote would turn the two right ones instead
-        [False, True, False, False, False],  # isolated
-        [True, True, False, False, False],   # minority
-        [True, False],                       # half
-        [True],                              # single
-        [False, False, False],
-    ])
+    got = flip_persistence(
+        [
+            [True, True, True, False, False],  # majority: a vote would turn the two right ones instead
+            [False, True, False, False, False],  # isolated
+            [True, True, False, False, False],  # minority
+            [True, False],  # half
+            [True],  # single
+            [False, False, False],
+        ]
+    )
     assert got == {"frames": 21, "flipped": 8, "single": 1, "isolated": 1, "minority": 2, "half": 1, "majority": 3}
 
 
@@ -64,8 +66,10 @@ class _Grouper:
 def _frames(n):
     from benchmarks.bench_demo_losses import Seen, SeenFrame
 
-    return [SeenFrame(i, 0, [Seen(0.0, 0.0, 0.0, (0, 0, 1, 1), 0.0, "a"), Seen(1.0, 0.0, 3.1, (2, 0, 3, 1), 0.0, "b")], (), {})
-            for i in range(n)]
+    return [
+        SeenFrame(i, 0, [Seen(0.0, 0.0, 0.0, (0, 0, 1, 1), 0.0, "a"), Seen(1.0, 0.0, 3.1, (2, 0, 3, 1), 0.0, "b")], (), {})
+        for i in range(n)
+    ]
 
 
 def test_temporal_groupers_ride_out_one_odd_frame_and_plain_grouping_does_not():

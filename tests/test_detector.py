@@ -71,13 +71,16 @@ def test_matching_counts():
 
 # --- box logic of the depth backend: pieces of one person, heads versus shoulders --------------
 
+
 def _facing_camera(pid: str, x: float, y: float):
     from common.synthetic.layout import SceneActor
+
     return SceneActor(pid, x, y, np.pi, None)
 
 
 def _best_iou(dets, box) -> float:
     from common.detection import box_iou
+
     return max((box_iou(d.box, box) for d in dets), default=0.0)
 
 
@@ -87,7 +90,7 @@ def test_depth_backend_joins_a_person_cut_in_two_by_a_hole_or_a_nearer_object(fi
     box = f.boxes["a"]
     mid = int((box[0] + box[2]) / 2)
     depth = f.depth_mm.copy()
-    depth[:, mid - 12:mid + 12] = fill_mm  # a vertical stripe through the body: no reading, or a pole 1.5 m away
+    depth[:, mid - 12 : mid + 12] = fill_mm  # a vertical stripe through the body: no reading, or a pole 1.5 m away
     joined = make_backend("depth").detect(None, depth, DEFAULT_CAMERA)
     assert _best_iou(joined, box) > 0.85
     # without the join (nor the widening) each side is a box of its own (neither matches at IoU 0.5)
@@ -139,7 +142,7 @@ def test_depth_backend_widens_a_box_that_ends_at_a_nearer_object():
     x0, _, x1, _ = f.boxes["a"]
     cut = int(x0 + 0.35 * (x1 - x0))
     depth = f.depth_mm.copy()
-    depth[:, cut:int(x1) + 40] = 1500  # a nearer post hides the right two thirds of the person
+    depth[:, cut : int(x1) + 40] = 1500  # a nearer post hides the right two thirds of the person
     narrow = make_backend("depth", widen_width_m=0.0).detect(None, depth, DEFAULT_CAMERA)
     wide = make_backend("depth").detect(None, depth, DEFAULT_CAMERA)
     a = min(narrow, key=lambda d: abs(d.box[0] - x0)).box
@@ -153,11 +156,12 @@ def test_depth_backend_leaves_a_narrow_person_against_the_out_of_range_backgroun
     # seen side-on a person is narrower than widen_width_m; in the open, the background beside the
     # body reads nothing (beyond the sensor's range), which is not a dropout hiding more of the body
     from common.synthetic.layout import SceneActor
+
     side_on = SceneActor("b", 5.0, -0.5, np.pi / 2, None, arm_swing=0.0, abduction=0.03)
     f = render([side_on, _facing_camera("a", 4.0, 0.8)], DEFAULT_CAMERA, noise=False)
     depth = np.where(f.depth_mm > 8000, 0, f.depth_mm).astype(np.uint16)  # the sensor's range, as with noise
-    x0, y0, x1, y1 = f.boxes["b"]
-    assert not depth[int(y0 + 0.2 * (y1 - y0)):int(y0 + 0.6 * (y1 - y0)), int(x1) + 4:int(x1) + 8].any()
+    _x0, y0, x1, y1 = f.boxes["b"]
+    assert not depth[int(y0 + 0.2 * (y1 - y0)) : int(y0 + 0.6 * (y1 - y0)), int(x1) + 4 : int(x1) + 8].any()
     plain = make_backend("depth", widen_width_m=0.0).detect(None, depth, DEFAULT_CAMERA)
     assert len(plain) == 2
     assert [d.box for d in make_backend("depth").detect(None, depth, DEFAULT_CAMERA)] == [d.box for d in plain]
@@ -165,9 +169,9 @@ def test_depth_backend_leaves_a_narrow_person_against_the_out_of_range_backgroun
 
 def test_depth_backend_ignores_a_person_hidden_but_for_the_head():
     f = render([_facing_camera("a", 4.0, 0.0)], DEFAULT_CAMERA, noise=False)
-    x0, y0, x1, y1 = f.boxes["a"]
+    _x0, y0, _x1, y1 = f.boxes["a"]
     depth = f.depth_mm.copy()
-    depth[int(y0 + 0.09 * (y1 - y0)):, :] = 0  # only the top of the head reads
+    depth[int(y0 + 0.09 * (y1 - y0)) :, :] = 0  # only the top of the head reads
     assert 150 < np.count_nonzero(depth) < 450  # the truth would not count this person (< 800 px)
     assert make_backend("depth", min_visible_px=0.0).detect(None, depth, DEFAULT_CAMERA)  # the head alone is a blob
     assert make_backend("depth").detect(None, depth, DEFAULT_CAMERA) == []

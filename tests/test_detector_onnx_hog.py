@@ -11,13 +11,17 @@ from services.detector.backends import make_backend
 from services.detector.backends.onnx import decode, letterbox
 
 # rows (input pixels of a 320x320 letterbox): cx, cy, w, h, objectness, person score, other-class score
-ROWS = np.array([
-    [100.0, 140.0, 40.0, 100.0, 0.9, 0.95, 0.05],   # person A
-    [102.0, 141.0, 40.0, 100.0, 0.8, 0.90, 0.05],   # duplicate of A: suppressed by NMS
-    [250.0, 160.0, 30.0, 80.0, 0.9, 0.10, 0.95],    # another class: filtered out
-    [200.0, 200.0, 20.0, 60.0, 0.1, 0.90, 0.00],    # low objectness: filtered out
-    [220.0, 120.0, 30.0, 90.0, 0.7, 0.80, 0.10],    # person B
-] + [[10.0 * i, 10.0, 5.0, 5.0, 0.0, 0.0, 0.0] for i in range(40)], np.float32)  # empty anchors, as in real models
+ROWS = np.array(
+    [
+        [100.0, 140.0, 40.0, 100.0, 0.9, 0.95, 0.05],  # person A
+        [102.0, 141.0, 40.0, 100.0, 0.8, 0.90, 0.05],  # duplicate of A: suppressed by NMS
+        [250.0, 160.0, 30.0, 80.0, 0.9, 0.10, 0.95],  # another class: filtered out
+        [200.0, 200.0, 20.0, 60.0, 0.1, 0.90, 0.00],  # low objectness: filtered out
+        [220.0, 120.0, 30.0, 90.0, 0.7, 0.80, 0.10],  # person B
+    ]
+    + [[10.0 * i, 10.0, 5.0, 5.0, 0.0, 0.0, 0.0] for i in range(40)],
+    np.float32,
+)  # empty anchors, as in real models
 
 
 class ConstantYolo(torch.nn.Module):
@@ -36,8 +40,15 @@ class ConstantYolo(torch.nn.Module):
 
 def _export(tmp_path, layout: str) -> str:
     path = tmp_path / f"tiny_{layout}.onnx"
-    torch.onnx.export(ConstantYolo(layout), (torch.zeros(1, 3, 320, 320),), str(path), input_names=["images"],
-                      output_names=["output0"], opset_version=17, dynamo=False)
+    torch.onnx.export(
+        ConstantYolo(layout),
+        (torch.zeros(1, 3, 320, 320),),
+        str(path),
+        input_names=["images"],
+        output_names=["output0"],
+        opset_version=17,
+        dynamo=False,
+    )
     return str(path)
 
 
@@ -62,7 +73,7 @@ def test_onnx_backend_errors(tmp_path):
         make_backend("onnx", model=str(tmp_path / "missing.onnx"))
     bad = tmp_path / "bad.onnx"
     bad.write_bytes(b"not a model")
-    with pytest.raises(ValueError, match="bad.onnx"):
+    with pytest.raises(ValueError, match=r"bad\.onnx"):
         make_backend("onnx", model=str(bad))
     with pytest.raises(ValueError, match="output"):
         decode(np.zeros((2, 3, 4, 5)), "auto", 0)

@@ -116,8 +116,7 @@ def test_orientation_step_places_detections_on_the_floor():
     from services.orientation.step_payload import OrientationStep
 
     sf = synthetic_scene(3)
-    cam = CameraFrame("r1", 5, 77, DEFAULT_CAMERA.to_dict(), sf.depth_mm, None, "test",
-                      FrameTruth(boxes=dict(sf.boxes)))
+    cam = CameraFrame("r1", 5, 77, DEFAULT_CAMERA.to_dict(), sf.depth_mm, None, "test", FrameTruth(boxes=dict(sf.boxes)))
     dets = DetectorStep(make_backend("truth"))(cam, 0)
     out = OrientationStep(FacingCamera(), incarnation="2@h:1", clock=lambda: 999)(dets, cam, received_ns=500)
     assert out.seq == 5 and out.stamp_ns == 77 and len(out.people) == len(sf.boxes)

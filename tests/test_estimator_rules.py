@@ -133,9 +133,9 @@ def test_methods_that_must_learn_refuse_to_predict_unfitted() -> None:
     assert make_method("gcff", preset="cocktail_party").predict(frame) == make_method(
         "gcff", stride_cm=70.0, mdl_cm2=30000.0, tune=False
     ).fit([]).predict(frame)
-    assert make_method("proximity", distance_m=1.2).predict(frame) == make_method(
-        "proximity", distance_m=1.2, tune=False
-    ).fit([]).predict(frame)
+    assert make_method("proximity", distance_m=1.2).predict(frame) == make_method("proximity", distance_m=1.2, tune=False).fit(
+        []
+    ).predict(frame)
 
 
 def test_command_line_strings_are_coerced_and_bad_names_named() -> None:

@@ -30,8 +30,7 @@ def test_expansion_move_is_the_best_expansion(seed):
         assert set(np.flatnonzero(move != labels)) <= set(np.flatnonzero(labels != alpha))
         assert np.all((move == labels) | (move == alpha))
         best = min(
-            _energy(unary, np.where(np.array(mask, bool), alpha, labels), mdl)
-            for mask in itertools.product([0, 1], repeat=n)
+            _energy(unary, np.where(np.array(mask, bool), alpha, labels), mdl) for mask in itertools.product([0, 1], repeat=n)
         )
         assert _energy(unary, move, mdl) == pytest.approx(best)
 
@@ -50,7 +49,7 @@ def test_visibility_penalises_the_person_behind():
     focal = np.zeros((3, 2))  # everybody votes for the centre, so all are in M_l
     cost = gcff.unary_costs(positions, focal, centre, mdl=1e6)
     assert cost[0, 0] == 0.0 and cost[2, 0] == 0.0  # cos(#0,#2) = 0: nobody hides anybody
-    assert cost[1, 0] == pytest.approx(100.0 ** 2)  # cos = 1, r1/r0 = 2
+    assert cost[1, 0] == pytest.approx(100.0**2)  # cos = 1, r1/r0 = 2
 
 
 def _person(pid, x, y, theta_deg):

@@ -2,6 +2,7 @@
 
 import random
 
+import numpy as np
 import pytest
 
 from common import growl_compat_metric as compat
@@ -10,13 +11,11 @@ from common.pair_graph import connected_components, groups_from_adjacency
 from common.scene_io import read_frames
 from tests.conftest import dataset
 
-import numpy as np
-
-
 # --- Setti, worked cases of docs/REFERENCES.md §2.5 --------------------------------------------
 
+
 @pytest.mark.parametrize(
-    "detected, matched",
+    ("detected", "matched"),
     [
         ([["a", "b"]], True),
         ([["a", "b", "x"]], True),  # 2 / max(2, 3) = 2/3
@@ -30,7 +29,7 @@ def test_setti_dyad(detected, matched):
 
 
 @pytest.mark.parametrize(
-    "detected, matched",
+    ("detected", "matched"),
     [
         ([["a", "b", "c"]], True),
         ([["a", "b"]], True),  # 2 of 3 members, detection size 2
@@ -113,6 +112,7 @@ def test_both_metrics_are_invariant_to_relabelling(seed):
 
 # --- GROWL-compatible scorer, quirks of docs/REFERENCES.md §1.7 -------------------------------
 
+
 def test_compat_ignores_prediction_size_and_reuses_clusters():
     truth = [["a", "b"], ["c", "d"]]
     s = compat.score_frame(truth, [["a", "b", "c", "d", "e", "f"]])
@@ -164,6 +164,7 @@ def test_clusters_from_asymmetric_pair_labels_use_connected_components():
 
 
 # --- "everyone in one group" on Cocktail Party ------------------------------------------------
+
 
 @pytest.mark.shared_data
 def test_one_group_is_perfect_for_growl_scorer_but_not_for_setti():

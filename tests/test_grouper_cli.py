@@ -4,10 +4,10 @@ import json
 
 import pytest
 
+from common.cli import dispatch
 from common.group_metric import score_frames
 from common.scene_io import read_frames
 from services.grouper.__main__ import COMMANDS
-from common.cli import dispatch
 
 PROG = "python -m services.grouper"
 
@@ -63,7 +63,9 @@ def test_evaluate_json_and_paper_is_labelled_leaky(scene, capsys):
     assert result["summary"]["runs"] == 3
     # one group of five vs two dyads: no dyad reaches 2/3 of max(2, 5)
     assert result["summary"]["T=2/3"]["f1"]["mean"] == 0.0
-    code, out, _ = _cli(["evaluate", "--method", "one-group", "--data", str(scene), "--protocol", "paper", "--seeds", "2"], capsys)
+    code, out, _ = _cli(
+        ["evaluate", "--method", "one-group", "--data", str(scene), "--protocol", "paper", "--seeds", "2"], capsys
+    )
     assert "TEMPORALLY LEAKY" in out
 
 
@@ -71,21 +73,36 @@ def test_evaluate_cross_needs_train(scene, capsys):
     code, _, err = _cli(["evaluate", "--method", "proximity", "--data", str(scene), "--protocol", "cross"], capsys)
     assert code == 2 and "needs --train" in err and "Traceback" not in err
     code, out, _ = _cli(
-        ["evaluate", "--method", "proximity", "--data", str(scene), "--train", str(scene), "--protocol", "cross",
-         "--orientation", "body"], capsys)
+        [
+            "evaluate",
+            "--method",
+            "proximity",
+            "--data",
+            str(scene),
+            "--train",
+            str(scene),
+            "--protocol",
+            "cross",
+            "--orientation",
+            "body",
+        ],
+        capsys,
+    )
     assert code == 0 and "cross" in out
 
 
 @pytest.mark.parametrize(
-    "argv, message",
+    ("argv", "message"),
     [
         (["--method", "nope", "--data", "SCENE", "--protocol", "temporal"], "unknown method 'nope'"),
         (["--method", "proximity", "--data", "MISSING", "--protocol", "temporal"], "no such file"),
         (["--method", "proximity", "--data", "BAD", "--protocol", "temporal"], "bad.jsonl:2: bad JSON"),
         (["--method", "proximity", "--data", "SCENE", "--protocol", "temporal", "--set", "foo=1"], "no parameter 'foo'"),
         (["--method", "proximity", "--data", "SCENE", "--protocol", "temporal", "--set", "foo"], "expects KEY=VALUE"),
-        (["--method", "proximity", "--data", "SCENE", "--protocol", "temporal", "--set", "distance_m=far"],
-         "parameter 'distance_m' expects float"),
+        (
+            ["--method", "proximity", "--data", "SCENE", "--protocol", "temporal", "--set", "distance_m=far"],
+            "parameter 'distance_m' expects float",
+        ),
         (["--method", "proximity", "--data", "SCENE", "--protocol", "nope"], "invalid choice"),
     ],
 )
@@ -93,7 +110,7 @@ def test_evaluate_user_errors_are_one_line(scene, tmp_path, capsys, argv, messag
     bad = tmp_path / "bad.jsonl"
     bad.write_text(json.dumps(_frame("x", 0)) + "\n{not json\n")
     subst = {"SCENE": str(scene), "MISSING": str(tmp_path / "missing.jsonl"), "BAD": str(bad)}
-    code, out, err = _cli(["evaluate"] + [subst.get(a, a) for a in argv], capsys)
+    code, _out, err = _cli(["evaluate"] + [subst.get(a, a) for a in argv], capsys)
     assert code == 2
     assert message in err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
@@ -117,9 +134,22 @@ def test_predict_round_trips_and_scores(scene, tmp_path, capsys):
 
 def test_predict_with_train_tunes_first(scene, tmp_path, capsys):
     out_path = tmp_path / "out.jsonl"
-    code, out, _ = _cli(
-        ["predict", "--method", "proximity", "--set", "distance_m=0.3", "--train", str(scene), "--data", str(scene),
-         "--out", str(out_path)], capsys)
+    code, _out, _ = _cli(
+        [
+            "predict",
+            "--method",
+            "proximity",
+            "--set",
+            "distance_m=0.3",
+            "--train",
+            str(scene),
+            "--data",
+            str(scene),
+            "--out",
+            str(out_path),
+        ],
+        capsys,
+    )
     assert code == 0
     predicted = read_frames(out_path)
     assert score_frames([f.groups for f in read_frames(scene)], [f.groups for f in predicted], 1.0).f1 == 1.0
@@ -127,16 +157,22 @@ def test_predict_with_train_tunes_first(scene, tmp_path, capsys):
 
 def test_predict_user_errors(scene, tmp_path, capsys):
     out_path = tmp_path / "out.jsonl"
-    code, _, err = _cli(["predict", "--method", "proximity", "--model", "m.pt", "--data", str(scene), "--out", str(out_path)], capsys)
+    code, _, err = _cli(
+        ["predict", "--method", "proximity", "--model", "m.pt", "--data", str(scene), "--out", str(out_path)], capsys
+    )
     assert code == 2 and "model" in err and "Traceback" not in err
-    code, _, err = _cli(["predict", "--method", "proximity", "--data", str(tmp_path / "none.jsonl"), "--out", str(out_path)], capsys)
+    code, _, err = _cli(
+        ["predict", "--method", "proximity", "--data", str(tmp_path / "none.jsonl"), "--out", str(out_path)], capsys
+    )
     assert code == 2 and "no such file" in err
     assert not out_path.exists()
     code, _, err = _cli(["predict", "--method", "proximity", "--data", str(scene), "--out", str(tmp_path)], capsys)
     assert code == 2 and "cannot write" in err and "Traceback" not in err
     no_body = tmp_path / "nobody.jsonl"
     no_body.write_text(json.dumps(_frame("x", 0, with_body=False)) + "\n")
-    code, _, err = _cli(["predict", "--method", "proximity", "--orientation", "body", "--data", str(no_body), "--out", str(out_path)], capsys)
+    code, _, err = _cli(
+        ["predict", "--method", "proximity", "--orientation", "body", "--data", str(no_body), "--out", str(out_path)], capsys
+    )
     assert code == 2 and "nobody.jsonl" in err and "no theta_body" in err
 
 
@@ -144,7 +180,9 @@ def test_predict_reform_needs_training(scene, tmp_path, capsys):
     out_path = tmp_path / "out.jsonl"
     code, _, err = _cli(["predict", "--method", "reform", "--data", str(scene), "--out", str(out_path)], capsys)
     assert code == 2 and "not fitted" in err and "Traceback" not in err
-    code, _, _ = _cli(["predict", "--method", "reform", "--train", str(scene), "--data", str(scene), "--out", str(out_path)], capsys)
+    code, _, _ = _cli(
+        ["predict", "--method", "reform", "--train", str(scene), "--data", str(scene), "--out", str(out_path)], capsys
+    )
     assert code == 0
     truth = read_frames(scene)
     assert score_frames([f.groups for f in truth], [f.groups for f in read_frames(out_path)], 1.0).f1 == 1.0
@@ -152,7 +190,18 @@ def test_predict_reform_needs_training(scene, tmp_path, capsys):
 
 def test_evaluate_gcff_preset(scene, capsys):
     code, out, _ = _cli(
-        ["evaluate", "--method", "gcff", "--set", "preset=cocktail_party", "--data", str(scene), "--protocol", "temporal", "--json"],
+        [
+            "evaluate",
+            "--method",
+            "gcff",
+            "--set",
+            "preset=cocktail_party",
+            "--data",
+            str(scene),
+            "--protocol",
+            "temporal",
+            "--json",
+        ],
         capsys,
     )
     assert code == 0
@@ -168,7 +217,9 @@ def test_evaluate_repeats_seeded_methods(scene, capsys):
     assert code == 0
     result = json.loads(out)
     assert [r["seed"] for r in result["runs"]] == [0, 1] and result["summary"]["runs"] == 2
-    code, _, err = _cli(["evaluate", "--method", "proximity", "--data", str(scene), "--protocol", "temporal", "--seeds", "0"], capsys)
+    code, _, err = _cli(
+        ["evaluate", "--method", "proximity", "--data", str(scene), "--protocol", "temporal", "--seeds", "0"], capsys
+    )
     assert code == 2 and "--seeds must be >= 1" in err
 
 
@@ -177,10 +228,43 @@ def test_real_command_line_exit_codes(scene, tmp_path):
     import subprocess
     import sys
 
-    ok = subprocess.run([sys.executable, "-m", "services.grouper", "evaluate", "--method", "one-group", "--data", str(scene),
-                         "--protocol", "temporal", "--quiet"], capture_output=True, text=True, timeout=120)
+    ok = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "services.grouper",
+            "evaluate",
+            "--method",
+            "one-group",
+            "--data",
+            str(scene),
+            "--protocol",
+            "temporal",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert ok.returncode == 0 and "T=2/3" in ok.stdout
-    bad = subprocess.run([sys.executable, "-m", "services.grouper", "predict", "--method", "gcff", "--set", "stride_cm=wide",
-                          "--data", str(scene), "--out", str(tmp_path / "o.jsonl")], capture_output=True, text=True, timeout=120)
+    bad = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "services.grouper",
+            "predict",
+            "--method",
+            "gcff",
+            "--set",
+            "stride_cm=wide",
+            "--data",
+            str(scene),
+            "--out",
+            str(tmp_path / "o.jsonl"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert bad.returncode == 2
     assert bad.stderr.strip() == "python -m services.grouper predict: error: parameter 'stride_cm' expects float, got 'wide'"

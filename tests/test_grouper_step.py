@@ -29,8 +29,14 @@ class PairsBelow(GroupEstimator):
 
 
 def people_msg(points, seq=5) -> People:
-    return People("r1", seq, 1_000_000_000, tuple(PersonEntry(f"p{i}", x, y, t) for i, (x, y, t) in enumerate(points)),
-                  frame_id="robot", trace=(Stage("orientation", "o1", "", "1@h:1", 1, 2),))
+    return People(
+        "r1",
+        seq,
+        1_000_000_000,
+        tuple(PersonEntry(f"p{i}", x, y, t) for i, (x, y, t) in enumerate(points)),
+        frame_id="robot",
+        trace=(Stage("orientation", "o1", "", "1@h:1", 1, 2),),
+    )
 
 
 def test_step_builds_a_complete_groups_payload():
@@ -100,15 +106,20 @@ def test_history_keeps_the_most_recent():
     assert h.last(2) == [b"\x03", b"\x04"] and h.last(10) == [b"\x02", b"\x03", b"\x04"]
 
 
-@pytest.mark.parametrize("params,expected", [([], 1), ([("last", "7")], 7), ([("_anyke", ""), ("last", "2")], 2)])
+@pytest.mark.parametrize(("params", "expected"), [([], 1), ([("last", "7")], 7), ([("_anyke", ""), ("last", "2")], 2)])
 def test_parse_query(params, expected):
     assert parse_query(params, 100) == expected
 
 
-@pytest.mark.parametrize("params,match", [
-    ([("last", "x")], "integer"), ([("last", "0")], "between 1 and 100"), ([("last", "101")], "between"),
-    ([("frame", "3")], "unknown query parameter 'frame'"),
-])
+@pytest.mark.parametrize(
+    ("params", "match"),
+    [
+        ([("last", "x")], "integer"),
+        ([("last", "0")], "between 1 and 100"),
+        ([("last", "101")], "between"),
+        ([("frame", "3")], "unknown query parameter 'frame'"),
+    ],
+)
 def test_parse_query_rejects_with_reason(params, match):
     with pytest.raises(QueryError, match=match):
         parse_query(params, 100)

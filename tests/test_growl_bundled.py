@@ -44,7 +44,7 @@ def test_growl_handles_tiny_frames_and_bad_model_files(tmp_path):
     assert est.predict(one) == () and est.pair_probabilities(one).shape == (1, 1)
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a model")
-    with pytest.raises(ValueError, match="bad.pt"):
+    with pytest.raises(ValueError, match=r"bad\.pt"):
         make_method("growl", model=str(bad)).predict(frame)
     with pytest.raises(ValueError, match="no bundled model"):
         make_method("growl-paper").predict(frame)

@@ -107,7 +107,7 @@ def test_radius_graph_limits_neighbours():
 def test_pair_features_geometry():
     # i at origin facing +x, j 2 m ahead facing back at i: bearings 0 and effort 0
     pf = features.pair_features(np.array([[0.0, 0.0], [2.0, 0.0]]), np.array([0.0, math.pi]))
-    d, cb, sb, cb2, sb2, crel, srel, effort = pf[0, 1, :8]
+    d, cb, _sb, cb2, _sb2, crel, _srel, effort = pf[0, 1, :8]
     assert d == pytest.approx(2.0) and cb == pytest.approx(1.0) and cb2 == pytest.approx(1.0)
     assert crel == pytest.approx(-1.0) and effort == pytest.approx(0.0, abs=1e-6)
     assert pf[0, 1, 8] == pytest.approx(1.0)  # focal points 0.5 m ahead of each: 1 m apart

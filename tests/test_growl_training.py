@@ -14,8 +14,8 @@ from common.scene_io import read_frames, write_frames
 from services.grouper.growl import checkpoint
 from services.grouper.growl.config import BEST, BEST_SINGLE
 from services.grouper.growl.estimator import GROWL
-from services.grouper.growl.training import pair_loss, planned_steps, train
 from services.grouper.growl.inference import predict_groups
+from services.grouper.growl.training import pair_loss, planned_steps, train
 from services.grouper.methods import make_method
 from tests.conftest import dataset
 
@@ -68,9 +68,25 @@ def test_cli_train_writes_model_and_manifest(tmp_path):
     write_frames(data, frames)
     out = tmp_path / "m.pt"
     proc = subprocess.run(
-        [sys.executable, "-m", "services.grouper", "train", "--config", "best", "--data", str(data),
-         "--out", str(out), "--epochs", "2", "--quiet"],
-        cwd=REPO, capture_output=True, text=True, timeout=120,
+        [
+            sys.executable,
+            "-m",
+            "services.grouper",
+            "train",
+            "--config",
+            "best",
+            "--data",
+            str(data),
+            "--out",
+            str(out),
+            "--epochs",
+            "2",
+            "--quiet",
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 0, proc.stderr
     manifest = json.loads(out.with_suffix(".json").read_text())
@@ -86,7 +102,10 @@ def test_cli_train_writes_model_and_manifest(tmp_path):
 def test_cli_train_rejects_bad_arguments(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "services.grouper", "train", "--data", "no_such_dataset", "--out", str(tmp_path / "m.pt")],
-        cwd=REPO, capture_output=True, text=True, timeout=60,
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert proc.returncode == 2 and "no_such_dataset" in proc.stderr
 
@@ -99,7 +118,7 @@ def test_search_reads_epoch_budgets_off_one_run_and_uses_training_frames_only():
     frames = read_frames(dataset("cocktail_party"))[:36]
     folds = contiguous_folds(frames, 3)
     assert [len(v) for _, v in folds] == [12, 12, 12]
-    assert all(not set(f.frame for f in t) & set(f.frame for f in v) for t, v in folds)
+    assert all(not {f.frame for f in t} & {f.frame for f in v} for t, v in folds)
     found = grid_search(PAPER, frames, widths=(2, 4), epochs=(1, 2), folds=2)
     assert set(found.table) == {(2, 1), (2, 2), (4, 1), (4, 2)}
     assert found.table[(found.hidden, found.epochs)] == max(found.table.values())
@@ -136,7 +155,7 @@ def test_weight_ema_is_the_model_that_is_validated_and_returned():
     halfway = train(replace(base, ema=0.5), frames, frames[-6:], seed=0)
     assert moved(plain) > 1e-2
     assert moved(frozen) < 1e-6
-    assert 1e-2 < moved(halfway)
+    assert moved(halfway) > 1e-2
     assert any(not torch.equal(a, b) for a, b in zip(halfway.net.state_dict().values(), plain.net.state_dict().values()))
     # the validation scores are those of the averaged (here: initial) network, not the trained one
     untrained = train(replace(base, epochs=1, lr=0.0), frames, frames[-6:], seed=0)
@@ -170,12 +189,8 @@ def test_checkpoint_by_validation_loss_keeps_the_epoch_of_lowest_validation_loss
 @pytest.mark.shared_data
 def test_unknown_checkpoint_criterion_is_named():
     frames = read_frames(dataset("coffeebreak"))[:10]
-    try:
+    with pytest.raises(ValueError, match=r"select_by='auc'"):
         train(replace(BEST_SINGLE, epochs=1, min_steps=0, select_by="auc"), frames[:8], frames[8:], seed=0)
-    except ValueError as exc:
-        assert "select_by='auc'" in str(exc)
-    else:
-        raise AssertionError("an unknown select_by was accepted")
 
 
 @pytest.mark.shared_data

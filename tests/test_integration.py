@@ -71,8 +71,10 @@ def pipeline(tmp_path_factory):
         p.start("grouper", "-m", "services.grouper", "--method", "growl")
         wait_services(p, set(SERVICES), 90)
         p.inbox = Inbox()
-        p.subs = [p.session.declare_subscriber(p.keys.groups, p.inbox.add(p.keys.groups, 64)),
-                  p.session.declare_subscriber(p.keys.camera_frame, p.inbox.add(p.keys.camera_frame, 64))]
+        p.subs = [
+            p.session.declare_subscriber(p.keys.groups, p.inbox.add(p.keys.groups, 64)),
+            p.session.declare_subscriber(p.keys.camera_frame, p.inbox.add(p.keys.camera_frame, 64)),
+        ]
         collector = threading.Thread(target=_collect, args=(p, stop), daemon=True)
         collector.start()
         p.start("demo", "-m", "services.sources", "demo", "--rate", "10", "--hold", "0.5", "--seed", "7", "--duration", "120")
@@ -170,15 +172,23 @@ def test_groups_match_the_synthetic_truth(pipeline):
     truths = [frame.truth.groups for _, frame in pairs]
     found = [relabel(g.member_groups(), {x.id: x.box for x in g.people}, frame.truth.boxes) for g, frame in pairs]
     score = score_frames(truths, found)
-    assert score.f1 >= 0.8, f"Setti F1@2/3 {score.f1:.3f} (P {score.precision:.3f}, R {score.recall:.3f}) over {score.frames} frames"
+    assert score.f1 >= 0.8, (
+        f"Setti F1@2/3 {score.f1:.3f} (P {score.precision:.3f}, R {score.recall:.3f}) over {score.frames} frames"
+    )
 
 
 def test_malformed_payloads_stop_nothing(pipeline):
     p = pipeline
     before = {name: info.counters["rejected"] for name, info in service_infos(p.session, p.keys).items()}
     valid = camera_frame.encode(camera_frame.decode(_any_camera_payload(p)), depth_format="png")
-    garbage = [b"", b"\xc1\xc1", b"not msgpack at all", msgpack.packb({"schema": "growl.people", "v": 99}),
-               msgpack.packb([1, 2, 3]), valid[: len(valid) // 2]]
+    garbage = [
+        b"",
+        b"\xc1\xc1",
+        b"not msgpack at all",
+        msgpack.packb({"schema": "growl.people", "v": 99}),
+        msgpack.packb([1, 2, 3]),
+        valid[: len(valid) // 2],
+    ]
     keys = (p.keys.camera_frame, p.keys.detections, p.keys.people)
 
     def every_service_rejected() -> bool:
@@ -223,9 +233,11 @@ def test_third_person_people_from_an_external_tracker_are_grouped(pipeline):
         for _ in range(3):  # latest-only input: the orientation stream may overwrite one
             pub.put(people.encode(msg))
             time.sleep(0.1)
+
         def found():
             with p.lock:
                 return [g for g in p.groups if g.frame_id == "salsa_ps" and g.seq == 424242]
+
         g = wait_for(found, 15, "the groups of the replayed frame", p)[0]
     finally:
         pub.undeclare()
@@ -241,7 +253,9 @@ def test_bad_query_parameters_get_reply_err(pipeline):
         assert reason in replies[0].err.payload.to_string()
     import zenoh
 
-    history = [r for r in p.session.get(f"{p.keys.groups}?last=5", timeout=3.0, consolidation=zenoh.ConsolidationMode.NONE) if r.ok]
+    history = [
+        r for r in p.session.get(f"{p.keys.groups}?last=5", timeout=3.0, consolidation=zenoh.ConsolidationMode.NONE) if r.ok
+    ]
     published = [groups.decode(r.ok.payload.to_bytes()).trace[-1].published_ns for r in history]
     assert len(published) == 5 and published == sorted(published), "history is not oldest first"
 
@@ -252,17 +266,27 @@ def test_restarting_one_service_with_another_backend_is_visible(pipeline):
     assert infos["detector"].model["id"] == "depth"
     others = {name: infos[name].incarnation for name in ("orientation", "grouper")}
     assert p.stop("detector") == 0
-    wait_for(lambda: "detector" not in {str(r.ok.key_expr).rsplit("/", 1)[-1]
-                                        for r in p.session.liveliness().get(p.keys.alive_all, timeout=1.0) if r.ok},
-             10, "the detector's token to go", p)
+    wait_for(
+        lambda: (
+            "detector"
+            not in {
+                str(r.ok.key_expr).rsplit("/", 1)[-1] for r in p.session.liveliness().get(p.keys.alive_all, timeout=1.0) if r.ok
+            }
+        ),
+        10,
+        "the detector's token to go",
+        p,
+    )
     p.start("detector", "-m", "services.detector", "--backend", "truth")
     wait_services(p, {"detector"}, 60)
     infos = service_infos(p.session, p.keys)
     assert infos["detector"].model["id"] == "truth"
     assert {name: infos[name].incarnation for name in others} == others, "another service restarted"
     seen = len(p.groups)
+
     def truth_payloads():
         return [g for g in robot_groups(p, seen) if g.trace and g.trace[0].model_id == "truth"]
+
     wait_for(lambda: len(truth_payloads()) >= 5, 30, "groups computed from the truth backend", p)
     assert all(proc.poll() is None for name, proc in p.procs.items() if name != "demo")
 

@@ -27,9 +27,9 @@ def test_namespace_and_robot_isolate():
 
 @pytest.mark.parametrize("bad", ["", "a/b", "r*", "r$1", "@hidden", "a b", "what?", "x#y", "**"])
 def test_bad_ids_are_refused_with_a_reason(bad):
-    with pytest.raises(ValueError, match="robot id|must be a non-empty"):
+    with pytest.raises(ValueError, match=r"robot id|must be a non-empty"):
         Keys(robot=bad)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=r"namespace (must be a non-empty|.* may only contain)"):
         check_chunk(bad, "namespace")
 
 

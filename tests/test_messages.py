@@ -22,8 +22,13 @@ def make_frame(rgb=True, truth=True) -> CameraFrame:
     depth = rng.integers(0, 8000, size=(48, 64), dtype=np.uint16)
     image = np.zeros((48, 64, 3), np.uint8)
     image[:, :32] = (200, 30, 10)
-    t = FrameTruth(boxes={"a": (1.0, 2.0, 10.0, 40.0)}, groups=(("a", "b"),),
-                   people=({"id": "a", "x": 2.0, "y": 0.5, "theta": 1.0},)) if truth else None
+    t = (
+        FrameTruth(
+            boxes={"a": (1.0, 2.0, 10.0, 40.0)}, groups=(("a", "b"),), people=({"id": "a", "x": 2.0, "y": 0.5, "theta": 1.0},)
+        )
+        if truth
+        else None
+    )
     return CameraFrame("r1", 7, 123456789, dict(CAMERA), depth, image if rgb else None, "demo", t)
 
 
@@ -69,30 +74,36 @@ def _mutate(data: bytes, path: list, value) -> bytes:
     return msgpack.packb(obj, use_bin_type=True)
 
 
-@pytest.mark.parametrize("path,value,match", [
-    (["schema"], "growl.people", "expected schema"),
-    (["v"], 2, "unsupported version 2"),
-    (["seq"], -1, r"seq: must be >= 0"),
-    (["seq"], "7", r"seq: must be an integer"),
-    (["depth", "data"], b"\x00" * 10, "need 6144"),
-    (["depth", "dtype"], "<f8", "not allowed"),
-    (["depth", "format"], "jpeg", r"expected <u2|could not be decoded"),
-    (["camera", "fx"], float("nan"), r"camera.fx: must be finite"),
-    (["camera"], KeyError, "missing field 'camera'"),
-    (["truth", "boxes", "a"], [5, 5, 1, 1], "out of order"),
-    (["rgb", "data"], b"not a jpeg", "could not be decoded"),
-])
+@pytest.mark.parametrize(
+    ("path", "value", "match"),
+    [
+        (["schema"], "growl.people", "expected schema"),
+        (["v"], 2, "unsupported version 2"),
+        (["seq"], -1, r"seq: must be >= 0"),
+        (["seq"], "7", r"seq: must be an integer"),
+        (["depth", "data"], b"\x00" * 10, "need 6144"),
+        (["depth", "dtype"], "<f8", "not allowed"),
+        (["depth", "format"], "jpeg", r"expected <u2|could not be decoded"),
+        (["camera", "fx"], float("nan"), r"camera.fx: must be finite"),
+        (["camera"], KeyError, "missing field 'camera'"),
+        (["truth", "boxes", "a"], [5, 5, 1, 1], "out of order"),
+        (["rgb", "data"], b"not a jpeg", "could not be decoded"),
+    ],
+)
 def test_camera_frame_decoder_names_the_bad_field(path, value, match):
     data = _mutate(camera_frame.encode(make_frame(), depth_format="raw"), path, value)
     with pytest.raises(MessageError, match=match):
         camera_frame.decode(data)
 
 
-@pytest.mark.parametrize("data,match", [
-    (b"", "empty payload"),
-    (b"\xc1garbage", "not a msgpack payload"),
-    (msgpack.packb([1, 2, 3]), "must be a msgpack map"),
-])
+@pytest.mark.parametrize(
+    ("data", "match"),
+    [
+        (b"", "empty payload"),
+        (b"\xc1garbage", "not a msgpack payload"),
+        (msgpack.packb([1, 2, 3]), "must be a msgpack map"),
+    ],
+)
 def test_non_payloads_are_rejected(data, match):
     for module in (camera_frame, detections, people, groups, service_info):
         with pytest.raises(MessageError, match=match):
@@ -109,7 +120,9 @@ def test_truncated_payloads_never_decode():
 def test_detections_round_trip_and_validation():
     msg = Detections("r1", 3, 99, dict(CAMERA), (Detection((1, 2, 3, 4), 0.9), Detection((0, 0, 5, 5), 0.4)), (STAGE,))
     back = detections.decode(detections.encode(msg))
-    assert back == Detections("r1", 3, 99, back.camera, (Detection((1.0, 2.0, 3.0, 4.0), 0.9), Detection((0.0, 0.0, 5.0, 5.0), 0.4)), (STAGE,))
+    assert back == Detections(
+        "r1", 3, 99, back.camera, (Detection((1.0, 2.0, 3.0, 4.0), 0.9), Detection((0.0, 0.0, 5.0, 5.0), 0.4)), (STAGE,)
+    )
     with pytest.raises(MessageError, match=r"detections\[0\].box: a box needs 4"):
         detections.decode(_mutate(detections.encode(msg), ["detections", 0, "box"], [1, 2, 3]))
     with pytest.raises(MessageError, match=r"trace\[0\]: missing field 'sha256'"):
@@ -117,8 +130,15 @@ def test_detections_round_trip_and_validation():
 
 
 def test_people_round_trip_to_frame_and_duplicate_ids():
-    msg = People("r1", 4, 5, (PersonEntry("p0", 1.0, 2.0, 0.5, Detection((1, 2, 3, 4), 0.8), 2.2), PersonEntry("p1", 1.5, 2.0, -0.5)),
-                 frame_id="robot", source="orientation", trace=(STAGE,))
+    msg = People(
+        "r1",
+        4,
+        5,
+        (PersonEntry("p0", 1.0, 2.0, 0.5, Detection((1, 2, 3, 4), 0.8), 2.2), PersonEntry("p1", 1.5, 2.0, -0.5)),
+        frame_id="robot",
+        source="orientation",
+        trace=(STAGE,),
+    )
     back = people.decode(people.encode(msg))
     assert back == msg
     frame = back.to_frame()
@@ -128,7 +148,9 @@ def test_people_round_trip_to_frame_and_duplicate_ids():
 
 
 def test_a_person_carries_its_detection_whole_or_none():
-    msg = People("r1", 4, 5, (PersonEntry("p0", 1.0, 2.0, 0.5, Detection((1, 2, 3, 4), 0.8), 2.2), PersonEntry("p1", 1.5, 2.0, -0.5)))
+    msg = People(
+        "r1", 4, 5, (PersonEntry("p0", 1.0, 2.0, 0.5, Detection((1, 2, 3, 4), 0.8), 2.2), PersonEntry("p1", 1.5, 2.0, -0.5))
+    )
     back = people.decode(people.encode(msg))
     assert back.people[0].detection == Detection((1.0, 2.0, 3.0, 4.0), 0.8)
     assert back.people[0].box == (1.0, 2.0, 3.0, 4.0) and back.people[0].score == 0.8
@@ -142,8 +164,19 @@ def test_a_person_carries_its_detection_whole_or_none():
 def make_groups() -> Groups:
     ppl = (PersonEntry("a", 0, 0, 0), PersonEntry("b", 1, 0, 3.1), PersonEntry("c", 5, 5, 0))
     matrix = np.array([[0, 0.9, 0.1], [0.9, 0, 0.2], [0.1, 0.2, 0]], np.float32)
-    return Groups("r1", 9, 10, ppl, (GroupEntry(0, ("a", "b"), 0.9, (0.5, 0.0)),), GroupModel("growl", "growl-v1", "cd" * 32),
-                  12.5, "robot", ("a", "b", "c"), matrix, (STAGE,))
+    return Groups(
+        "r1",
+        9,
+        10,
+        ppl,
+        (GroupEntry(0, ("a", "b"), 0.9, (0.5, 0.0)),),
+        GroupModel("growl", "growl-v1", "cd" * 32),
+        12.5,
+        "robot",
+        ("a", "b", "c"),
+        matrix,
+        (STAGE,),
+    )
 
 
 def test_groups_round_trip():
@@ -154,23 +187,39 @@ def test_groups_round_trip():
     assert back.model == msg.model and back.latency_ms == 12.5 and back.people == msg.people
 
 
-@pytest.mark.parametrize("path,value,match", [
-    (["groups", 0, "members"], ["a"], "at least 2 members"),
-    (["groups", 0, "members"], ["a", "zz"], "'zz' is not in people"),
-    (["groups", 0, "confidence"], 1.5, r"must be in \[0, 1\]"),
-    (["pair_probabilities", "ids"], ["a", "b"], "does not match 2 ids"),
-    (["model", "sha256"], KeyError, "missing field 'sha256'"),
-    (["pair_probabilities", "matrix", "data"], b"\x00\x00\xc0\x7f" * 9, r"finite and in \[0, 1\]"),
-])
+@pytest.mark.parametrize(
+    ("path", "value", "match"),
+    [
+        (["groups", 0, "members"], ["a"], "at least 2 members"),
+        (["groups", 0, "members"], ["a", "zz"], "'zz' is not in people"),
+        (["groups", 0, "confidence"], 1.5, r"must be in \[0, 1\]"),
+        (["pair_probabilities", "ids"], ["a", "b"], "does not match 2 ids"),
+        (["model", "sha256"], KeyError, "missing field 'sha256'"),
+        (["pair_probabilities", "matrix", "data"], b"\x00\x00\xc0\x7f" * 9, r"finite and in \[0, 1\]"),
+    ],
+)
 def test_groups_decoder_checks_consistency(path, value, match):
     with pytest.raises(MessageError, match=match):
         groups.decode(_mutate(groups.encode(make_groups()), path, value))
 
 
 def test_service_info_round_trip_and_validation():
-    info = ServiceInfo("detector", "r1", "growl", "1@h:2", 1, "h", 2, 3, {"id": "depth", "sha256": "", "backend": "depth"},
-                       {"python": "3.11"}, {"received": 5, "processed": 4, "published": 4, "dropped": 1, "rejected": 0, "unmatched": 0},
-                       "ok", None, {"rate": 10.0})
+    info = ServiceInfo(
+        "detector",
+        "r1",
+        "growl",
+        "1@h:2",
+        1,
+        "h",
+        2,
+        3,
+        {"id": "depth", "sha256": "", "backend": "depth"},
+        {"python": "3.11"},
+        {"received": 5, "processed": 4, "published": 4, "dropped": 1, "rejected": 0, "unmatched": 0},
+        "ok",
+        None,
+        {"rate": 10.0},
+    )
     assert service_info.decode(service_info.encode(info)) == info
     with pytest.raises(MessageError, match=r"model.extra: must be a string, number"):
         service_info.decode(_mutate(service_info.encode(info), ["model", "extra"], [1, 2]))

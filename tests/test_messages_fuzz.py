@@ -1,6 +1,7 @@
 """Corrupted payloads of every schema raise ``MessageError`` and nothing else: the services catch
 exactly that, so any other exception type escaping a decoder would be a crash path."""
 
+import contextlib
 import random
 
 import msgpack
@@ -15,20 +16,55 @@ from tests.test_messages import CAMERA, STAGE, make_frame, make_groups
 
 
 def samples() -> dict:
-    info = ServiceInfo("detector", "r1", "growl", "1@h:2", 1, "h", 2, 3, {"id": "depth", "sha256": ""}, {"python": "3.11"},
-                       {"received": 5, "processed": 4, "published": 4, "dropped": 1, "rejected": 0, "unmatched": 0})
+    info = ServiceInfo(
+        "detector",
+        "r1",
+        "growl",
+        "1@h:2",
+        1,
+        "h",
+        2,
+        3,
+        {"id": "depth", "sha256": ""},
+        {"python": "3.11"},
+        {"received": 5, "processed": 4, "published": 4, "dropped": 1, "rejected": 0, "unmatched": 0},
+    )
     return {
         camera_frame: camera_frame.encode(make_frame(), depth_format="png"),
-        detections: detections.encode(Detections("r1", 3, 99, dict(CAMERA), (Detection((1, 2, 3, 4), 0.9, (1.0, 2.0)),), (STAGE,))),
-        people: people.encode(People("r1", 4, 5, (PersonEntry("p0", 1.0, 2.0, 0.5, Detection((1, 2, 3, 4), 0.8), 2.2),), trace=(STAGE,))),
+        detections: detections.encode(
+            Detections("r1", 3, 99, dict(CAMERA), (Detection((1, 2, 3, 4), 0.9, (1.0, 2.0)),), (STAGE,))
+        ),
+        people: people.encode(
+            People("r1", 4, 5, (PersonEntry("p0", 1.0, 2.0, 0.5, Detection((1, 2, 3, 4), 0.8), 2.2),), trace=(STAGE,))
+        ),
         groups: groups.encode(make_groups()),
         service_info: service_info.encode(info),
     }
 
 
-WEIRD = [None, True, -1, 0, 2**63, 1.5, float("nan"), float("inf"), "", "x", b"", b"\x00" * 7, [], [1, "a"], {}, {"a": 1},
-         [1.0, 2.0, 3.0, 4.0], [[1, 2]], {"dtype": "<u2", "shape": [-1, 3], "data": b""},
-         {"dtype": "<u2", "shape": [2**40, 2**40], "data": b""}, {"format": "png", "dtype": "<u2", "shape": [4, 4], "data": b"\x89PNG"}]
+WEIRD = [
+    None,
+    True,
+    -1,
+    0,
+    2**63,
+    1.5,
+    float("nan"),
+    float("inf"),
+    "",
+    "x",
+    b"",
+    b"\x00" * 7,
+    [],
+    [1, "a"],
+    {},
+    {"a": 1},
+    [1.0, 2.0, 3.0, 4.0],
+    [[1, 2]],
+    {"dtype": "<u2", "shape": [-1, 3], "data": b""},
+    {"dtype": "<u2", "shape": [2**40, 2**40], "data": b""},
+    {"format": "png", "dtype": "<u2", "shape": [4, 4], "data": b"\x89PNG"},
+]
 
 
 def _paths(obj, prefix=()):
@@ -52,10 +88,8 @@ def _set(obj, path, value):
 
 
 def _decode(module, data):
-    try:
+    with contextlib.suppress(MessageError):  # the one allowed failure
         module.decode(data)
-    except MessageError:
-        pass  # the one allowed failure
 
 
 @pytest.mark.parametrize("module", [camera_frame, detections, people, groups, service_info], ids=lambda m: m.SCHEMA)

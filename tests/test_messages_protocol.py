@@ -27,7 +27,7 @@ def test_plain_msgpack_reads_the_documented_fields():
     assert [g["members"] for g in msg["groups"]] == [["p0", "p1"]]
     m = msg["pair_probabilities"]["matrix"]
     n = m["shape"][0]
-    probs = struct.unpack("<%df" % (n * n), m["data"])
+    probs = struct.unpack(f"<{n * n}f", m["data"])
     assert round(probs[1], 2) == 0.93
     assert msg["model"]["method"] == "growl"
 

@@ -116,8 +116,8 @@ def test_angle_convention_on_real_nicr_crops(bundled):
 
 
 def test_predict_on_a_frame(bundled):
-    from common.synthetic import SceneActor, render
     from common.camera import DEFAULT_CAMERA, ray_relative_from_world
+    from common.synthetic import SceneActor, render
 
     actors = [SceneActor("a", 3.0, 0.8, 0.0), SceneActor("b", 3.5, -1.0, 2.5)]
     f = render(actors, DEFAULT_CAMERA, np.random.default_rng(2))

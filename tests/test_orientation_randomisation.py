@@ -13,8 +13,8 @@ from common.synthetic import SceneActor, render
 from common.synthetic.body import person_ellipsoids
 from common.synthetic.sensor import apply_depth_sensor
 from services.orientation.dataset import make_synthetic_crops
-from services.orientation.preprocess import CROP_SIZE
 from services.orientation.network import BiternionNet
+from services.orientation.preprocess import CROP_SIZE
 from services.orientation.training import Recipe, _ema_update, train_network
 
 
@@ -70,8 +70,9 @@ def test_grazing_dropouts_hit_grazing_surfaces():
 
 def test_mixed_pixels_lie_between_foreground_and_background():
     z, _ = _step_scene()
-    d = apply_depth_sensor(z, np.random.default_rng(3), salt=0.0, edge_drop=0.0, blobs=(0, 0), noise_scale=0.01,
-                           mixed_edges=1.0).astype(float)
+    d = apply_depth_sensor(
+        z, np.random.default_rng(3), salt=0.0, edge_drop=0.0, blobs=(0, 0), noise_scale=0.01, mixed_edges=1.0
+    ).astype(float)
     edge = d[:, 39:41]
     assert ((edge > 2100) & (edge < 3900)).mean() > 0.5
     assert np.all((d[:, :38] > 1990) & (d[:, :38] < 2010))  # away from the edge: untouched
@@ -80,7 +81,7 @@ def test_mixed_pixels_lie_between_foreground_and_background():
 def test_randomised_crops_are_deterministic_and_differ_from_plain():
     a, la = make_synthetic_crops(8, seed=3, chunk=4, mode="aspect", style="randomised")
     b, lb = make_synthetic_crops(8, seed=3, chunk=4, mode="aspect", style="randomised")
-    p, lp = make_synthetic_crops(8, seed=3, chunk=4, mode="aspect", style="plain")
+    p, _lp = make_synthetic_crops(8, seed=3, chunk=4, mode="aspect", style="plain")
     assert a.shape == (8, *CROP_SIZE) and a.dtype == np.uint16
     assert np.array_equal(a, b) and np.array_equal(la, lb)
     assert not np.array_equal(a, p)
@@ -122,8 +123,30 @@ def test_ensemble_cli_joins_members(tmp_path, capsys):
     folders = []
     for seed in (0, 1):
         out = tmp_path / f"m{seed}"
-        argv = ["train", "--train", "48", "--val", "16", "--epochs", "1", "--batch", "16", "--seed", str(seed), "--workers", "1",
-                "--threads", "1", "--style", "randomised", "--ema", "0.9", "--quiet", "--out", str(out)]
+        argv = [
+            "train",
+            "--train",
+            "48",
+            "--val",
+            "16",
+            "--epochs",
+            "1",
+            "--batch",
+            "16",
+            "--seed",
+            str(seed),
+            "--workers",
+            "1",
+            "--threads",
+            "1",
+            "--style",
+            "randomised",
+            "--ema",
+            "0.9",
+            "--quiet",
+            "--out",
+            str(out),
+        ]
         assert dispatch("orientation", COMMANDS, None, argv) == 0
         folders.append(str(out))
     ens_dir = tmp_path / "ens"
@@ -135,7 +158,10 @@ def test_ensemble_cli_joins_members(tmp_path, capsys):
     assert {"synthetic_val", "synthetic_val_plain", "nicr_real"} <= set(ens.manifest["scores"])
     members = [OrientationEstimator.load(f) for f in folders]
     crops, _ = make_synthetic_crops(5, seed=77, mode=ens.crop_mode)
-    mean = sum(np.stack([np.cos(m.predict_crops(crops, flip_tta=False)), np.sin(m.predict_crops(crops, flip_tta=False))]) for m in members)
+    mean = sum(
+        np.stack([np.cos(m.predict_crops(crops, flip_tta=False)), np.sin(m.predict_crops(crops, flip_tta=False))])
+        for m in members
+    )
     expected = np.arctan2(mean[1], mean[0])
     got = ens.predict_crops(crops, flip_tta=False)
     np.testing.assert_allclose(np.cos(got - expected), 1.0, atol=1e-3)  # fp16 weights in both
@@ -143,7 +169,15 @@ def test_ensemble_cli_joins_members(tmp_path, capsys):
         fast = OrientationEstimator.load(str(ens_dir), runtime="cv2")
         np.testing.assert_allclose(np.cos(fast.predict_crops(crops, flip_tta=False) - got), 1.0, atol=1e-4)
     assert dispatch("orientation", COMMANDS, None, ["ensemble", "--members", folders[0], "--out", str(tmp_path / "x")]) == 2
-    assert dispatch("orientation", COMMANDS, None, ["ensemble", "--members", folders[0], str(ens_dir), "--out", str(tmp_path / "x")]) == 2
-    assert dispatch("orientation", COMMANDS, None, ["ensemble", "--members", folders[0], str(tmp_path), "--out", str(tmp_path / "x")]) == 2
+    assert (
+        dispatch("orientation", COMMANDS, None, ["ensemble", "--members", folders[0], str(ens_dir), "--out", str(tmp_path / "x")])
+        == 2
+    )
+    assert (
+        dispatch(
+            "orientation", COMMANDS, None, ["ensemble", "--members", folders[0], str(tmp_path), "--out", str(tmp_path / "x")]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "at least two" in err and "ensemble already" in err and "no manifest.json" in err

@@ -92,10 +92,21 @@ def test_a_chain_without_a_grouper_only_perceives():
 def test_evaluate_cli(capsys):
     from services.pipeline.__main__ import COMMANDS
 
-    rc = dispatch("pipeline", COMMANDS, None, ["evaluate", "--scenes", "2", "--val-scenes", "0", "--backends", "truth",
-                                               "--method", "proximity", "--json"])
+    rc = dispatch(
+        "pipeline",
+        COMMANDS,
+        None,
+        ["evaluate", "--scenes", "2", "--val-scenes", "0", "--backends", "truth", "--method", "proximity", "--json"],
+    )
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out["backends"]) == {"truth"} and "all_T2/3" in out["backends"]["truth"]
-    assert dispatch("pipeline", COMMANDS, None, ["evaluate", "--scenes", "2", "--seed", "5", "--val-seed", "6",
-                                                 "--backends", "truth", "--json"]) == 2
+    assert (
+        dispatch(
+            "pipeline",
+            COMMANDS,
+            None,
+            ["evaluate", "--scenes", "2", "--seed", "5", "--val-seed", "6", "--backends", "truth", "--json"],
+        )
+        == 2
+    )

@@ -12,7 +12,7 @@ from services.orientation.placement import place, robust_depth_m
 from services.orientation.step import orient_and_place
 
 
-@pytest.mark.parametrize("x,y,theta", [(3.0, 0.0, 0.5), (4.0, 2.0, -2.0), (2.5, -1.2, 3.0), (6.0, 1.0, 1.5)])
+@pytest.mark.parametrize(("x", "y", "theta"), [(3.0, 0.0, 0.5), (4.0, 2.0, -2.0), (2.5, -1.2, 3.0), (6.0, 1.0, 1.5)])
 def test_metric_placement_recovers_position_and_orientation(x, y, theta):
     f = render([SceneActor("p0", x, y, theta)], DEFAULT_CAMERA, np.random.default_rng(0))
     det = Detection(f.boxes["p0"], 1.0)

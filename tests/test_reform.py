@@ -19,7 +19,7 @@ def _frame(*people, groups=()):
 
 
 @pytest.mark.parametrize(
-    "a, b, effort",
+    ("a", "b", "effort"),
     [
         ((0, 0, 0), (1, 0, 180), 0.0),  # face to face
         ((0, 0, 180), (1, 0, 0), 2 * math.pi),  # back to back
@@ -60,8 +60,12 @@ def test_classifiers_see_the_given_hyperparameter_and_learn_pairs():
     Q, yq = _pairs(1, 500)
     for kind, value in (("logistic", 10.0), ("knn", 4), ("trees", 8)):
         model = reform.fit_classifier(kind, value, 0, X, y)
-        assert model.get_params()[{"logistic": "logisticregression__C", "knn": "kneighborsclassifier__n_neighbors",
-                                   "trees": "n_estimators"}[kind]] == value
+        assert (
+            model.get_params()[
+                {"logistic": "logisticregression__C", "knn": "kneighborsclassifier__n_neighbors", "trees": "n_estimators"}[kind]
+            ]
+            == value
+        )
         p = reform.positive_probability(model, Q)
         assert p.shape == (500,) and p.min() >= 0 and p.max() <= 1
         assert ((p >= 0.5) == yq).mean() > 0.9, kind

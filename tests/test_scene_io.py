@@ -12,8 +12,11 @@ def _write(tmp_path, records):
     return path
 
 
-GOOD = {"frame": "a", "people": [{"id": "1", "x": 0, "y": 0, "theta": 0, "theta_body": 0.5},
-                                 {"id": "2", "x": 1, "y": 0, "theta": 3.0}], "groups": [["1", "2"]]}
+GOOD = {
+    "frame": "a",
+    "people": [{"id": "1", "x": 0, "y": 0, "theta": 0, "theta_body": 0.5}, {"id": "2", "x": 1, "y": 0, "theta": 3.0}],
+    "groups": [["1", "2"]],
+}
 
 
 def test_round_trip_keeps_optional_keys(tmp_path):
@@ -30,7 +33,7 @@ def test_body_orientation_needs_theta_body(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "mutate, message",
+    ("mutate", "message"),
     [
         (lambda r: "{not json", r":1: bad JSON"),
         (lambda r: {k: v for k, v in r.items() if k != "people"}, "missing key 'people'"),

@@ -72,7 +72,9 @@ def test_the_check_sees_absolute_relative_and_lazy_imports(tmp_path):
         "from services import pipeline\n"
         "from services.orientation.step import orient_and_place\n"
         "from . import placement\n"
-        "def f():\n    from ..grouper import estimator\n", encoding="utf-8")
+        "def f():\n    from ..grouper import estimator\n",
+        encoding="utf-8",
+    )
     found = foreign_service_imports(pkg, root=tmp_path)
     modules = sorted(p.split(": ", 1)[1] for p in found)
     assert modules == ["services.detector.backends.base", "services.grouper", "services.grouper.methods", "services.pipeline"]

@@ -44,5 +44,5 @@ def test_replay_sends_dataset_positions_and_ids_but_not_the_groups():
 @pytest.mark.shared_data
 def test_replay_names_unknown_datasets():
     assert dataset_path("salsa_ps").name == "frames.jsonl"
-    with pytest.raises(FileNotFoundError, match="known: .*salsa_ps"):
+    with pytest.raises(FileNotFoundError, match=r"known: .*salsa_ps"):
         dataset_path("no_such_set")

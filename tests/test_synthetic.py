@@ -68,12 +68,14 @@ def test_depth_matches_geometry_without_noise():
 def test_sensor_noise_grows_with_distance_and_makes_holes():
     near = SceneActor("p0", x=1.5, y=0.0, theta=math.pi)
     far = SceneActor("p1", x=6.0, y=0.0, theta=math.pi)
+
     def spread(actor):
         clean = render([actor], DEFAULT_CAMERA, noise=False).depth_mm.astype(float)
         noisy = render([actor], DEFAULT_CAMERA, np.random.default_rng(1)).depth_mm.astype(float)
         body = (clean > 0) & (np.abs(clean - actor.x * 1000) < 600)
         both = body & (noisy > 0)
         return np.std(noisy[both] - clean[both]), np.mean(noisy[body] == 0)
+
     s_near, holes_near = spread(near)
     s_far, _ = spread(far)
     assert s_far > 5 * s_near

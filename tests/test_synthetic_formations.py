@@ -54,7 +54,7 @@ def test_snapped_scenes_have_coarse_headings():
         assert np.allclose(steps, np.round(steps), atol=1e-9)
 
 
-@pytest.mark.parametrize("field, value", [("groups", (3, 1)), ("density", (0.0, 0.3)), ("group_sizes", (1, 2))])
+@pytest.mark.parametrize(("field", "value"), [("groups", (3, 1)), ("density", (0.0, 0.3)), ("group_sizes", (1, 2))])
 def test_bad_ranges_are_refused_by_name(field, value):
     with pytest.raises(ValueError, match=field):
         FormationSampler(**{field: value})
@@ -62,10 +62,20 @@ def test_bad_ranges_are_refused_by_name(field, value):
 
 def test_synthesize_command_writes_a_readable_frames_file(tmp_path, capsys):
     out = tmp_path / "synthetic.jsonl"
-    assert dispatch("python -m services.grouper", COMMANDS, default="serve", argv=["synthesize", "--frames", "15", "--seed", "2", "--out", str(out)]) == 0
+    assert (
+        dispatch(
+            "python -m services.grouper",
+            COMMANDS,
+            default="serve",
+            argv=["synthesize", "--frames", "15", "--seed", "2", "--out", str(out)],
+        )
+        == 0
+    )
     assert "wrote 15 synthetic frames" in capsys.readouterr().out
     frames = read_frames(out)
     assert frames == FormationSampler().frames(15, seed=2)
-    assert dispatch("python -m services.grouper", COMMANDS, default="serve", argv=["synthesize", "--frames", "0", "--out", str(out)]) == 2
+    assert (
+        dispatch("python -m services.grouper", COMMANDS, default="serve", argv=["synthesize", "--frames", "0", "--out", str(out)])
+        == 2
+    )
     assert "--frames must be at least 1" in capsys.readouterr().err
-

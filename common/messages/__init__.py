@@ -8,6 +8,8 @@ malformed, truncated or of another schema/version. See docs/PROTOCOL.md for the 
 from common.messages import camera_frame, detections, groups, people, service_info
 from common.messages.codec import MessageError, peek_schema
 
-ENCODINGS = {m.SCHEMA: f"application/msgpack;{m.SCHEMA}.v{m.VERSION}" for m in (camera_frame, detections, people, groups, service_info)}
+ENCODINGS = {
+    m.SCHEMA: f"application/msgpack;{m.SCHEMA}.v{m.VERSION}" for m in (camera_frame, detections, people, groups, service_info)
+}
 
-__all__ = ["camera_frame", "detections", "groups", "people", "service_info", "MessageError", "peek_schema", "ENCODINGS"]
+__all__ = ["ENCODINGS", "MessageError", "camera_frame", "detections", "groups", "peek_schema", "people", "service_info"]

@@ -20,7 +20,8 @@ truth      nil, or ground truth from a synthetic source: ``{"boxes": {id: [x0,y0
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field as dc_field
+from dataclasses import dataclass
+from dataclasses import field as dc_field
 from typing import Any
 
 import numpy as np
@@ -70,16 +71,20 @@ def encode(msg: CameraFrame, rgb_format: str = "jpeg", depth_format: str = "raw"
             "groups": [list(map(str, g)) for g in msg.truth.groups],
             "people": [dict(p) for p in msg.truth.people],
         }
-    return codec.pack(SCHEMA, VERSION, {
-        "robot": msg.robot,
-        "seq": int(msg.seq),
-        "stamp_ns": int(msg.stamp_ns),
-        "source": msg.source,
-        "camera": camera,
-        "depth": encode_image(msg.depth_mm, depth_format),
-        "rgb": None if msg.rgb is None else encode_image(msg.rgb, rgb_format, jpeg_quality),
-        "truth": truth,
-    })
+    return codec.pack(
+        SCHEMA,
+        VERSION,
+        {
+            "robot": msg.robot,
+            "seq": int(msg.seq),
+            "stamp_ns": int(msg.stamp_ns),
+            "source": msg.source,
+            "camera": camera,
+            "depth": encode_image(msg.depth_mm, depth_format),
+            "rgb": None if msg.rgb is None else encode_image(msg.rgb, rgb_format, jpeg_quality),
+            "truth": truth,
+        },
+    )
 
 
 def decode(data: bytes, with_rgb: bool = True) -> CameraFrame:
@@ -132,10 +137,15 @@ def _decode_truth(value: Any, where: str) -> FrameTruth | None:
     people: list[dict[str, float | str]] = []
     for i, p in enumerate(codec.as_list(m.get("people", []), f"{where}.people")):
         pm = codec.as_map(p, f"{where}.people[{i}]")
-        people.append({
-            "id": codec.as_str(codec.field(pm, "id", f"{where}.people[{i}]"), f"{where}.people[{i}].id"),
-            **{k: codec.as_float(codec.field(pm, k, f"{where}.people[{i}]"), f"{where}.people[{i}].{k}") for k in ("x", "y", "theta")},
-        })
+        people.append(
+            {
+                "id": codec.as_str(codec.field(pm, "id", f"{where}.people[{i}]"), f"{where}.people[{i}].id"),
+                **{
+                    k: codec.as_float(codec.field(pm, k, f"{where}.people[{i}]"), f"{where}.people[{i}].{k}")
+                    for k in ("x", "y", "theta")
+                },
+            }
+        )
     return FrameTruth(boxes=boxes, groups=groups, people=tuple(people))
 
 

@@ -13,7 +13,8 @@ numpy dtype strings); images may instead be ``{"format": "png"|"jpeg", "shape": 
 from __future__ import annotations
 
 import math
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
 import msgpack
 import numpy as np
@@ -65,6 +66,7 @@ def peek_schema(data: bytes) -> tuple[str | None, int | None]:
 
 
 # -- field checks -----------------------------------------------------------------------------
+
 
 def field(obj: dict[str, Any], key: str, where: str) -> Any:
     if key not in obj:
@@ -127,6 +129,7 @@ def as_str_map(value: Any, where: str) -> dict[str, str]:
 
 
 # -- arrays -----------------------------------------------------------------------------------
+
 
 def encode_array(array: np.ndarray) -> dict[str, Any]:
     """``{"dtype", "shape", "data"}`` with a little-endian dtype string."""

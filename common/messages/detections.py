@@ -32,16 +32,25 @@ class Detections:
 
 
 def encode(msg: Detections) -> bytes:
-    return codec.pack(SCHEMA, VERSION, {
-        "robot": msg.robot,
-        "seq": int(msg.seq),
-        "stamp_ns": int(msg.stamp_ns),
-        "camera": dict(msg.camera),
-        "detections": [{"box": [float(v) for v in d.box], "score": float(d.score),
-                        "position": None if d.position is None else [float(d.position[0]), float(d.position[1])]}
-                       for d in msg.detections],
-        "trace": encode_trace(msg.trace),
-    })
+    return codec.pack(
+        SCHEMA,
+        VERSION,
+        {
+            "robot": msg.robot,
+            "seq": int(msg.seq),
+            "stamp_ns": int(msg.stamp_ns),
+            "camera": dict(msg.camera),
+            "detections": [
+                {
+                    "box": [float(v) for v in d.box],
+                    "score": float(d.score),
+                    "position": None if d.position is None else [float(d.position[0]), float(d.position[1])],
+                }
+                for d in msg.detections
+            ],
+            "trace": encode_trace(msg.trace),
+        },
+    )
 
 
 def decode(data: bytes) -> Detections:
@@ -57,8 +66,13 @@ def decode(data: bytes) -> Detections:
             if len(xy) != 2:
                 raise codec.MessageError(f"{dw}.position: must be [x, y], got {len(xy)} numbers")
             position = (codec.as_float(xy[0], f"{dw}.position[0]"), codec.as_float(xy[1], f"{dw}.position[1]"))
-        dets.append(Detection(codec.as_box(codec.field(m, "box", dw), f"{dw}.box"),
-                                 codec.as_float(codec.field(m, "score", dw), f"{dw}.score"), position))
+        dets.append(
+            Detection(
+                codec.as_box(codec.field(m, "box", dw), f"{dw}.box"),
+                codec.as_float(codec.field(m, "score", dw), f"{dw}.score"),
+                position,
+            )
+        )
     return Detections(
         robot=codec.as_str(codec.field(obj, "robot", w), f"{w}.robot"),
         seq=codec.as_int(codec.field(obj, "seq", w), f"{w}.seq", 0),

@@ -69,17 +69,30 @@ def encode(msg: Groups) -> bytes:
         if matrix.shape != (len(ids), len(ids)):
             raise MessageError(f"{SCHEMA}: pair_probabilities is {matrix.shape} but there are {len(ids)} pair_ids")
         pairs = {"ids": ids, "matrix": codec.encode_array(matrix)}
-    return codec.pack(SCHEMA, VERSION, {
-        "robot": msg.robot, "seq": int(msg.seq), "stamp_ns": int(msg.stamp_ns), "frame_id": msg.frame_id,
-        "people": [encode_person(p) for p in msg.people],
-        "groups": [{"id": int(g.id), "members": list(g.members),
+    return codec.pack(
+        SCHEMA,
+        VERSION,
+        {
+            "robot": msg.robot,
+            "seq": int(msg.seq),
+            "stamp_ns": int(msg.stamp_ns),
+            "frame_id": msg.frame_id,
+            "people": [encode_person(p) for p in msg.people],
+            "groups": [
+                {
+                    "id": int(g.id),
+                    "members": list(g.members),
                     "confidence": None if g.confidence is None else float(g.confidence),
-                    "center": [float(g.center[0]), float(g.center[1])]} for g in msg.groups],
-        "pair_probabilities": pairs,
-        "model": {"method": msg.model.method, "model_id": msg.model.model_id, "sha256": msg.model.sha256},
-        "latency_ms": float(msg.latency_ms),
-        "trace": encode_trace(msg.trace),
-    })
+                    "center": [float(g.center[0]), float(g.center[1])],
+                }
+                for g in msg.groups
+            ],
+            "pair_probabilities": pairs,
+            "model": {"method": msg.model.method, "model_id": msg.model.model_id, "sha256": msg.model.sha256},
+            "latency_ms": float(msg.latency_ms),
+            "trace": encode_trace(msg.trace),
+        },
+    )
 
 
 def decode(data: bytes) -> Groups:
@@ -92,7 +105,10 @@ def decode(data: bytes) -> Groups:
     for i, g in enumerate(codec.as_list(codec.field(obj, "groups", w), f"{w}.groups")):
         gw = f"{w}.groups[{i}]"
         m = codec.as_map(g, gw)
-        members = tuple(codec.as_str(x, f"{gw}.members[{j}]") for j, x in enumerate(codec.as_list(codec.field(m, "members", gw), f"{gw}.members")))
+        members = tuple(
+            codec.as_str(x, f"{gw}.members[{j}]")
+            for j, x in enumerate(codec.as_list(codec.field(m, "members", gw), f"{gw}.members"))
+        )
         if len(members) < 2:
             raise MessageError(f"{gw}.members: a group has at least 2 members, got {len(members)}")
         for pid in members:
@@ -107,14 +123,22 @@ def decode(data: bytes) -> Groups:
         center = codec.as_list(codec.field(m, "center", gw), f"{gw}.center")
         if len(center) != 2:
             raise MessageError(f"{gw}.center: must be [x, y]")
-        groups.append(GroupEntry(codec.as_int(codec.field(m, "id", gw), f"{gw}.id", 0), members, conf,
-                                 (codec.as_float(center[0], f"{gw}.center[0]"), codec.as_float(center[1], f"{gw}.center[1]"))))
+        groups.append(
+            GroupEntry(
+                codec.as_int(codec.field(m, "id", gw), f"{gw}.id", 0),
+                members,
+                conf,
+                (codec.as_float(center[0], f"{gw}.center[0]"), codec.as_float(center[1], f"{gw}.center[1]")),
+            )
+        )
     pair_ids = pair_matrix = None
     pairs = obj.get("pair_probabilities")
     if pairs is not None:
         pw = f"{w}.pair_probabilities"
         pm = codec.as_map(pairs, pw)
-        pair_ids = tuple(codec.as_str(x, f"{pw}.ids[{j}]") for j, x in enumerate(codec.as_list(codec.field(pm, "ids", pw), f"{pw}.ids")))
+        pair_ids = tuple(
+            codec.as_str(x, f"{pw}.ids[{j}]") for j, x in enumerate(codec.as_list(codec.field(pm, "ids", pw), f"{pw}.ids"))
+        )
         pair_matrix = codec.decode_array(codec.field(pm, "matrix", pw), f"{pw}.matrix", dtypes=["<f4"], ndim=2)
         if pair_matrix.shape != (len(pair_ids), len(pair_ids)):
             raise MessageError(f"{pw}.matrix: shape {pair_matrix.shape} does not match {len(pair_ids)} ids")
@@ -123,7 +147,9 @@ def decode(data: bytes) -> Groups:
         if not in_range:
             raise MessageError(f"{pw}.matrix: probabilities must be finite and in [0, 1]")
     mm = codec.as_map(codec.field(obj, "model", w), f"{w}.model")
-    model = GroupModel(*(codec.as_str(codec.field(mm, k, f"{w}.model"), f"{w}.model.{k}") for k in ("method", "model_id", "sha256")))
+    model = GroupModel(
+        *(codec.as_str(codec.field(mm, k, f"{w}.model"), f"{w}.model.{k}") for k in ("method", "model_id", "sha256"))
+    )
     return Groups(
         robot=codec.as_str(codec.field(obj, "robot", w), f"{w}.robot"),
         seq=codec.as_int(codec.field(obj, "seq", w), f"{w}.seq", 0),

@@ -71,10 +71,15 @@ class People:
 
 
 def encode_person(p: PersonEntry) -> dict[str, Any]:
-    return {"id": p.id, "x": float(p.x), "y": float(p.y), "theta": float(p.theta),
-            "box": None if p.box is None else [float(v) for v in p.box],
-            "score": None if p.score is None else float(p.score),
-            "depth_m": None if p.depth_m is None else float(p.depth_m)}
+    return {
+        "id": p.id,
+        "x": float(p.x),
+        "y": float(p.y),
+        "theta": float(p.theta),
+        "box": None if p.box is None else [float(v) for v in p.box],
+        "score": None if p.score is None else float(p.score),
+        "depth_m": None if p.depth_m is None else float(p.depth_m),
+    }
 
 
 def decode_people_list(value: Any, where: str) -> tuple[PersonEntry, ...]:
@@ -87,14 +92,16 @@ def decode_people_list(value: Any, where: str) -> tuple[PersonEntry, ...]:
         if pid in seen:
             raise MessageError(f"{w}.id: duplicate person id {pid!r}")
         seen.add(pid)
-        out.append(PersonEntry(
-            id=pid,
-            x=codec.as_float(codec.field(m, "x", w), f"{w}.x"),
-            y=codec.as_float(codec.field(m, "y", w), f"{w}.y"),
-            theta=codec.as_float(codec.field(m, "theta", w), f"{w}.theta"),
-            detection=_decode_detection(m, w),
-            depth_m=codec.as_opt_float(m.get("depth_m"), f"{w}.depth_m"),
-        ))
+        out.append(
+            PersonEntry(
+                id=pid,
+                x=codec.as_float(codec.field(m, "x", w), f"{w}.x"),
+                y=codec.as_float(codec.field(m, "y", w), f"{w}.y"),
+                theta=codec.as_float(codec.field(m, "theta", w), f"{w}.theta"),
+                detection=_decode_detection(m, w),
+                depth_m=codec.as_opt_float(m.get("depth_m"), f"{w}.depth_m"),
+            )
+        )
     return tuple(out)
 
 
@@ -110,12 +117,19 @@ def _decode_detection(m: dict[str, Any], where: str) -> Detection | None:
 
 
 def encode(msg: People) -> bytes:
-    return codec.pack(SCHEMA, VERSION, {
-        "robot": msg.robot, "seq": int(msg.seq), "stamp_ns": int(msg.stamp_ns),
-        "frame_id": msg.frame_id, "source": msg.source,
-        "people": [encode_person(p) for p in msg.people],
-        "trace": encode_trace(msg.trace),
-    })
+    return codec.pack(
+        SCHEMA,
+        VERSION,
+        {
+            "robot": msg.robot,
+            "seq": int(msg.seq),
+            "stamp_ns": int(msg.stamp_ns),
+            "frame_id": msg.frame_id,
+            "source": msg.source,
+            "people": [encode_person(p) for p in msg.people],
+            "trace": encode_trace(msg.trace),
+        },
+    )
 
 
 def decode(data: bytes) -> People:

@@ -16,7 +16,8 @@ service's settings, str/number/bool values).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field as dc_field
+from dataclasses import dataclass
+from dataclasses import field as dc_field
 from typing import Any
 
 from common.messages import codec
@@ -55,14 +56,26 @@ def _scalar_map(value: Any, where: str) -> dict[str, Any]:
 
 
 def encode(msg: ServiceInfo) -> bytes:
-    return codec.pack(SCHEMA, VERSION, {
-        "service": msg.service, "robot": msg.robot, "namespace": msg.namespace,
-        "incarnation": msg.incarnation, "pid": int(msg.pid), "host": msg.host,
-        "started_ns": int(msg.started_ns), "now_ns": int(msg.now_ns),
-        "model": dict(msg.model), "versions": dict(msg.versions),
-        "counters": {k: int(msg.counters.get(k, 0)) for k in COUNTERS},
-        "status": msg.status, "last_rejection": msg.last_rejection, "config": dict(msg.config),
-    })
+    return codec.pack(
+        SCHEMA,
+        VERSION,
+        {
+            "service": msg.service,
+            "robot": msg.robot,
+            "namespace": msg.namespace,
+            "incarnation": msg.incarnation,
+            "pid": int(msg.pid),
+            "host": msg.host,
+            "started_ns": int(msg.started_ns),
+            "now_ns": int(msg.now_ns),
+            "model": dict(msg.model),
+            "versions": dict(msg.versions),
+            "counters": {k: int(msg.counters.get(k, 0)) for k in COUNTERS},
+            "status": msg.status,
+            "last_rejection": msg.last_rejection,
+            "config": dict(msg.config),
+        },
+    )
 
 
 def decode(data: bytes) -> ServiceInfo:

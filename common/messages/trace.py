@@ -26,8 +26,14 @@ class Stage:
 
 def encode_trace(trace: tuple[Stage, ...] | list[Stage]) -> list[dict[str, Any]]:
     return [
-        {"service": s.service, "model_id": s.model_id, "sha256": s.sha256, "incarnation": s.incarnation,
-         "received_ns": int(s.received_ns), "published_ns": int(s.published_ns)}
+        {
+            "service": s.service,
+            "model_id": s.model_id,
+            "sha256": s.sha256,
+            "incarnation": s.incarnation,
+            "received_ns": int(s.received_ns),
+            "published_ns": int(s.published_ns),
+        }
         for s in trace
     ]
 
@@ -37,12 +43,14 @@ def decode_trace(value: Any, where: str) -> tuple[Stage, ...]:
     for i, item in enumerate(codec.as_list(value, where)):
         w = f"{where}[{i}]"
         m = codec.as_map(item, w)
-        out.append(Stage(
-            service=codec.as_str(codec.field(m, "service", w), f"{w}.service"),
-            model_id=codec.as_str(codec.field(m, "model_id", w), f"{w}.model_id"),
-            sha256=codec.as_str(codec.field(m, "sha256", w), f"{w}.sha256"),
-            incarnation=codec.as_str(codec.field(m, "incarnation", w), f"{w}.incarnation"),
-            received_ns=codec.as_int(codec.field(m, "received_ns", w), f"{w}.received_ns", 0),
-            published_ns=codec.as_int(codec.field(m, "published_ns", w), f"{w}.published_ns", 0),
-        ))
+        out.append(
+            Stage(
+                service=codec.as_str(codec.field(m, "service", w), f"{w}.service"),
+                model_id=codec.as_str(codec.field(m, "model_id", w), f"{w}.model_id"),
+                sha256=codec.as_str(codec.field(m, "sha256", w), f"{w}.sha256"),
+                incarnation=codec.as_str(codec.field(m, "incarnation", w), f"{w}.incarnation"),
+                received_ns=codec.as_int(codec.field(m, "received_ns", w), f"{w}.received_ns", 0),
+                published_ns=codec.as_int(codec.field(m, "published_ns", w), f"{w}.published_ns", 0),
+            )
+        )
     return tuple(out)

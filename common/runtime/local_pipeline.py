@@ -55,10 +55,16 @@ class LocalPipeline:
         self.port = free_port()
         self.keys = Keys(f"{prefix}{uuid.uuid4().hex[:8]}", f"r{uuid.uuid4().hex[:6]}")
         self.endpoint = f"tcp/127.0.0.1:{self.port}"
-        self.env = {**os.environ, "GROWL_CONNECT": self.endpoint, "GROWL_NS": self.keys.namespace,
-                    "GROWL_ROBOT": self.keys.robot, "PYTHONUNBUFFERED": "1", "OMP_NUM_THREADS": "1",
-                    "PYTHONPATH": code_path(),
-                    **(env or {})}
+        self.env = {
+            **os.environ,
+            "GROWL_CONNECT": self.endpoint,
+            "GROWL_NS": self.keys.namespace,
+            "GROWL_ROBOT": self.keys.robot,
+            "PYTHONUNBUFFERED": "1",
+            "OMP_NUM_THREADS": "1",
+            "PYTHONPATH": code_path(),
+            **(env or {}),
+        }
         self.procs: dict[str, subprocess.Popen] = {}
         self.logs: dict[str, Path] = {}
         self.session: zenoh.Session | None = None  # opened by start_router
@@ -94,8 +100,9 @@ class LocalPipeline:
             dead = [n for n in names if self.procs[n].poll() is not None]
             if dead:
                 raise ServiceFailed(f"{dead} exited:\n" + "\n".join(f"--- {n}\n{self.log_text(n)}" for n in dead))
-        raise ServiceFailed(f"not alive after {timeout_s} s: {sorted(names)}\n" +
-                            "\n".join(f"--- {n}\n{self.log_text(n, 1500)}" for n in names))
+        raise ServiceFailed(
+            f"not alive after {timeout_s} s: {sorted(names)}\n" + "\n".join(f"--- {n}\n{self.log_text(n, 1500)}" for n in names)
+        )
 
     def stop(self, name: str) -> int:
         proc = self.procs.pop(name)

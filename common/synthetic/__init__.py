@@ -30,12 +30,14 @@ def synthetic_scene(seed: int, camera: CameraModel = DEFAULT_CAMERA, **options: 
     known = set(inspect.signature(sample_layout).parameters) - {"rng", "camera"}
     unknown = sorted(set(options) - known)
     if unknown:
-        raise ValueError(f"synthetic_scene: unknown option(s) {', '.join(unknown)} "
-                         f"(layout: {', '.join(sorted(known))}; props: {', '.join(_PROP_OPTIONS)}; render: {', '.join(_RENDER_OPTIONS)})")
+        raise ValueError(
+            f"synthetic_scene: unknown option(s) {', '.join(unknown)} "
+            f"(layout: {', '.join(sorted(known))}; props: {', '.join(_PROP_OPTIONS)}; render: {', '.join(_RENDER_OPTIONS)})"
+        )
     rng = np.random.default_rng(seed)
     actors = sample_layout(rng, camera=camera, **options)
     props = sample_props(rng, actors, camera=camera, **prop_opts)
     return render(actors, camera, rng, props=props, **render_opts)
 
 
-__all__ = ["SceneActor", "Props", "SyntheticFrame", "sample_layout", "sample_props", "render", "synthetic_scene"]
+__all__ = ["Props", "SceneActor", "SyntheticFrame", "render", "sample_layout", "sample_props", "synthetic_scene"]

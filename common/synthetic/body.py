@@ -116,7 +116,12 @@ def person_ellipsoids(actor) -> Ellipsoids:
         b.blob(torso([0.0, 0.0, 0.44 * H]), (0.17 * d, 0.21 * w, 0.14 * H), BOTTOM)
     if coat > 0:  # a jacket or coat: fuller chest and waist, a hem over the hips (longer coats: the thighs)
         b.blob(torso([0.0, 0.0, 0.66 * H]), ((0.115 + 0.03 * coat) * d, (0.17 + 0.03 * coat) * w, 0.12 * H), TOP, lean)
-        b.blob(torso([0.0, 0.0, (0.54 - 0.08 * coat) * H]), ((0.11 + 0.03 * coat) * d, (0.17 + 0.04 * coat) * w, (0.07 + 0.08 * coat) * H), TOP, lean)
+        b.blob(
+            torso([0.0, 0.0, (0.54 - 0.08 * coat) * H]),
+            ((0.11 + 0.03 * coat) * d, (0.17 + 0.04 * coat) * w, (0.07 + 0.08 * coat) * H),
+            TOP,
+            lean,
+        )
     if actor.backpack:
         b.blob(torso([-0.15 * d - 0.05, 0.0, 0.71 * H]), (0.08, 0.15, 0.16), ACCESSORY, lean)
 

@@ -98,26 +98,26 @@ def sample_appearance(rng: np.random.Generator, walking: bool) -> dict:
     skin_tone = rng.uniform(0.35, 1.0)
     skin = (int(90 + 150 * skin_tone), int(60 + 120 * skin_tone), int(40 + 100 * skin_tone))
     stride = rng.uniform(-0.45, 0.45) if walking else rng.uniform(-0.06, 0.06)
-    return dict(
-        walking=walking,
-        height_m=float(rng.uniform(1.5, 1.95)),
-        width_scale=float(rng.uniform(0.85, 1.2)),
-        depth_scale=float(rng.uniform(0.85, 1.25)),
-        stride=float(stride),
-        arm_swing=float(-stride * rng.uniform(0.5, 0.9) if walking else rng.uniform(-0.1, 0.1)),
-        abduction=float(rng.uniform(0.03, 0.25)),
-        elbow_bend=float(rng.uniform(0.05, 1.2)),
-        lean=float(rng.uniform(-0.04, 0.12)),
-        head_yaw=float(rng.uniform(-0.35, 0.35)),
-        head_pitch=float(rng.uniform(-0.15, 0.25)),
-        backpack=bool(rng.random() < 0.15),
-        bag=bool(rng.random() < 0.15),
-        skirt=bool(rng.random() < 0.15),
-        belly=bool(rng.random() < 0.2),
-        hair=bool(rng.random() < 0.8),
-        long_sleeves=bool(rng.random() < 0.6),
-        colours=(skin, _colour(rng), _colour(rng, 15, 160), _colour(rng, 10, 90), _colour(rng, 10, 120), _colour(rng)),
-    )
+    return {
+        "walking": walking,
+        "height_m": float(rng.uniform(1.5, 1.95)),
+        "width_scale": float(rng.uniform(0.85, 1.2)),
+        "depth_scale": float(rng.uniform(0.85, 1.25)),
+        "stride": float(stride),
+        "arm_swing": float(-stride * rng.uniform(0.5, 0.9) if walking else rng.uniform(-0.1, 0.1)),
+        "abduction": float(rng.uniform(0.03, 0.25)),
+        "elbow_bend": float(rng.uniform(0.05, 1.2)),
+        "lean": float(rng.uniform(-0.04, 0.12)),
+        "head_yaw": float(rng.uniform(-0.35, 0.35)),
+        "head_pitch": float(rng.uniform(-0.15, 0.25)),
+        "backpack": bool(rng.random() < 0.15),
+        "bag": bool(rng.random() < 0.15),
+        "skirt": bool(rng.random() < 0.15),
+        "belly": bool(rng.random() < 0.2),
+        "hair": bool(rng.random() < 0.8),
+        "long_sleeves": bool(rng.random() < 0.6),
+        "colours": (skin, _colour(rng), _colour(rng, 15, 160), _colour(rng, 10, 90), _colour(rng, 10, 120), _colour(rng)),
+    }
 
 
 def _in_view(camera: CameraModel, x: float, y: float, margin: float) -> bool:
@@ -146,8 +146,17 @@ def sample_layout(
     placed: list[tuple[float, float]] = []
 
     def add(x: float, y: float, theta: float, group: int | None, walking: bool, centre=None) -> None:
-        actors.append(SceneActor(id=f"p{len(actors)}", x=x, y=y, theta=float(math.remainder(theta, 2 * math.pi)),
-                                 group=group, o_space=centre, **sample_appearance(rng, walking)))
+        actors.append(
+            SceneActor(
+                id=f"p{len(actors)}",
+                x=x,
+                y=y,
+                theta=float(math.remainder(theta, 2 * math.pi)),
+                group=group,
+                o_space=centre,
+                **sample_appearance(rng, walking),
+            )
+        )
         placed.append((x, y))
 
     groups = int(rng.integers(n_groups[0], n_groups[1] + 1))
@@ -172,8 +181,9 @@ def sample_layout(
             members = [(cx + radius * math.cos(a), cy + radius * math.sin(a)) for a in angles]
             ok = all(_in_view(camera, mx, my, 0.05) for mx, my in members)
             ok = ok and all(_free(placed, mx, my, min_gap + 0.5) for mx, my in members)
-            ok = ok and all((mx - nx) ** 2 + (my - ny) ** 2 >= min_gap ** 2
-                            for i, (mx, my) in enumerate(members) for nx, ny in members[i + 1:])
+            ok = ok and all(
+                (mx - nx) ** 2 + (my - ny) ** 2 >= min_gap**2 for i, (mx, my) in enumerate(members) for nx, ny in members[i + 1 :]
+            )
             if ok:
                 for (mx, my), a in zip(members, angles):
                     facing = a + math.pi + rng.normal(0.0, math.radians(10))
@@ -236,4 +246,4 @@ def with_pose(actor: SceneActor, **changes) -> SceneActor:
     return replace(actor, **changes)
 
 
-__all__ = ["SceneActor", "Box", "Wall", "Props", "sample_layout", "sample_props", "sample_appearance", "with_pose"]
+__all__ = ["Box", "Props", "SceneActor", "Wall", "sample_appearance", "sample_layout", "sample_props", "with_pose"]

@@ -11,8 +11,8 @@ F-formations restricted to visible members, keeping only those with two or more.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Sequence
 
 import numpy as np
 
@@ -166,8 +166,12 @@ def render(
         rows = np.flatnonzero(mine.any(axis=1))
         cols = np.flatnonzero(mine.any(axis=0))
         half = step / 2.0
-        boxes[actor.id] = (float(us[cols[0]] - half + 0.5), float(vs[rows[0]] - half + 0.5),
-                           float(us[cols[-1]] + half + 0.5), float(vs[rows[-1]] + half + 0.5))
+        boxes[actor.id] = (
+            float(us[cols[0]] - half + 0.5),
+            float(vs[rows[0]] - half + 0.5),
+            float(us[cols[-1]] + half + 0.5),
+            float(vs[rows[-1]] + half + 0.5),
+        )
     by_group: dict[int, list[str]] = {}
     for actor in actors:
         if actor.group is not None and actor.id in boxes:

@@ -107,5 +107,5 @@ def _neighbourhood(z: np.ndarray, reduce) -> np.ndarray:
     out = z.copy()
     for dy in (0, 1, 2):
         for dx in (0, 1, 2):
-            out = reduce(out, pad[dy:dy + h, dx:dx + w])
+            out = reduce(out, pad[dy : dy + h, dx : dx + w])
     return out

@@ -3,14 +3,15 @@
 Matching is greedy by detection score (PASCAL style): each detection takes the unmatched truth box
 with the highest IoU >= ``iou``. Truth boxes are the visible people (``SyntheticFrame.boxes``).
 A detection that matches no truth box but overlaps a person too occluded to count (some pixels
-visible, fewer than the label threshold) (at least half of the detection inside that person's unoccluded box) is ignored rather than counted as a false positive.
+visible, fewer than the label threshold) (at least half of the detection inside that person's
+unoccluded box) is ignored rather than counted as a false positive.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -46,14 +47,20 @@ class DetectionScore:
         return float(np.median(self.times_ms)) if self.times_ms else 0.0
 
     def as_dict(self) -> dict:
-        return {"recall": round(self.recall, 4), "precision": round(self.precision, 4),
-                "true_positives": self.true_positives, "false_positives": self.false_positives,
-                "false_negatives": self.false_negatives, "frames": self.frames,
-                "ms_per_frame": round(self.ms_per_frame, 2)}
+        return {
+            "recall": round(self.recall, 4),
+            "precision": round(self.precision, 4),
+            "true_positives": self.true_positives,
+            "false_positives": self.false_positives,
+            "false_negatives": self.false_negatives,
+            "frames": self.frames,
+            "ms_per_frame": round(self.ms_per_frame, 2),
+        }
 
 
-def match_frame(detections: Sequence[Detection], truth: Mapping[str, Sequence[float]], ignore: Sequence[Sequence[float]],
-                iou: float) -> tuple[int, int, int, list[tuple[int, str]]]:
+def match_frame(
+    detections: Sequence[Detection], truth: Mapping[str, Sequence[float]], ignore: Sequence[Sequence[float]], iou: float
+) -> tuple[int, int, int, list[tuple[int, str]]]:
     """(tp, fp, fn, matches as (detection index, truth id)) for one frame."""
     order = sorted(range(len(detections)), key=lambda i: -detections[i].score)
     free = dict(truth)

@@ -9,8 +9,13 @@ from common.detection import Detection
 from services.detector.backends.base import DetectorBackend, TruthBoxes
 
 
-def detect_people(backend: DetectorBackend, rgb: np.ndarray | None, depth_mm: np.ndarray | None,
-                  camera: CameraModel, truth_boxes: TruthBoxes = None) -> list[Detection]:
+def detect_people(
+    backend: DetectorBackend,
+    rgb: np.ndarray | None,
+    depth_mm: np.ndarray | None,
+    camera: CameraModel,
+    truth_boxes: TruthBoxes = None,
+) -> list[Detection]:
     """Run ``backend`` on one frame; detections sorted by score (best first), boxes clipped to
     the image and non-empty. Bad input raises ``ValueError`` naming what is wrong."""
     if not isinstance(camera, CameraModel):

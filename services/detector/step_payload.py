@@ -6,8 +6,8 @@ Wraps the perception step ``services.detector.step.detect_people``; no Zenoh her
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 from common.camera import CameraModel
 from common.messages.camera_frame import CameraFrame
@@ -45,7 +45,10 @@ class DetectorStep:
         found = detect_people(self.backend, frame.rgb, frame.depth_mm, camera, truth_boxes=truth)
         stage = Stage("detector", self.model_id, self.sha256, self.incarnation, received_ns, self.clock())
         return Detections(
-            robot=frame.robot, seq=frame.seq, stamp_ns=frame.stamp_ns, camera=camera_map,
+            robot=frame.robot,
+            seq=frame.seq,
+            stamp_ns=frame.stamp_ns,
+            camera=camera_map,
             detections=tuple(found),
             trace=(stage,),
         )

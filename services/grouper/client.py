@@ -13,8 +13,9 @@ Only needs a reachable Zenoh router (client mode, multicast scouting off).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from common.keys import ALL_GROUPS, GROUPS_PREFIX, check_chunk
 from common.messages import MessageError, groups
@@ -29,13 +30,14 @@ class QueryResult:
 
 
 class GroupsClient:
-    def __init__(self, connect: Sequence[str] = (DEFAULT_ROUTER,), settings: ZenohSettings | None = None,
-                 open_timeout_s: float = 5.0) -> None:
+    def __init__(
+        self, connect: Sequence[str] = (DEFAULT_ROUTER,), settings: ZenohSettings | None = None, open_timeout_s: float = 5.0
+    ) -> None:
         self.settings = settings or ZenohSettings(mode="client", connect=tuple(connect))
         self.session = open_session(self.settings, timeout_s=open_timeout_s)
         self._subscribers: list[Any] = []
 
-    def __enter__(self) -> "GroupsClient":
+    def __enter__(self) -> GroupsClient:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -73,8 +75,9 @@ class GroupsClient:
         """The ``last`` most recent payloads of ``robot``, oldest first."""
         return self._get(f"{GROUPS_PREFIX}/{check_chunk(robot, 'robot id')}?last={int(last)}", timeout, consolidate=False)
 
-    def follow(self, on_groups: Callable[[Groups], None], robot: str = "*",
-               on_error: Callable[[str], None] | None = None) -> None:
+    def follow(
+        self, on_groups: Callable[[Groups], None], robot: str = "*", on_error: Callable[[str], None] | None = None
+    ) -> None:
         """Call ``on_groups`` for every new payload (runs on a Zenoh thread: keep it short)."""
         key = ALL_GROUPS if robot in ("*", "**") else f"{GROUPS_PREFIX}/{check_chunk(robot, 'robot id')}"
 
@@ -91,15 +94,32 @@ class GroupsClient:
 def groups_to_dict(g: Groups) -> dict[str, Any]:
     """A JSON-ready view of a groups payload."""
     return {
-        "robot": g.robot, "seq": g.seq, "stamp_ns": g.stamp_ns, "frame_id": g.frame_id,
+        "robot": g.robot,
+        "seq": g.seq,
+        "stamp_ns": g.stamp_ns,
+        "frame_id": g.frame_id,
         "latency_ms": round(g.latency_ms, 3),
         "model": {"method": g.model.method, "model_id": g.model.model_id, "sha256": g.model.sha256},
-        "groups": [{"id": e.id, "members": list(e.members), "confidence": e.confidence, "center": list(e.center)} for e in g.groups],
-        "people": [{"id": p.id, "x": p.x, "y": p.y, "theta": p.theta, "box": None if p.box is None else list(p.box)} for p in g.people],
-        "pair_probabilities": None if g.pair_probabilities is None else
-        {"ids": list(g.pair_ids or ()), "matrix": [[round(float(v), 4) for v in row] for row in g.pair_probabilities]},
-        "trace": [{"service": s.service, "model_id": s.model_id, "sha256": s.sha256, "incarnation": s.incarnation,
-                   "received_ns": s.received_ns, "published_ns": s.published_ns} for s in g.trace],
+        "groups": [
+            {"id": e.id, "members": list(e.members), "confidence": e.confidence, "center": list(e.center)} for e in g.groups
+        ],
+        "people": [
+            {"id": p.id, "x": p.x, "y": p.y, "theta": p.theta, "box": None if p.box is None else list(p.box)} for p in g.people
+        ],
+        "pair_probabilities": None
+        if g.pair_probabilities is None
+        else {"ids": list(g.pair_ids or ()), "matrix": [[round(float(v), 4) for v in row] for row in g.pair_probabilities]},
+        "trace": [
+            {
+                "service": s.service,
+                "model_id": s.model_id,
+                "sha256": s.sha256,
+                "incarnation": s.incarnation,
+                "received_ns": s.received_ns,
+                "published_ns": s.published_ns,
+            }
+            for s in g.trace
+        ],
     }
 
 
@@ -111,5 +131,7 @@ def format_groups(g: Groups) -> str:
         conf = "" if e.confidence is None else f" {e.confidence:.2f}"
         parts.append("{" + ",".join(e.members) + "}" + conf)
     singles = [p.id for p in g.people if p.id not in grouped]
-    return (f"groups/{g.robot} seq {g.seq} ({g.latency_ms:.1f} ms, {g.model.method} {g.model.model_id}): "
-            f"{' | '.join(parts) or 'no groups'}; singletons: {','.join(singles) or '-'}")
+    return (
+        f"groups/{g.robot} seq {g.seq} ({g.latency_ms:.1f} ms, {g.model.method} {g.model.model_id}): "
+        f"{' | '.join(parts) or 'no groups'}; singletons: {','.join(singles) or '-'}"
+    )

@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import inspect
 from abc import ABC, abstractmethod
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from sklearn.base import BaseEstimator
@@ -57,7 +58,7 @@ class GroupEstimator(BaseEstimator, ABC):
             out[key] = _coerce(value, defaults[key], key)
         return out
 
-    def set_params(self, **params: Any) -> "GroupEstimator":
+    def set_params(self, **params: Any) -> GroupEstimator:
         """scikit-learn's ``set_params`` after ``coerce_params`` (names checked, strings converted)."""
         super().set_params(**self.coerce_params(params))
         self.check_params()
@@ -82,7 +83,7 @@ class GroupEstimator(BaseEstimator, ABC):
         return out
 
     # -- learning and prediction ---------------------------------------------------------------
-    def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> "GroupEstimator":
+    def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> GroupEstimator:
         """Learn from annotated frames; methods without training return ``self`` unchanged.
 
         ``validation`` frames, when given, are the only frames used to choose hyperparameters,
@@ -129,7 +130,5 @@ def _coerce(value: Any, default: Any, key: str) -> Any:
         if isinstance(default, float):
             return float(value)
     except ValueError:
-        raise ValueError(
-            f"parameter '{key}' expects {type(default).__name__}, got {value!r}"
-        ) from None
+        raise ValueError(f"parameter '{key}' expects {type(default).__name__}, got {value!r}") from None
     return value

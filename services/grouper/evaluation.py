@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -163,9 +164,7 @@ def format_table(result: dict[str, Any]) -> str:
         cells = [f"{s[name][k]['mean']:.3f} ± {s[name][k]['std']:.3f}" for k in ("precision", "recall", "f1")]
         lines.append(f"{name:8} " + " ".join(f"{c:>15}" for c in cells))
     g = s["growl_compat"]
-    lines.append(
-        f"(GROWL-paper scorer, lenient, for comparison only: F1 {g['f1']['mean']:.3f} ± {g['f1']['std']:.3f})"
-    )
+    lines.append(f"(GROWL-paper scorer, lenient, for comparison only: F1 {g['f1']['mean']:.3f} ± {g['f1']['std']:.3f})")
     for run in result["runs"]:
         sc = run["scores"]
         lines.append(

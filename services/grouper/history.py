@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import collections
 import threading
-from typing import Iterable
+from collections.abc import Iterable
 
 DEFAULT_CAPACITY = 100
 

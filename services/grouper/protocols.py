@@ -13,8 +13,8 @@
 from __future__ import annotations
 
 import random
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -127,7 +127,9 @@ def make_splits(
     raise ValueError(f"unknown protocol '{protocol}' (known: {', '.join(PROTOCOLS)})")
 
 
-COPY_TOLERANCE_M = 0.2  # twins of a dataset agree to a few centimetres (310 of cocktail_party's 320 frames match its DANTE copy at 0.2 m)
+COPY_TOLERANCE_M = (
+    0.2  # twins of a dataset agree to a few centimetres (310 of cocktail_party's 320 frames match its DANTE copy at 0.2 m)
+)
 
 
 class CopyFinder:
@@ -156,9 +158,7 @@ class CopyFinder:
         return False
 
 
-def with_auxiliary_training(
-    splits: Sequence[Split], auxiliary: Sequence[Frame], repeat: int = 1
-) -> list[Split]:
+def with_auxiliary_training(splits: Sequence[Split], auxiliary: Sequence[Frame], repeat: int = 1) -> list[Split]:
     """Each split with ``auxiliary`` frames (other datasets) added to its training part, and its own
     training frames repeated ``repeat`` times so a small target set is not drowned by a large one.
 

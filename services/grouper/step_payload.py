@@ -7,8 +7,8 @@ drive it directly.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -21,8 +21,9 @@ from services.grouper.estimator import GroupEstimator
 def describe_estimator(method: str, estimator: GroupEstimator) -> GroupModel:
     """Model identity of a grouping method: GROWL has a model id and weights hash, baselines a
     name-plus-parameters id and an empty hash."""
-    return GroupModel(method=method, model_id=str(getattr(estimator, "model_id", repr(estimator))),
-                      sha256=str(getattr(estimator, "sha256", "")))
+    return GroupModel(
+        method=method, model_id=str(getattr(estimator, "model_id", repr(estimator))), sha256=str(getattr(estimator, "sha256", ""))
+    )
 
 
 @dataclass
@@ -62,8 +63,15 @@ class GrouperStep:
         now = self.clock()
         stage = Stage("grouper", self.model.model_id, self.model.sha256, self.incarnation, received_ns, now)
         return Groups(
-            robot=msg.robot, seq=msg.seq, stamp_ns=msg.stamp_ns, people=msg.people, groups=tuple(entries),
-            model=self.model, latency_ms=(now - msg.stamp_ns) / 1e6, frame_id=msg.frame_id,
-            pair_ids=tuple(frame.ids) if probs is not None else None, pair_probabilities=probs,
+            robot=msg.robot,
+            seq=msg.seq,
+            stamp_ns=msg.stamp_ns,
+            people=msg.people,
+            groups=tuple(entries),
+            model=self.model,
+            latency_ms=(now - msg.stamp_ns) / 1e6,
+            frame_id=msg.frame_id,
+            pair_ids=tuple(frame.ids) if probs is not None else None,
+            pair_probabilities=probs,
             trace=(*msg.trace, stage),
         )

@@ -122,10 +122,8 @@ class FormationSampler:
         else:
             radius = rng.uniform(*self.ring_m) + self.ring_per_member_m * size
             start = rng.uniform(-math.pi, math.pi)
-            if rng.random() < self.open_arc:
-                step = rng.uniform(0.8 * math.pi, 1.5 * math.pi) / (size - 1)
-            else:
-                step = 2 * math.pi / size
+            open_arc = rng.random() < self.open_arc
+            step = rng.uniform(0.8 * math.pi, 1.5 * math.pi) / (size - 1) if open_arc else 2 * math.pi / size
             angles = start + step * np.arange(size) + rng.normal(0.0, 0.15, size)
         radii = radius * (1.0 + rng.normal(0.0, 0.12, len(angles)))
         offsets = np.stack([radii * np.cos(angles), radii * np.sin(angles)], axis=1)

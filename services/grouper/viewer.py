@@ -15,8 +15,18 @@ import numpy as np
 from common.camera import CameraModel
 from common.messages.groups import Groups
 
-PALETTE = [(230, 25, 75), (60, 180, 75), (0, 130, 200), (245, 130, 48), (145, 30, 180), (70, 240, 240),
-           (240, 50, 230), (210, 245, 60), (250, 190, 212), (0, 128, 128)]  # RGB
+PALETTE = [
+    (230, 25, 75),
+    (60, 180, 75),
+    (0, 130, 200),
+    (245, 130, 48),
+    (145, 30, 180),
+    (70, 240, 240),
+    (240, 50, 230),
+    (210, 245, 60),
+    (250, 190, 212),
+    (0, 128, 128),
+]  # RGB
 GREY = (150, 150, 150)
 
 
@@ -40,15 +50,18 @@ def draw_camera(rgb: np.ndarray, groups: Groups, camera: CameraModel) -> np.ndar
             cv2.rectangle(img, (x0, y0), (x1 - 1, y1 - 1), c, 2)
             cv2.putText(img, p.id, (x0 + 2, max(12, y0 + 14)), cv2.FONT_HERSHEY_SIMPLEX, 0.45, c, 1, cv2.LINE_AA)
         if groups.frame_id == "robot":
-            ends = camera.project(np.array([[p.x, p.y, 0.0], [p.x + 0.6 * math.cos(p.theta), p.y + 0.6 * math.sin(p.theta), 0.0]]))
+            ends = camera.project(
+                np.array([[p.x, p.y, 0.0], [p.x + 0.6 * math.cos(p.theta), p.y + 0.6 * math.sin(p.theta), 0.0]])
+            )
             if np.all(np.isfinite(ends)):
                 (u0, v0), (u1, v1) = ends
                 cv2.arrowedLine(img, (int(u0), int(v0)), (int(u1), int(v1)), c, 2, cv2.LINE_AA, tipLength=0.3)
     return img
 
 
-def draw_top_down(groups: Groups, size: tuple[int, int] = (480, 480), camera: CameraModel | None = None,
-                  extent_m: float | None = None) -> np.ndarray:
+def draw_top_down(
+    groups: Groups, size: tuple[int, int] = (480, 480), camera: CameraModel | None = None, extent_m: float | None = None
+) -> np.ndarray:
     """Top-down view (RGB). In the robot frame the robot sits at the bottom centre; for other frames
     (third-person datasets) the view fits the people."""
     h, w = size
@@ -86,11 +99,26 @@ def draw_top_down(groups: Groups, size: tuple[int, int] = (480, 480), camera: Ca
         c = colours[p.id]
         centre = to_px(p.x, p.y)
         cv2.circle(img, centre, max(3, int(0.18 * scale)), c, -1, cv2.LINE_AA)
-        cv2.arrowedLine(img, centre, to_px(p.x + 0.5 * math.cos(p.theta), p.y + 0.5 * math.sin(p.theta)), (0, 0, 0), 1,
-                        cv2.LINE_AA, tipLength=0.3)
+        cv2.arrowedLine(
+            img,
+            centre,
+            to_px(p.x + 0.5 * math.cos(p.theta), p.y + 0.5 * math.sin(p.theta)),
+            (0, 0, 0),
+            1,
+            cv2.LINE_AA,
+            tipLength=0.3,
+        )
         cv2.putText(img, p.id, (centre[0] + 6, centre[1] - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
-    cv2.putText(img, f"seq {groups.seq}  {len(groups.groups)} groups  {groups.latency_ms:.0f} ms", (8, 18),
-                cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(
+        img,
+        f"seq {groups.seq}  {len(groups.groups)} groups  {groups.latency_ms:.0f} ms",
+        (8, 18),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.5,
+        (0, 0, 0),
+        1,
+        cv2.LINE_AA,
+    )
     return img
 
 

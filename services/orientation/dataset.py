@@ -89,14 +89,20 @@ def _randomise_clothing(rng: np.random.Generator, appearance: dict) -> dict:
 
 def _sensor_options(rng: np.random.Generator) -> dict:
     """Randomised ``apply_depth_sensor`` options (see the module docstring)."""
-    return dict(noise_scale=float(np.exp(rng.uniform(np.log(0.05), np.log(1.5)))), edge_drop=float(rng.uniform(0.0, 0.7)),
-                salt=float(rng.uniform(0.0, 0.015)), blobs=(0, int(rng.integers(0, 4))), blob_max_frac=0.05,
-                grazing_drop=float(rng.uniform(0.0, 1.0)) if rng.random() < 0.7 else 0.0,
-                mixed_edges=float(rng.uniform(0.0, 0.6)) if rng.random() < 0.5 else 0.0)
+    return {
+        "noise_scale": float(np.exp(rng.uniform(np.log(0.05), np.log(1.5)))),
+        "edge_drop": float(rng.uniform(0.0, 0.7)),
+        "salt": float(rng.uniform(0.0, 0.015)),
+        "blobs": (0, int(rng.integers(0, 4))),
+        "blob_max_frac": 0.05,
+        "grazing_drop": float(rng.uniform(0.0, 1.0)) if rng.random() < 0.7 else 0.0,
+        "mixed_edges": float(rng.uniform(0.0, 0.6)) if rng.random() < 0.5 else 0.0,
+    }
 
 
-def sample_training_crop(rng: np.random.Generator, size: tuple[int, int] = CROP_SIZE, mode: str = "stretch",
-                         style: str = "plain") -> tuple[np.ndarray, float]:
+def sample_training_crop(
+    rng: np.random.Generator, size: tuple[int, int] = CROP_SIZE, mode: str = "stretch", style: str = "plain"
+) -> tuple[np.ndarray, float]:
     """One synthetic depth crop (H, W) uint16 mm and its ray-relative orientation (radians)."""
     if style not in STYLES:
         raise ValueError(f"crop style must be one of {STYLES}, got {style!r}")
@@ -122,8 +128,9 @@ def sample_training_crop(rng: np.random.Generator, size: tuple[int, int] = CROP_
                 off = ray * rng.uniform(0.6, 2.0) + side * rng.uniform(-0.5, 0.5)
             other_theta = rng.uniform(-math.pi, math.pi)
             look = sample_appearance(rng, walking=bool(rng.random() < 0.3))
-            actors.append(SceneActor("o", x + off[0], y + off[1], other_theta,
-                                     **(_randomise_clothing(rng, look) if randomised else look)))
+            actors.append(
+                SceneActor("o", x + off[0], y + off[1], other_theta, **(_randomise_clothing(rng, look) if randomised else look))
+            )
         if rng.random() < 0.3:  # furniture in front of the legs
             c = np.array([x, y]) - ray * rng.uniform(0.4, 1.0) + side * rng.uniform(-0.3, 0.3)
             hz = rng.uniform(0.2, 0.45)
@@ -174,8 +181,9 @@ def _chunk(args: tuple) -> tuple[np.ndarray, np.ndarray]:
     return crops, labels
 
 
-def make_synthetic_crops(n: int, seed: int, workers: int = 1, chunk: int = 500, progress=None,
-                         mode: str = "stretch", style: str = "plain") -> tuple[np.ndarray, np.ndarray]:
+def make_synthetic_crops(
+    n: int, seed: int, workers: int = 1, chunk: int = 500, progress=None, mode: str = "stretch", style: str = "plain"
+) -> tuple[np.ndarray, np.ndarray]:
     """``n`` crops (n, H, W) uint16 and labels (n,) float32 radians; deterministic for (n, seed,
     chunk, mode, style) whatever the number of worker processes."""
     if style not in STYLES:
@@ -198,8 +206,9 @@ def make_synthetic_crops(n: int, seed: int, workers: int = 1, chunk: int = 500, 
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
-def load_crop_folder(folder: str | Path, size: tuple[int, int] = CROP_SIZE, use_mask: bool = False,
-                     mode: str = "stretch") -> tuple[np.ndarray, np.ndarray, list[str]]:
+def load_crop_folder(
+    folder: str | Path, size: tuple[int, int] = CROP_SIZE, use_mask: bool = False, mode: str = "stretch"
+) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """A folder laid out like the NICR examples (``json/<name>.json`` with ``Degree``,
     ``small_patches/<name>_Depth.pgm`` uint16 mm, optional ``<name>_Mask.png``) -> crops
     (n, H, W) uint16 resampled on the crop grid, labels (n,) radians, names.

@@ -11,8 +11,9 @@ import hashlib
 import json
 import sys
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import torch
@@ -32,8 +33,16 @@ def export_onnx(model: BiternionNet | BiternionEnsemble, path: str | Path) -> No
     """Write ``model`` as ONNX (opset 17, dynamic batch) for the torch-free ``cv2`` runtime.
     Needs the ``onnx`` package (test extra) at export time only."""
     model = model.eval()
-    torch.onnx.export(model, (torch.zeros(1, 2, *CROP_SIZE),), str(path), input_names=["depth"], output_names=["biternion"],
-                      dynamic_axes={"depth": {0: "n"}, "biternion": {0: "n"}}, opset_version=17, dynamo=False)
+    torch.onnx.export(
+        model,
+        (torch.zeros(1, 2, *CROP_SIZE),),
+        str(path),
+        input_names=["depth"],
+        output_names=["biternion"],
+        dynamic_axes={"depth": {0: "n"}, "biternion": {0: "n"}},
+        opset_version=17,
+        dynamo=False,
+    )
 
 
 def export_onnx_beside(model: BiternionNet | BiternionEnsemble, out_dir: Path) -> dict[str, Any] | None:
@@ -48,8 +57,12 @@ def export_onnx_beside(model: BiternionNet | BiternionEnsemble, out_dir: Path) -
     with warnings.catch_warnings():  # the exporter's tracer warnings say nothing about this small net
         warnings.simplefilter("ignore")
         export_onnx(model, path)
-    return {"file": ONNX_NAME, "sha256": hashlib.sha256(path.read_bytes()).hexdigest(), "bytes": path.stat().st_size,
-            "exported_from": "fp16 weights, evaluated in fp32"}
+    return {
+        "file": ONNX_NAME,
+        "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+        "bytes": path.stat().st_size,
+        "exported_from": "fp16 weights, evaluated in fp32",
+    }
 
 
 def save_half_weights(model: torch.nn.Module, out_dir: Path) -> Path:
@@ -115,8 +128,14 @@ class OrientationEstimator:
         crop_mode: how boxes are resampled to crops ("stretch" or "aspect", from the manifest).
     """
 
-    def __init__(self, model: BiternionNet | BiternionEnsemble, sha256: str, flip_tta: bool = False, manifest: dict | None = None,
-                 cv2_net: "_Cv2Net | None" = None) -> None:
+    def __init__(
+        self,
+        model: BiternionNet | BiternionEnsemble,
+        sha256: str,
+        flip_tta: bool = False,
+        manifest: dict | None = None,
+        cv2_net: _Cv2Net | None = None,
+    ) -> None:
         self.model = model.eval()
         self.cv2_net = cv2_net
         self.runtime = "cv2" if cv2_net is not None else "torch"
@@ -127,7 +146,9 @@ class OrientationEstimator:
         self.manifest = manifest or {}
 
     @classmethod
-    def load(cls, path: str | None = None, manifest: dict[str, Any] | None = None, runtime: str = "torch") -> "OrientationEstimator":
+    def load(
+        cls, path: str | None = None, manifest: dict[str, Any] | None = None, runtime: str = "torch"
+    ) -> OrientationEstimator:
         """Load weights from ``path`` (a folder with a manifest, or a weights file); ``None`` =
         the bundled default. ``runtime="cv2"`` runs the ONNX export beside the weights through
         ``cv2.dnn`` instead of torch. ``FileNotFoundError``/``ValueError`` say what is missing or
@@ -180,10 +201,10 @@ class OrientationEstimator:
         if self.cv2_net is not None:
             out = []
             for s in range(0, len(crops_mm), 256):
-                x = net_input(crops_mm[s:s + 256])
+                x = net_input(crops_mm[s : s + 256])
                 if tta:
                     both = self.cv2_net(np.concatenate([x, x[..., ::-1]]))
-                    b = both[: len(x)] + both[len(x):] * np.array([1.0, -1.0])
+                    b = both[: len(x)] + both[len(x) :] * np.array([1.0, -1.0])
                 else:
                     b = self.cv2_net(x)
                 out.append(np.arctan2(b[:, 1], b[:, 0]))
@@ -191,10 +212,10 @@ class OrientationEstimator:
         out = []
         with torch.inference_mode():
             for s in range(0, len(crops_mm), 256):
-                xt = torch.from_numpy(net_input(crops_mm[s:s + 256]))
+                xt = torch.from_numpy(net_input(crops_mm[s : s + 256]))
                 if tta:  # crops and their mirror images in one batch; mirror back: phi -> -phi
                     both_t = self.model(torch.cat([xt, torch.flip(xt, dims=[3])]))
-                    bt = both_t[: len(xt)] + both_t[len(xt):] * torch.tensor([1.0, -1.0])
+                    bt = both_t[: len(xt)] + both_t[len(xt) :] * torch.tensor([1.0, -1.0])
                 else:
                     bt = self.model(xt)
                 out.append(angle(bt).numpy().astype(np.float64))

@@ -17,5 +17,9 @@ def orientation_scores(pred: np.ndarray, truth: np.ndarray) -> dict:
     err = angular_errors_deg(pred, truth)
     if len(err) == 0:
         return {"mae_deg": None, "median_deg": None, "flips": 0, "n": 0}
-    return {"mae_deg": round(float(err.mean()), 2), "median_deg": round(float(np.median(err)), 2),
-            "flips": int((err > 90).sum()), "n": int(len(err))}
+    return {
+        "mae_deg": round(float(err.mean()), 2),
+        "median_deg": round(float(np.median(err)), 2),
+        "flips": int((err > 90).sum()),
+        "n": int(len(err)),
+    }

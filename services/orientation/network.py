@@ -20,7 +20,9 @@ class BiternionNet(nn.Module):
     parameters; fast on a CPU (strided first layer, small maps).
     """
 
-    def __init__(self, in_channels: int = 2, width: int = 16, hidden: int = 128, dropout: tuple[float, float] = (0.3, 0.2)) -> None:
+    def __init__(
+        self, in_channels: int = 2, width: int = 16, hidden: int = 128, dropout: tuple[float, float] = (0.3, 0.2)
+    ) -> None:
         super().__init__()
 
         def block(cin: int, cout: int, stride: int = 1) -> list[nn.Module]:
@@ -28,14 +30,21 @@ class BiternionNet(nn.Module):
 
         w = width
         self.features = nn.Sequential(
-            *block(in_channels, w, 2), nn.MaxPool2d(2),
-            *block(w, 2 * w), nn.MaxPool2d(2),
-            *block(2 * w, 4 * w), nn.MaxPool2d(2),
+            *block(in_channels, w, 2),
+            nn.MaxPool2d(2),
+            *block(w, 2 * w),
+            nn.MaxPool2d(2),
+            *block(2 * w, 4 * w),
+            nn.MaxPool2d(2),
             *block(4 * w, 4 * w),
         )
         self.head = nn.Sequential(
-            nn.Flatten(), nn.Dropout(dropout[0]), nn.Linear(4 * w * 7 * 3, hidden), nn.ReLU(inplace=True),
-            nn.Dropout(dropout[1]), nn.Linear(hidden, 2),
+            nn.Flatten(),
+            nn.Dropout(dropout[0]),
+            nn.Linear(4 * w * 7 * 3, hidden),
+            nn.ReLU(inplace=True),
+            nn.Dropout(dropout[1]),
+            nn.Linear(hidden, 2),
         )
 
     def raw(self, x: torch.Tensor) -> torch.Tensor:

@@ -3,7 +3,8 @@
 ``mode="metric"`` (default): a robust depth (the dominant depth layer of the valid readings in the
 box core: rows 20-55 %, columns 30-70 %, i.e. the torso, clear of legs behind furniture; the
 median near that layer's mode, so background beside the body drops out; overlapping boxes share
-out the layers, so a half-hidden person does not take its occluder's depth: ``assign_depths``) back-projected through the box's core centre with the camera model, pushed
+out the layers, so a half-hidden person does not take its occluder's depth: ``assign_depths``)
+back-projected through the box's core centre with the camera model, pushed
 ``surface_offset_m`` further along the horizontal ray (the depth sees the body's front surface,
 the label is its centre), giving metric (x, y) in the robot frame. Orientation: the network's
 ray-relative angle composed with the ray's bearing (``common.camera.world_from_ray_relative``).
@@ -16,8 +17,8 @@ image width, y = depth / 8 m. The plane (x, y) is the robot frame turned by -90 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -49,8 +50,9 @@ class PlacedPerson:
         return self.detection.score
 
 
-def _core_readings(depth_mm: np.ndarray, box: Sequence[float], core=((0.2, 0.55), (0.3, 0.7)),
-                   camera: CameraModel | None = None) -> np.ndarray:
+def _core_readings(
+    depth_mm: np.ndarray, box: Sequence[float], core=((0.2, 0.55), (0.3, 0.7)), camera: CameraModel | None = None
+) -> np.ndarray:
     """Valid depth readings (mm) of the box core; of the whole box if the core has none. With a
     camera, readings on the floor (below 0.3 m) or above any head (2.3 m) are dropped."""
     h, w = depth_mm.shape
@@ -81,8 +83,11 @@ def depth_layers(readings_mm: np.ndarray, bin_mm: float = 250.0, min_share: floa
         return []
     counts, edges = np.histogram(readings_mm, bins=np.arange(readings_mm.min(), readings_mm.max() + bin_mm + 1, bin_mm))
     padded = np.concatenate([[-1], counts, [-1]])
-    peaks = [k for k in range(len(counts)) if counts[k] >= padded[k] and counts[k] > padded[k + 2]
-             and counts[k] >= min_share * readings_mm.size]
+    peaks = [
+        k
+        for k in range(len(counts))
+        if counts[k] >= padded[k] and counts[k] > padded[k + 2] and counts[k] >= min_share * readings_mm.size
+    ]
     if not peaks:
         peaks = [int(np.argmax(counts))]
     layers = []
@@ -103,7 +108,9 @@ def _overlap(a: Sequence[float], b: Sequence[float]) -> bool:
     return min(a[2], b[2]) > max(a[0], b[0]) and min(a[3], b[3]) > max(a[1], b[1])
 
 
-def assign_depths(depth_mm: np.ndarray, boxes: Sequence[Sequence[float]], camera: CameraModel | None = None) -> list[float | None]:
+def assign_depths(
+    depth_mm: np.ndarray, boxes: Sequence[Sequence[float]], camera: CameraModel | None = None
+) -> list[float | None]:
     """One depth per box, resolving occlusions jointly: boxes are taken tallest first (nearest,
     usually); each takes its most populated layer that no overlapping, already placed box has
     claimed (within 0.35 m), looking over the whole box if the core is all occluder, or its
@@ -125,9 +132,14 @@ def assign_depths(depth_mm: np.ndarray, boxes: Sequence[Sequence[float]], camera
     return chosen
 
 
-def place(depth_mm: np.ndarray, detections: Sequence[Detection], camera: CameraModel,
-          ray_relative_theta: Sequence[float] | np.ndarray, mode: str = "metric",
-          surface_offset_m: float = 0.1) -> list[PlacedPerson]:
+def place(
+    depth_mm: np.ndarray,
+    detections: Sequence[Detection],
+    camera: CameraModel,
+    ray_relative_theta: Sequence[float] | np.ndarray,
+    mode: str = "metric",
+    surface_offset_m: float = 0.1,
+) -> list[PlacedPerson]:
     """Place each detection; detections without any valid depth are left out, the others keep
     their order. ``ray_relative_theta`` holds one angle per detection (radians, NICR convention)."""
     if mode not in MODES:
@@ -155,6 +167,9 @@ def place(depth_mm: np.ndarray, detections: Sequence[Detection], camera: CameraM
         if mode == "metric":
             out.append(PlacedPerson(float(x), float(y), theta, z, det))
         else:
-            out.append(PlacedPerson(u / camera.width, z / NORMALISED_DEPTH_M,
-                                    float(world_from_ray_relative(phi + math.pi / 2, b)), z, det))
+            out.append(
+                PlacedPerson(
+                    u / camera.width, z / NORMALISED_DEPTH_M, float(world_from_ray_relative(phi + math.pi / 2, b)), z, det
+                )
+            )
     return out

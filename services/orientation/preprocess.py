@@ -18,8 +18,7 @@ Net input, 2 channels (distance-invariant, unlike a global standardisation):
 from __future__ import annotations
 
 import warnings
-
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -63,14 +62,17 @@ def sample_grid(box: Sequence[float], size: tuple[int, int] = CROP_SIZE, mode: s
     return us, vs
 
 
-def crop_grid(box: Sequence[float], image_width: int, image_height: int,
-              size: tuple[int, int] = CROP_SIZE) -> tuple[np.ndarray, np.ndarray]:
+def crop_grid(
+    box: Sequence[float], image_width: int, image_height: int, size: tuple[int, int] = CROP_SIZE
+) -> tuple[np.ndarray, np.ndarray]:
     """``sample_grid`` in stretch mode, clipped to the image."""
     us, vs = sample_grid(box, size)
     return np.clip(us, 0, image_width - 1), np.clip(vs, 0, image_height - 1)
 
 
-def crop_depth(depth_mm: np.ndarray, box: Sequence[float], size: tuple[int, int] = CROP_SIZE, mode: str = "stretch") -> np.ndarray:
+def crop_depth(
+    depth_mm: np.ndarray, box: Sequence[float], size: tuple[int, int] = CROP_SIZE, mode: str = "stretch"
+) -> np.ndarray:
     """The (H, W) uint16 nearest-neighbour crop of ``depth_mm`` inside ``box``; samples outside
     the image read 0 (no depth), as the sensor would give."""
     us, vs = sample_grid(box, size, mode)
@@ -85,7 +87,7 @@ def crop_depth(depth_mm: np.ndarray, box: Sequence[float], size: tuple[int, int]
 def reference_depth(z: np.ndarray) -> np.ndarray:
     """Median valid depth (metres) of each crop's central region; z (n, H, W), 0 = invalid."""
     n, h, w = z.shape
-    core = z[:, int(0.15 * h):int(0.6 * h), int(0.3 * w):int(0.7 * w)].reshape(n, -1)
+    core = z[:, int(0.15 * h) : int(0.6 * h), int(0.3 * w) : int(0.7 * w)].reshape(n, -1)
     core = np.where(core > 0, core, np.nan)
     with warnings.catch_warnings():  # an all-hole row is expected and handled below, not news for the log
         warnings.simplefilter("ignore", RuntimeWarning)

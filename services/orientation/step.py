@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -11,8 +11,9 @@ from common.detection import Detection
 from services.orientation.placement import PlacedPerson, place
 
 
-def orient_and_place(depth_mm: np.ndarray, detections: Sequence[Detection], camera: CameraModel, estimator,
-                     mode: str = "metric") -> list[PlacedPerson]:
+def orient_and_place(
+    depth_mm: np.ndarray, detections: Sequence[Detection], camera: CameraModel, estimator, mode: str = "metric"
+) -> list[PlacedPerson]:
     """Estimate each detection's ray-relative orientation from its depth crop (``estimator``:
     an ``OrientationEstimator``) and place it (``placement.place``); each placed person holds its
     detection unchanged."""

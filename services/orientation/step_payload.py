@@ -10,8 +10,9 @@ frames by sequence number.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 from common.camera import CameraModel
 from common.messages.camera_frame import CameraFrame
@@ -42,13 +43,26 @@ class OrientationStep:
         found = list(dets.detections)
         placed = orient_and_place(depth.depth_mm, found, camera, self.estimator, mode=self.mode) if found else []
         people = tuple(
-            PersonEntry(id=f"p{i}", x=float(p.x), y=float(p.y), theta=float(p.theta), detection=p.detection,
-                        depth_m=None if p.depth_m is None else float(p.depth_m))
+            PersonEntry(
+                id=f"p{i}",
+                x=float(p.x),
+                y=float(p.y),
+                theta=float(p.theta),
+                detection=p.detection,
+                depth_m=None if p.depth_m is None else float(p.depth_m),
+            )
             for i, p in enumerate(placed)
         )
         stage = Stage("orientation", self.model_id, self.sha256, self.incarnation, received_ns, self.clock())
-        return People(robot=dets.robot, seq=dets.seq, stamp_ns=dets.stamp_ns, people=people, frame_id="robot",
-                      source="orientation", trace=(*dets.trace, stage))
+        return People(
+            robot=dets.robot,
+            seq=dets.seq,
+            stamp_ns=dets.stamp_ns,
+            people=people,
+            frame_id="robot",
+            source="orientation",
+            trace=(*dets.trace, stage),
+        )
 
 
 @dataclass
@@ -94,6 +108,8 @@ class Joiner:
             return out
         span = self.buffer.span()
         if span is not None and dets.seq < span[1]:  # frames arrive in order: a newer one came, this one never will
-            out.unmatched.append(f"no depth frame for detections seq {dets.seq}: buffer holds seq {span[0]}..{span[1]} without it")
+            out.unmatched.append(
+                f"no depth frame for detections seq {dets.seq}: buffer holds seq {span[0]}..{span[1]} without it"
+            )
             self.pending = None
         return out

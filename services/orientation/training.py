@@ -14,8 +14,8 @@ from __future__ import annotations
 import copy
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 import torch
@@ -61,7 +61,7 @@ def predict_angles(model: BiternionNet, crops_mm: np.ndarray, batch: int = 512, 
     out = []
     with torch.no_grad():
         for s in range(0, len(crops_mm), batch):
-            x = torch.from_numpy(net_input(crops_mm[s:s + batch]))
+            x = torch.from_numpy(net_input(crops_mm[s : s + batch]))
             b = model(x)
             if flip_tta:
                 bf = model(torch.flip(x, dims=[3]))
@@ -80,8 +80,15 @@ def _ema_update(ema: BiternionNet, model: BiternionNet, decay: float) -> None:
             e.copy_(m)
 
 
-def train_network(train_crops: np.ndarray, train_labels: np.ndarray, val_crops: np.ndarray, val_labels: np.ndarray,
-                  recipe: Recipe, log: Callable[[str], None] = print, show_progress: bool = True) -> TrainResult:
+def train_network(
+    train_crops: np.ndarray,
+    train_labels: np.ndarray,
+    val_crops: np.ndarray,
+    val_labels: np.ndarray,
+    recipe: Recipe,
+    log: Callable[[str], None] = print,
+    show_progress: bool = True,
+) -> TrainResult:
     torch.manual_seed(recipe.seed)
     rng = np.random.default_rng(recipe.seed)
     model = BiternionNet(width=recipe.width, hidden=recipe.hidden)
@@ -98,7 +105,7 @@ def train_network(train_crops: np.ndarray, train_labels: np.ndarray, val_crops: 
         order = rng.permutation(len(train_crops))
         total = 0.0
         for step in range(steps_per_epoch):
-            idx = np.sort(order[step * recipe.batch:(step + 1) * recipe.batch])
+            idx = np.sort(order[step * recipe.batch : (step + 1) * recipe.batch])
             x = net_input(train_crops[idx])
             y = train_labels[idx].astype(np.float32).copy()
             flip = rng.random(len(idx)) < 0.5
@@ -118,10 +125,17 @@ def train_network(train_crops: np.ndarray, train_labels: np.ndarray, val_crops: 
                 progress_bar(f"epoch {epoch}/{recipe.epochs}", step + 1, steps_per_epoch, f"loss {float(loss.detach()):.4f}")
         judged = model if ema is None else ema
         val = orientation_scores(predict_angles(judged, val_crops), val_labels)
-        entry = {"epoch": epoch, "train_loss": round(total / len(train_crops), 5), **{f"val_{k}": v for k, v in val.items()},
-                 "seconds": round(time.perf_counter() - t0, 1)}
+        entry = {
+            "epoch": epoch,
+            "train_loss": round(total / len(train_crops), 5),
+            **{f"val_{k}": v for k, v in val.items()},
+            "seconds": round(time.perf_counter() - t0, 1),
+        }
         history.append(entry)
-        log(f"epoch {epoch}: loss {entry['train_loss']:.4f}  val MAE {val['mae_deg']} median {val['median_deg']} flips {val['flips']}  ({entry['seconds']} s)")
+        log(
+            f"epoch {epoch}: loss {entry['train_loss']:.4f}  val MAE {val['mae_deg']} median {val['median_deg']} "
+            f"flips {val['flips']}  ({entry['seconds']} s)"
+        )
         if val["mae_deg"] is not None and val["mae_deg"] < best[0]:
             best = (val["mae_deg"], epoch, copy.deepcopy(judged.state_dict()))
     if best[2] is not None:

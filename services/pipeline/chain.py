@@ -65,9 +65,14 @@ class OfflineChain:
         return self.group_people(self.perceive(frame))
 
 
-def build_chain(backend: DetectorBackend, orientation: Any, method: str | None = None,
-                grouping: GroupEstimator | None = None, mode: str = "metric",
-                camera_pose: dict[str, float] | None = None) -> OfflineChain:
+def build_chain(
+    backend: DetectorBackend,
+    orientation: Any,
+    method: str | None = None,
+    grouping: GroupEstimator | None = None,
+    mode: str = "metric",
+    camera_pose: dict[str, float] | None = None,
+) -> OfflineChain:
     """A chain from its three parts: a detector backend (``services.detector.backends``), an
     orientation estimator (``OrientationEstimator`` or anything with ``predict(depth_mm, boxes)``)
     and, optionally, a grouping method with its name (``services.grouper.methods``)."""

@@ -116,7 +116,9 @@ def score_pipeline(frames: Sequence[PerceivedFrame], grouping: GrouperStep | Gro
     people = sum(len(f.truth_all.people) for f in frames)
     found = sum(len(f.perceived.people) - len(f.false_positive_ids) for f in frames)
     out["perception"] = {
-        "frames": len(frames), "people": people, "detected": found,
+        "frames": len(frames),
+        "people": people,
+        "detected": found,
         "false_positives": sum(len(f.false_positive_ids) for f in frames),
         "orientation_mae_deg": round(float(np.mean(o)), 2) if o else None,
         "orientation_median_deg": round(float(np.median(o)), 2) if o else None,

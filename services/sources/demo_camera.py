@@ -11,8 +11,9 @@ detector backend and for scoring. Deterministic for a given seed.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -38,8 +39,15 @@ class DemoFrame:
 class DemoScenario:
     """Iterate ``frames()`` to get ``DemoFrame``s at ``rate_hz`` of simulated time."""
 
-    def __init__(self, seed: int = 0, rate_hz: float = 10.0, hold_s: float = 4.0, camera: CameraModel = DEFAULT_CAMERA,
-                 render_scale: float = 1.0, layout: dict[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        seed: int = 0,
+        rate_hz: float = 10.0,
+        hold_s: float = 4.0,
+        camera: CameraModel = DEFAULT_CAMERA,
+        render_scale: float = 1.0,
+        layout: dict[str, Any] | None = None,
+    ) -> None:
         if not rate_hz > 0 or not hold_s > 0:
             raise ValueError(f"rate_hz and hold_s must be > 0, got {rate_hz}, {hold_s}")
         self.rng = np.random.default_rng(seed)
@@ -62,7 +70,8 @@ class DemoScenario:
                 shown = [replace(a, theta=a.theta + float(self.rng.normal(0.0, SWAY_RAD))) for a in actors]
                 sf = render(shown, self.camera, self.rng, props=props, scale=self.render_scale)
                 people: tuple[dict[str, float | str], ...] = tuple(
-                    {"id": a.id, "x": float(a.x), "y": float(a.y), "theta": float(a.theta)} for a in sf.visible_actors)
+                    {"id": a.id, "x": float(a.x), "y": float(a.y), "theta": float(a.theta)} for a in sf.visible_actors
+                )
                 truth = FrameTruth(boxes=dict(sf.boxes), groups=tuple(tuple(g) for g in sf.groups), people=people)
                 yield DemoFrame(scene, sf.rgb, sf.depth_mm, truth)
                 actors = [_walk(a, dt) for a in actors]
@@ -72,10 +81,19 @@ class DemoScenario:
 def _walk(actor: SceneActor, dt: float) -> SceneActor:
     if not actor.walking:
         return actor
-    return replace(actor, x=actor.x + WALK_SPEED_M_S * dt * math.cos(actor.theta),
-                   y=actor.y + WALK_SPEED_M_S * dt * math.sin(actor.theta))
+    return replace(
+        actor, x=actor.x + WALK_SPEED_M_S * dt * math.cos(actor.theta), y=actor.y + WALK_SPEED_M_S * dt * math.sin(actor.theta)
+    )
 
 
 def camera_frame_message(frame: DemoFrame, robot: str, seq: int, stamp_ns: int, camera: CameraModel) -> CameraFrame:
-    return CameraFrame(robot=robot, seq=seq, stamp_ns=stamp_ns, camera=camera.to_dict(), depth_mm=frame.depth_mm,
-                       rgb=frame.rgb, source=f"demo:scene{frame.scene}", truth=frame.truth)
+    return CameraFrame(
+        robot=robot,
+        seq=seq,
+        stamp_ns=stamp_ns,
+        camera=camera.to_dict(),
+        depth_mm=frame.depth_mm,
+        rgb=frame.rgb,
+        source=f"demo:scene{frame.scene}",
+        truth=frame.truth,
+    )

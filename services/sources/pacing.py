@@ -48,16 +48,18 @@ def stop_on_signals() -> threading.Event:
     return stop
 
 
-def declare_source_publisher(session: Any, key: str, schema: str, wait_s: float, stop: threading.Event,
-                             log: logging.Logger) -> Any:
+def declare_source_publisher(
+    session: Any, key: str, schema: str, wait_s: float, stop: threading.Event, log: logging.Logger
+) -> Any:
     """A publisher for ``schema`` payloads on ``key`` that drops under congestion (a source must never
     block on a slow consumer); waits up to ``wait_s`` for a subscriber so the first frames are not lost."""
     import zenoh
 
     from common.messages import ENCODINGS
 
-    pub = session.declare_publisher(key, encoding=zenoh.Encoding(ENCODINGS[schema]),
-                                    congestion_control=zenoh.CongestionControl.DROP)
+    pub = session.declare_publisher(
+        key, encoding=zenoh.Encoding(ENCODINGS[schema]), congestion_control=zenoh.CongestionControl.DROP
+    )
     if not wait_for_subscriber(pub, wait_s, stop):
         log.warning("no subscriber on %s after %.0f s; sending anyway", key, wait_s)
     return pub

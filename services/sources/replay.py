@@ -37,7 +37,11 @@ def people_from_frame(frame: Frame, robot: str, seq: int, frame_id: str, stamp_n
     """One dataset frame as a people payload (ground-truth groups are not sent)."""
     now = time.time_ns() if stamp_ns is None else stamp_ns
     return People(
-        robot=robot, seq=seq, stamp_ns=now, frame_id=frame_id, source=f"replay:{frame_id}:{frame.frame}",
+        robot=robot,
+        seq=seq,
+        stamp_ns=now,
+        frame_id=frame_id,
+        source=f"replay:{frame_id}:{frame.frame}",
         people=tuple(PersonEntry(p.id, p.x, p.y, p.theta) for p in frame.people),
         trace=(Stage("replay", frame_id, "", f"{os.getpid()}", now, now),),
     )

@@ -42,4 +42,4 @@ def make_backend(name: str = DEFAULT_BACKEND, **options: Any) -> DetectorBackend
         raise ValueError(f"detector backend '{name}': {exc}") from None
 
 
-__all__ = ["Detection", "DetectorBackend", "make_backend", "backend_names", "BACKENDS", "DEFAULT_BACKEND"]
+__all__ = ["BACKENDS", "DEFAULT_BACKEND", "Detection", "DetectorBackend", "backend_names", "make_backend"]

@@ -4,7 +4,8 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -20,8 +21,9 @@ class DetectorBackend(ABC):
     name: str = "base"
 
     @abstractmethod
-    def detect(self, rgb: np.ndarray | None, depth_mm: np.ndarray | None, camera: CameraModel,
-               truth_boxes: TruthBoxes = None) -> list[Detection]:
+    def detect(
+        self, rgb: np.ndarray | None, depth_mm: np.ndarray | None, camera: CameraModel, truth_boxes: TruthBoxes = None
+    ) -> list[Detection]:
         """People in one frame: ``rgb`` (H, W, 3) uint8 and/or ``depth_mm`` (H, W) uint16."""
 
     def describe(self) -> dict[str, Any]:

@@ -17,6 +17,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from functools import lru_cache
 from typing import Any
@@ -33,7 +34,7 @@ from services.detector.backends.base import DetectorBackend, TruthBoxes, check_i
 @lru_cache(maxsize=8)
 def _rays(camera: CameraModel, stride: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Robot-frame ray directions (per unit depth) for the subsampled pixel grid, plus u, v."""
-    vs, us = np.mgrid[stride // 2:camera.height:stride, stride // 2:camera.width:stride]
+    vs, us = np.mgrid[stride // 2 : camera.height : stride, stride // 2 : camera.width : stride]
     xn = (us - camera.cx) / camera.fx
     yn = (vs - camera.cy) / camera.fy
     r = camera.rotation
@@ -73,12 +74,26 @@ class DepthBlobDetector(DetectorBackend):
 
     name = "depth"
 
-    def __init__(self, stride: int = 2, cell_m: float = 0.05, band_m: tuple[float, float] = (0.95, 2.2),
-                 min_top_m: float = 1.2, max_top_m: float = 2.2, max_footprint_m: float = 1.0,
-                 min_points_1m: float = 1000.0, min_band_px: float = 200.0, max_range_m: float = 8.0, split_width_m: float = 0.7,
-                 merge_occluded: bool = True, person_width_m: float = 0.75, merge_depth_m: float = 0.3,
-                 max_gap_background: float = 0.1, split_dip_m: float = 0.1,
-                 widen_width_m: float = 0.35, min_visible_px: float = 450.0) -> None:
+    def __init__(
+        self,
+        stride: int = 2,
+        cell_m: float = 0.05,
+        band_m: tuple[float, float] = (0.95, 2.2),
+        min_top_m: float = 1.2,
+        max_top_m: float = 2.2,
+        max_footprint_m: float = 1.0,
+        min_points_1m: float = 1000.0,
+        min_band_px: float = 200.0,
+        max_range_m: float = 8.0,
+        split_width_m: float = 0.7,
+        merge_occluded: bool = True,
+        person_width_m: float = 0.75,
+        merge_depth_m: float = 0.3,
+        max_gap_background: float = 0.1,
+        split_dip_m: float = 0.1,
+        widen_width_m: float = 0.35,
+        min_visible_px: float = 450.0,
+    ) -> None:
         if stride < 1 or cell_m <= 0 or band_m[0] >= band_m[1]:
             raise ValueError(f"depth detector: bad stride/cell/band ({stride}, {cell_m}, {band_m})")
         self.stride = int(stride)
@@ -100,18 +115,28 @@ class DepthBlobDetector(DetectorBackend):
         self.min_visible_px = float(min_visible_px)
 
     def describe(self) -> dict[str, Any]:
-        return {"backend": self.name, "stride": self.stride, "cell_m": self.cell_m, "band_m": list(self.band_m),
-                "top_m": [self.min_top_m, self.max_top_m], "max_footprint_m": self.max_footprint_m,
-                "min_band_px": self.min_band_px, "min_visible_px": self.min_visible_px, "split_dip_m": self.split_dip_m,
-                "widen_width_m": self.widen_width_m,
-                "merge_occluded": self.merge_occluded, "person_width_m": self.person_width_m}
+        return {
+            "backend": self.name,
+            "stride": self.stride,
+            "cell_m": self.cell_m,
+            "band_m": list(self.band_m),
+            "top_m": [self.min_top_m, self.max_top_m],
+            "max_footprint_m": self.max_footprint_m,
+            "min_band_px": self.min_band_px,
+            "min_visible_px": self.min_visible_px,
+            "split_dip_m": self.split_dip_m,
+            "widen_width_m": self.widen_width_m,
+            "merge_occluded": self.merge_occluded,
+            "person_width_m": self.person_width_m,
+        }
 
-    def detect(self, rgb: np.ndarray | None, depth_mm: np.ndarray | None, camera: CameraModel,
-               truth_boxes: TruthBoxes = None) -> list[Detection]:
+    def detect(
+        self, rgb: np.ndarray | None, depth_mm: np.ndarray | None, camera: CameraModel, truth_boxes: TruthBoxes = None
+    ) -> list[Detection]:
         depth_mm = check_image("depth", depth_mm, camera, None, np.uint16)
         s = self.stride
         rx, ry, rz, us, vs = _rays(camera, s)
-        z = depth_mm[s // 2::s, s // 2::s].astype(np.float32) * np.float32(0.001)
+        z = depth_mm[s // 2 :: s, s // 2 :: s].astype(np.float32) * np.float32(0.001)
         valid = (z > 0) & (z < self.max_range_m)
         zv = z[valid]
         X = zv * rx[valid]
@@ -129,13 +154,13 @@ class DepthBlobDetector(DetectorBackend):
         gj = np.floor((Y + y_max) / cell).astype(np.int32)
         on_grid = (gi >= 0) & (gi < nx) & (gj >= 0) & (gj < ny)
         # walls and tall furniture: cells with points well above any head
-        high = on_grid & (Z > self.max_top_m + 0.1)
+        high = on_grid & (self.max_top_m + 0.1 < Z)
         tall = np.bincount(gi[high] * ny + gj[high], minlength=nx * ny).reshape(nx, ny) > 0
-        inside = on_grid & (Z > 0.1) & (Z <= self.max_top_m + 0.1)
+        inside = on_grid & (Z > 0.1) & (self.max_top_m + 0.1 >= Z)
         gi, gj, X, Y, Z, u, v = gi[inside], gj[inside], X[inside], Y[inside], Z[inside], u[inside], v[inside]
         zc = zv[inside]
         flat = gi * ny + gj
-        band = (Z >= self.band_m[0]) & (Z <= self.band_m[1])
+        band = (self.band_m[0] <= Z) & (self.band_m[1] >= Z)
         occupied = np.bincount(flat[band], minlength=nx * ny).reshape(nx, ny)
         occupied_free = ((occupied > 0) & ~tall).astype(np.uint8)
         # the stub widens the result to any numeric array; it is uint8 like its input (asarray does not copy)
@@ -152,7 +177,7 @@ class DepthBlobDetector(DetectorBackend):
         starts = np.searchsorted(sorted_labels, np.arange(n_labels + 1))
         parts: list[np.ndarray] = []
         for k in range(1, n_labels):
-            idx = order[starts[k]:starts[k + 1]]
+            idx = order[starts[k] : starts[k + 1]]
             if len(idx) == 0:
                 continue
             parts.extend(self._split(idx, X, Y, Z))
@@ -169,8 +194,9 @@ class DepthBlobDetector(DetectorBackend):
             detections = self._widen_behind_occluders(detections, depths, depth_mm, camera)
         return detections
 
-    def _widen_behind_occluders(self, detections: list[Detection], depths: list[float], depth_mm: np.ndarray,
-                                camera: CameraModel) -> list[Detection]:
+    def _widen_behind_occluders(
+        self, detections: list[Detection], depths: list[float], depth_mm: np.ndarray, camera: CameraModel
+    ) -> list[Detection]:
         """Widen a box narrower than ``widen_width_m`` at its depth towards a side where the
         person disappears behind something nearer or into a hole in the depth image.
 
@@ -181,7 +207,7 @@ class DepthBlobDetector(DetectorBackend):
         there), not dropouts, and do not widen.
         """
         s = self.stride
-        sub = depth_mm[s // 2::s, s // 2::s]
+        sub = depth_mm[s // 2 :: s, s // 2 :: s]
         hole: np.ndarray | None = None
         out = []
         for det, z_m in zip(detections, depths):
@@ -194,7 +220,7 @@ class DepthBlobDetector(DetectorBackend):
                 continue
             if hole is None:
                 zero = (sub == 0).astype(np.uint8)
-                n, labels, stats, _ = cv2.connectedComponentsWithStats(zero, connectivity=4)
+                _n, labels, stats, _ = cv2.connectedComponentsWithStats(zero, connectivity=4)
                 dropout = (stats[:, cv2.CC_STAT_TOP] > 0) & (stats[:, cv2.CC_STAT_AREA] < 0.08 * zero.size)
                 dropout[0] = False  # background label of the non-zero pixels
                 hole = dropout[labels] & (zero > 0)
@@ -216,8 +242,17 @@ class DepthBlobDetector(DetectorBackend):
             out.append(Detection(box, det.score, det.position))
         return out
 
-    def _merge_across_occluders(self, parts: list[np.ndarray], X: np.ndarray, Y: np.ndarray, zc: np.ndarray,
-                                u: np.ndarray, v: np.ndarray, depth_mm: np.ndarray, camera: CameraModel) -> list[np.ndarray]:
+    def _merge_across_occluders(
+        self,
+        parts: list[np.ndarray],
+        X: np.ndarray,
+        Y: np.ndarray,
+        zc: np.ndarray,
+        u: np.ndarray,
+        v: np.ndarray,
+        depth_mm: np.ndarray,
+        camera: CameraModel,
+    ) -> list[np.ndarray]:
         """Join the pieces of one person that a nearer object (or a hole in the depth) cuts apart.
 
         A person standing behind a nearer one is often seen on both sides of it: two slivers at the
@@ -236,8 +271,18 @@ class DepthBlobDetector(DetectorBackend):
         for k, idx in enumerate(parts):
             if len(idx) < 3:
                 continue
-            stats.append((k, float(np.median(zc[idx])), float(np.median(X[idx])), float(np.median(Y[idx])),
-                          int(u[idx].min()), int(u[idx].max()), int(v[idx].min()), int(v[idx].max())))
+            stats.append(
+                (
+                    k,
+                    float(np.median(zc[idx])),
+                    float(np.median(X[idx])),
+                    float(np.median(Y[idx])),
+                    int(u[idx].min()),
+                    int(u[idx].max()),
+                    int(v[idx].min()),
+                    int(v[idx].max()),
+                )
+            )
         parent = list(range(len(parts)))
 
         def root(a: int) -> int:
@@ -267,7 +312,7 @@ class DepthBlobDetector(DetectorBackend):
                 r0, r1 = max(va0, vb0), min(va1, vb1)
                 if r1 - r0 < 4 * s:
                     continue
-                gap = depth_mm[r0:r1 + 1:s, left + 1:right:s]
+                gap = depth_mm[r0 : r1 + 1 : s, left + 1 : right : s]
                 if gap.size == 0:
                     continue
                 background = np.count_nonzero(gap > (z_far + self.merge_depth_m) * 1000.0)
@@ -286,7 +331,7 @@ class DepthBlobDetector(DetectorBackend):
         out = np.zeros_like(mask)
         rows = mask.shape[0]
         edges = [0.0, 3.0, 4.5, 6.0, 7.0, 100.0]
-        for lo, hi in zip(edges[:-1], edges[1:]):
+        for lo, hi in itertools.pairwise(edges):
             r0, r1 = int(lo / self.cell_m), min(rows, int(math.ceil(hi / self.cell_m)))
             if r0 >= rows:
                 break
@@ -337,8 +382,10 @@ class DepthBlobDetector(DetectorBackend):
         for c in np.argsort(-top):
             if top[c] < self.min_top_m:
                 break
-            if all((cx[c] - cx[s]) ** 2 + (cy[c] - cy[s]) ** 2 >= radius ** 2 and (self.split_dip_m <= 0 or dip_between(int(c), s))
-                   for s in seeds):
+            if all(
+                (cx[c] - cx[s]) ** 2 + (cy[c] - cy[s]) ** 2 >= radius**2 and (self.split_dip_m <= 0 or dip_between(int(c), s))
+                for s in seeds
+            ):
                 seeds.append(int(c))
         if len(seeds) < 2:
             return [idx]
@@ -353,8 +400,8 @@ class DepthBlobDetector(DetectorBackend):
         xm, ym = float(np.median(X[in_band])), float(np.median(Y[in_band]))
         dist = math.hypot(xm, ym)
         # expected number of band points ~ 1/distance^2 (pixel area), relative to stride
-        need = max(self.min_points_1m / max(dist, 0.5) ** 2, self.min_band_px) / (self.stride ** 2)
-        if len(in_band) < need or len(idx) * self.stride ** 2 < self.min_visible_px:
+        need = max(self.min_points_1m / max(dist, 0.5) ** 2, self.min_band_px) / (self.stride**2)
+        if len(in_band) < need or len(idx) * self.stride**2 < self.min_visible_px:
             return None
         top = float(np.percentile(Z[idx], 98))
         if not (self.min_top_m <= top <= self.max_top_m):

@@ -36,7 +36,7 @@ def letterbox(rgb: np.ndarray, size: int) -> tuple[np.ndarray, float, float, flo
     resized = cv2.resize(rgb, (nw, nh), interpolation=cv2.INTER_LINEAR)
     out = np.full((size, size, 3), 114, np.uint8)
     px, py = (size - nw) // 2, (size - nh) // 2
-    out[py:py + nh, px:px + nw] = resized
+    out[py : py + nh, px : px + nw] = resized
     return out, gain, float(px), float(py)
 
 
@@ -64,8 +64,15 @@ def decode(output: np.ndarray, layout: str, person_class: int) -> tuple[np.ndarr
 class OnnxYoloDetector(DetectorBackend):
     name = "onnx"
 
-    def __init__(self, model: str | None = None, input_size: int = 640, layout: str = "auto", person_class: int = 0,
-                 conf_threshold: float = 0.25, nms_iou: float = 0.45) -> None:
+    def __init__(
+        self,
+        model: str | None = None,
+        input_size: int = 640,
+        layout: str = "auto",
+        person_class: int = 0,
+        conf_threshold: float = 0.25,
+        nms_iou: float = 0.45,
+    ) -> None:
         if not model:
             raise ValueError("the onnx backend needs model=PATH to a YOLO-family .onnx file")
         path = Path(model)
@@ -83,11 +90,19 @@ class OnnxYoloDetector(DetectorBackend):
         self.conf_threshold, self.nms_iou = float(conf_threshold), float(nms_iou)
 
     def describe(self) -> dict[str, Any]:
-        return {"backend": self.name, "model": self.path.name, "sha256": self.sha256, "input_size": self.input_size,
-                "layout": self.layout, "person_class": self.person_class, "conf_threshold": self.conf_threshold}
+        return {
+            "backend": self.name,
+            "model": self.path.name,
+            "sha256": self.sha256,
+            "input_size": self.input_size,
+            "layout": self.layout,
+            "person_class": self.person_class,
+            "conf_threshold": self.conf_threshold,
+        }
 
-    def detect(self, rgb: np.ndarray | None, depth_mm: np.ndarray | None, camera: CameraModel,
-               truth_boxes: TruthBoxes = None) -> list[Detection]:
+    def detect(
+        self, rgb: np.ndarray | None, depth_mm: np.ndarray | None, camera: CameraModel, truth_boxes: TruthBoxes = None
+    ) -> list[Detection]:
         rgb = check_image("rgb", rgb, camera, 3, np.uint8)
         img, gain, px, py = letterbox(rgb, self.input_size)
         blob = cv2.dnn.blobFromImage(img, scalefactor=1.0 / 255.0, size=(self.input_size, self.input_size), swapRB=False)

@@ -14,8 +14,9 @@ from services.detector.backends.base import DetectorBackend, TruthBoxes, clip_bo
 class TruthDetector(DetectorBackend):
     name = "truth"
 
-    def detect(self, rgb: np.ndarray | None, depth_mm: np.ndarray | None, camera: CameraModel,
-               truth_boxes: TruthBoxes = None) -> list[Detection]:
+    def detect(
+        self, rgb: np.ndarray | None, depth_mm: np.ndarray | None, camera: CameraModel, truth_boxes: TruthBoxes = None
+    ) -> list[Detection]:
         if truth_boxes is None:
             raise ValueError("the 'truth' detector backend needs truth_boxes (from the synthetic scene's labels)")
         boxes = list(truth_boxes.values()) if isinstance(truth_boxes, Mapping) else list(truth_boxes)

@@ -30,12 +30,20 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("the onnx backend needs --model PATH")
     backend = make_backend(args.backend, **options)
     score = evaluate_backend(backend, evaluation_scenes(args.scenes, args.seed), iou=args.iou)
-    result = {"backend": args.backend, "scenes": args.scenes, "seed": args.seed, "iou": args.iou, **score.as_dict(),
-              "describe": backend.describe()}
+    result = {
+        "backend": args.backend,
+        "scenes": args.scenes,
+        "seed": args.seed,
+        "iou": args.iou,
+        **score.as_dict(),
+        "describe": backend.describe(),
+    }
     if args.json:
         print(json.dumps(result))
     else:
-        print(f"{args.backend}: recall {score.recall:.3f} precision {score.precision:.3f} "
-              f"({score.true_positives} TP, {score.false_positives} FP, {score.false_negatives} FN over {score.frames} scenes) "
-              f"{score.ms_per_frame:.1f} ms/frame (median)")
+        print(
+            f"{args.backend}: recall {score.recall:.3f} precision {score.precision:.3f} "
+            f"({score.true_positives} TP, {score.false_positives} FP, {score.false_negatives} FN over {score.frames} scenes) "
+            f"{score.ms_per_frame:.1f} ms/frame (median)"
+        )
     return 0

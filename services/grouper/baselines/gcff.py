@@ -30,7 +30,8 @@ instead and disables tuning.
 from __future__ import annotations
 
 import itertools
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -193,7 +194,7 @@ class GCFF(Baseline):
             return PRESETS[self.preset]
         return float(self.stride_cm), float(self.mdl_cm2)
 
-    def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> "GCFF":
+    def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> GCFF:
         """Grid-search stride and MDL by Setti F1 at T = 2/3 on validation frames (none with a preset
         or ``tune=false``, or when there is nothing to tune on)."""
         self.check_params()

@@ -7,7 +7,8 @@ else is learned, so the training frames are a fair place to tune it).
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -37,7 +38,7 @@ class Proximity(Baseline):
         np.fill_diagonal(adj, False)
         return adj
 
-    def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> "Proximity":
+    def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> Proximity:
         self.check_params()
         tune_on = list(validation) if validation else list(frames)
         self.distance_m_ = float(self.distance_m)

@@ -21,7 +21,8 @@ No REFORM code is public; this follows docs/REFERENCES.md §3:
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from sklearn.base import ClassifierMixin
@@ -115,9 +116,7 @@ def build_classifier(kind: str, value: float, seed: int) -> ClassifierMixin:
     if kind == "knn":
         return make_pipeline(StandardScaler(), KNeighborsClassifier(n_neighbors=int(value), weights="distance"))
     if kind == "trees":
-        return BaggingClassifier(
-            DecisionTreeClassifier(max_depth=TREE_MAX_DEPTH), n_estimators=int(value), random_state=seed
-        )
+        return BaggingClassifier(DecisionTreeClassifier(max_depth=TREE_MAX_DEPTH), n_estimators=int(value), random_state=seed)
     raise ValueError(f"unknown reform classifier '{kind}' (known: {', '.join(CLASSIFIERS)})")
 
 
@@ -214,7 +213,7 @@ class REFORM(Baseline):
         return int(self.k if kind == "knn" else self.n_estimators)
 
     # -- training ---------------------------------------------------------------------------------
-    def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> "REFORM":
+    def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> REFORM:
         self.check_params()
         frames = list(frames)
         if validation:

@@ -1,7 +1,8 @@
 """``python -m services.grouper evaluate``: score a grouping method under an evaluation protocol.
 
     python -m services.grouper evaluate --method gcff --data ../shared/datasets/cocktail_party/frames.jsonl \\
-        --protocol folds5 [--train FILE ...] [--auxiliary FILE ... [--repeat K]] [--seeds N] [--orientation head|body] [--set KEY=VALUE ...] [--json]
+        --protocol folds5 [--train FILE ...] [--auxiliary FILE ... [--repeat K]] [--seeds N] \\
+        [--orientation head|body] [--set KEY=VALUE ...] [--json]
 
 Prints P, R and F1 (Setti's metric) at T = 2/3 and T = 1, mean ± std over seeds or folds; ``--json``
 prints the full result (per-run scores, parameters and fitted attributes, the GROWL-compatible score) instead.

@@ -50,4 +50,3 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"cannot write {args.out}: {exc.strerror or exc}") from None
     print(f"wrote {len(out)} frames to {args.out} ({getattr(estimator, 'model_id', args.method)})")
     return 0
-

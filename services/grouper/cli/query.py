@@ -19,8 +19,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--last", type=int, default=None, help="the N most recent payloads of --robot (needs one robot)")
     parser.add_argument("--json", action="store_true", help="print JSON instead of one line per payload")
     parser.add_argument("--timeout", type=float, default=2.0, help="seconds to wait for replies (default %(default)s)")
-    parser.add_argument("--connect", default=os.environ.get("GROWL_CONNECT", DEFAULT_ROUTER),
-                        help="router endpoint(s), comma separated (env GROWL_CONNECT; default %(default)s)")
+    parser.add_argument(
+        "--connect",
+        default=os.environ.get("GROWL_CONNECT", DEFAULT_ROUTER),
+        help="router endpoint(s), comma separated (env GROWL_CONNECT; default %(default)s)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -35,7 +38,11 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write(f"query: {exc}\n")
         return 1
     with client:
-        result = client.history(args.robot, args.last, args.timeout) if args.last is not None else client.latest(args.robot, args.timeout)
+        result = (
+            client.history(args.robot, args.last, args.timeout)
+            if args.last is not None
+            else client.latest(args.robot, args.timeout)
+        )
     if args.json:
         print(json.dumps({"groups": [groups_to_dict(g) for g in result.groups], "errors": result.errors}, indent=1))
     else:

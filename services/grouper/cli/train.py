@@ -67,9 +67,7 @@ def resolve_data(arg: str) -> Path:
 def git_commit() -> str:
     """The commit of the checkout the code runs from; ``unknown`` for an installed copy (no git there)."""
     try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=code_root(), capture_output=True, text=True, check=True
-        )
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=code_root(), capture_output=True, text=True, check=True)
         return out.stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
@@ -101,12 +99,19 @@ def run(args: argparse.Namespace) -> int:
         if args.epochs is not None:
             raise UserError("--search chooses the epochs itself: drop --epochs")
         found = grid_search(
-            config, train_frames, args.search_widths, args.search_epochs, args.search_folds, args.seed,
+            config,
+            train_frames,
+            args.search_widths,
+            args.search_epochs,
+            args.search_folds,
+            args.seed,
             log=None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True)),
         )
         config, epochs = found.config(config), found.epochs
         search_record = {
-            "widths": args.search_widths, "epochs": args.search_epochs, "folds": args.search_folds,
+            "widths": args.search_widths,
+            "epochs": args.search_epochs,
+            "folds": args.search_folds,
             "chosen": {"hidden": found.hidden, "epochs": found.epochs, "cv_score": round(found.score, 4)},
             "table": [{"hidden": h, "epochs": e, "cv_score": round(v, 4)} for (h, e), v in sorted(found.table.items())],
             "criterion": "mean over contiguous folds of the training part of (F1@2/3 + F1@1) / 2",
@@ -132,8 +137,13 @@ def run(args: argparse.Namespace) -> int:
         "format": checkpoint.FORMAT,
         "configuration": args.config,
         "config": config.to_dict(),
-        "hyperparameters": {"epochs": epochs or config.epochs, "seed": args.seed, "lr": config.lr,
-                            "batch_size": config.batch_size, "hidden": config.hidden},
+        "hyperparameters": {
+            "epochs": epochs or config.epochs,
+            "seed": args.seed,
+            "lr": config.lr,
+            "batch_size": config.batch_size,
+            "hidden": config.hidden,
+        },
         "threshold": result.threshold,
         "threshold_source": "validation" if config.threshold is None else "configuration",
         "epoch_kept": result.epoch,
@@ -141,10 +151,15 @@ def run(args: argparse.Namespace) -> int:
         "search": search_record,
         "orientation": args.orientation,
         "data": [
-            {"name": arg, "path": portable_path(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
-             "frames_train": len(fit), "frames_validation": len(val),
-             "train_frames": [fit[0].frame, fit[-1].frame] if fit else [],
-             "validation_frames": [val[0].frame, val[-1].frame] if val else []}
+            {
+                "name": arg,
+                "path": portable_path(path),
+                "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+                "frames_train": len(fit),
+                "frames_validation": len(val),
+                "train_frames": [fit[0].frame, fit[-1].frame] if fit else [],
+                "validation_frames": [val[0].frame, val[-1].frame] if val else [],
+            }
             for arg, path, fit, val in parts
         ],
         "protocol": (

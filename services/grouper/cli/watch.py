@@ -1,8 +1,9 @@
 """``python -m services.grouper watch [--picture PATH] [--duration S]``: follow a running system.
 
-Prints the groups whenever they change (group sizes or places; see ``group_signature``) and, with ``--picture``, keeps writing a picture of the
-latest result (camera frame with boxes and facing arrows beside the top-down groups). When the
-camera frames carry ground truth (the demo source), it also prints the running Setti F1 at T=2/3.
+Prints the groups whenever they change (group sizes or places; see ``group_signature``) and, with
+``--picture``, keeps writing a picture of the latest result (camera frame with boxes and facing
+arrows beside the top-down groups). When the camera frames carry ground truth (the demo source),
+it also prints the running Setti F1 at T=2/3.
 """
 
 from __future__ import annotations
@@ -59,8 +60,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"watch: {exc}", file=sys.stderr)
         return 1
     with session:
-        subs = [session.declare_subscriber(keys.groups, inbox.add(keys.groups, 1)),
-                session.declare_subscriber(keys.camera_frame, inbox.add(keys.camera_frame, 16))]
+        subs = [
+            session.declare_subscriber(keys.groups, inbox.add(keys.groups, 1)),
+            session.declare_subscriber(keys.camera_frame, inbox.add(keys.camera_frame, 16)),
+        ]
         print(f"watching {keys.groups} (camera {keys.camera_frame})", flush=True)
         while not stop.is_set() and (end is None or time.monotonic() < end):
             for item in inbox.wait(0.2):
@@ -84,7 +87,9 @@ def run(args: argparse.Namespace) -> int:
                     mine = relabel(g.member_groups(), {p.id: p.box for p in g.people}, truth.boxes)
                     truths.append(truth.groups)
                     found.append(mine)
-                    score = f"  [frame F1 {score_frame(truth.groups, mine).f1:.2f}, running F1 {score_frames(truths, found).f1:.2f}]"
+                    score = (
+                        f"  [frame F1 {score_frame(truth.groups, mine).f1:.2f}, running F1 {score_frames(truths, found).f1:.2f}]"
+                    )
                 signature = group_signature(g)
                 if signature != last_members and not args.quiet:
                     last_members = signature

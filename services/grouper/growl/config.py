@@ -77,7 +77,7 @@ class GrowlConfig:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "GrowlConfig":
+    def from_dict(cls, d: dict[str, Any]) -> GrowlConfig:
         known = {f.name for f in fields(cls)}
         unknown = set(d) - known
         if unknown:

@@ -10,7 +10,8 @@ small frames is paid once.
 
 from __future__ import annotations
 
-from typing import Sequence, TypeVar
+from collections.abc import Sequence
+from typing import TypeVar
 
 import torch
 from torch import nn
@@ -29,16 +30,16 @@ def _member_part(part: _Part | None, what: str) -> _Part:
 
 def _stack_rows(layers: Sequence[nn.Linear], target: nn.Linear) -> None:
     """Members read the same input: their output rows are stacked."""
-    target.weight.copy_(torch.cat([l.weight for l in layers], dim=0))
+    target.weight.copy_(torch.cat([layer.weight for layer in layers], dim=0))
     if target.bias is not None:
-        target.bias.copy_(torch.cat([l.bias for l in layers], dim=0))
+        target.bias.copy_(torch.cat([layer.bias for layer in layers], dim=0))
 
 
 def _block_diagonal(layers: Sequence[nn.Linear], target: nn.Linear) -> None:
     """Each member reads only its own block of the input."""
-    target.weight.copy_(torch.block_diag(*[l.weight for l in layers]))
+    target.weight.copy_(torch.block_diag(*[layer.weight for layer in layers]))
     if target.bias is not None:
-        target.bias.copy_(torch.cat([l.bias for l in layers], dim=0))
+        target.bias.copy_(torch.cat([layer.bias for layer in layers], dim=0))
 
 
 def _merge_sage(members: Sequence[SAGEMean], target: SAGEMean, shared_input: bool) -> None:
@@ -65,7 +66,10 @@ def _merge_decoder(members: Sequence[PairDecoder], target: PairDecoder, context:
         shared = pair_layers[0].in_features - 2 * context
         # columns: [shared pair features, rows stacked | K mean blocks | K max blocks, each member's own]
         # (with no context the blocks are empty and this is plain row stacking)
-        blocks = [torch.block_diag(*[p.weight[:, shared + h * context : shared + (h + 1) * context] for p in pair_layers]) for h in (0, 1)]
+        blocks = [
+            torch.block_diag(*[p.weight[:, shared + h * context : shared + (h + 1) * context] for p in pair_layers])
+            for h in (0, 1)
+        ]
         target.pair.weight.copy_(torch.cat([torch.cat([p.weight[:, :shared] for p in pair_layers], dim=0), *blocks], dim=1))
     k = len(members)
     target.out.weight.copy_(torch.cat([m.out.weight for m in members], dim=1) / k)

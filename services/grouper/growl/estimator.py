@@ -8,7 +8,7 @@ configuration, replacing any loaded model, so protocols never score the bundled 
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import torch
@@ -96,7 +96,7 @@ class GROWL(GroupEstimator):
         self._ensure_model()
         return self.growl_config_
 
-    def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> "GROWL":
+    def fit(self, frames: Sequence[Frame], validation: Sequence[Frame] | None = None) -> GROWL:
         """Train a fresh network of ``config`` (whatever was loaded or fitted before is dropped)."""
         from services.grouper.growl.training import train  # training code is not needed to predict
 
@@ -107,7 +107,12 @@ class GROWL(GroupEstimator):
         config = get_config(self.config)
         with _threads(self.threads):
             result = train(
-                config, frames, validation, seed=self.seed, progress=self.progress, epochs=self.epochs or None,
+                config,
+                frames,
+                validation,
+                seed=self.seed,
+                progress=self.progress,
+                epochs=self.epochs or None,
                 max_steps=self.max_steps,
             )
         self.network_, self.growl_config_, self.threshold_ = result.net, config, result.threshold

@@ -26,8 +26,8 @@ f_0.5, f_1.0]`` where ``b_ij = bearing(i -> j) - theta_i``, effort is REFORM's r
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import torch
@@ -317,7 +317,9 @@ def encode_sparse(
 
 
 def _triplet_index(pair: list, ik: list, jk: list) -> TripletIndex:
-    cat = lambda parts: torch.from_numpy(np.concatenate(parts) if parts else np.zeros(0, np.int64))
+    def cat(parts: list) -> torch.Tensor:
+        return torch.from_numpy(np.concatenate(parts) if parts else np.zeros(0, np.int64))
+
     return TripletIndex(cat(pair), cat(ik), cat(jk))
 
 
@@ -340,4 +342,3 @@ def augment(pos: np.ndarray, theta: np.ndarray, rng: np.random.Generator, streng
     p = p + rng.uniform(-5.0, 5.0, size=2)
     t = t + strength * rng.normal(0.0, 0.1, size=t.shape)
     return p, t
-

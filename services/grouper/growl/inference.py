@@ -11,7 +11,7 @@ pass stays for training and for the raw-coordinate configurations.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import torch
@@ -21,7 +21,6 @@ from services.grouper.growl import features
 from services.grouper.growl.config import GrowlConfig
 from services.grouper.growl.grouping import group_labels
 from services.grouper.growl.model import GROWLNet
-
 
 EDGE_HIDDEN = 16  # width of one network's message edge code
 
@@ -70,7 +69,7 @@ def directed_probabilities(
     config: GrowlConfig,
     scenes: Sequence[tuple[np.ndarray, np.ndarray]],
     batch_size: int = 64,
-    cutoff: float | None | str = "auto",
+    cutoff: float | str | None = "auto",
 ) -> list[np.ndarray]:
     """Per scene, the ``(n, n)`` probability that i and j share a group as scored in the order (i, j)
     (diagonal 0). For a symmetric decoder the matrix is symmetric.
@@ -126,14 +125,14 @@ def link_matrix(directed: np.ndarray, config: GrowlConfig) -> np.ndarray:
     return 0.5 * (directed + directed.T)
 
 
-def groups_from_probabilities(ids: Sequence[str], directed: np.ndarray, config: GrowlConfig, threshold: float) -> tuple[Group, ...]:
+def groups_from_probabilities(
+    ids: Sequence[str], directed: np.ndarray, config: GrowlConfig, threshold: float
+) -> tuple[Group, ...]:
     labels = group_labels(link_matrix(directed, config), threshold, config.grouping)
     return groups_from_labels(list(ids), labels)
 
 
-def predict_groups(
-    net: GROWLNet, config: GrowlConfig, threshold: float, frames: Sequence[Frame]
-) -> list[tuple[Group, ...]]:
+def predict_groups(net: GROWLNet, config: GrowlConfig, threshold: float, frames: Sequence[Frame]) -> list[tuple[Group, ...]]:
     """Groups of each frame (its ``groups`` field is never read)."""
     scenes = [features.frame_arrays(f) for f in frames]
     probs = directed_probabilities(net, config, scenes)

@@ -9,8 +9,8 @@ is ``len(widths) * folds`` trainings of ``max(epochs)`` epochs. Test frames are 
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
-from typing import Callable, Sequence
 
 import numpy as np
 
@@ -57,7 +57,7 @@ def grid_search(
     the link threshold is still chosen on each validation block when ``base.threshold`` is None.
     With ``base.members`` > 1 every member's validation rows count: the search tunes one member.
     """
-    epochs = sorted(set(int(e) for e in epochs))
+    epochs = sorted({int(e) for e in epochs})
     if not epochs or epochs[0] < 1 or not widths:
         raise ValueError("grid_search needs at least one width and epoch budgets >= 1")
     table: dict[tuple[int, int], list[float]] = {}

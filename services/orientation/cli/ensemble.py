@@ -19,7 +19,13 @@ import torch
 
 from common.cli import UserError
 from services.orientation.cli.train import NICR_DEFAULT
-from services.orientation.estimator import MANIFEST_NAME, OrientationEstimator, build_network, model_files_manifest, save_half_weights
+from services.orientation.estimator import (
+    MANIFEST_NAME,
+    OrientationEstimator,
+    build_network,
+    model_files_manifest,
+    save_half_weights,
+)
 from services.orientation.metrics import orientation_scores
 
 
@@ -54,8 +60,13 @@ def _validation(args, first: dict) -> tuple[np.ndarray, np.ndarray]:
         return d["val_x"], d["val_y"]
     from services.orientation.dataset import make_synthetic_crops
 
-    return make_synthetic_crops(int(data["val"]), int(data["val_seed"]), workers=args.workers,
-                                mode=str(data.get("crop_mode", "stretch")), style=str(data.get("style", "plain")))
+    return make_synthetic_crops(
+        int(data["val"]),
+        int(data["val_seed"]),
+        workers=args.workers,
+        mode=str(data.get("crop_mode", "stretch")),
+        style=str(data.get("style", "plain")),
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -63,7 +74,10 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--members: give at least two model folders")
     torch.set_num_threads(max(1, args.threads))
     members = [_load_member(m) for m in args.members]
-    keys = {(m.crop_mode, m.manifest.get("recipe", {}).get("width", 16), m.manifest.get("recipe", {}).get("hidden", 128)) for m, _ in members}
+    keys = {
+        (m.crop_mode, m.manifest.get("recipe", {}).get("width", 16), m.manifest.get("recipe", {}).get("hidden", 128))
+        for m, _ in members
+    }
     if len(keys) != 1:
         raise UserError(f"--members: crop mode, width and hidden size must agree, got {sorted(map(str, keys))}")
     crop_mode, width, hidden = keys.pop()
@@ -80,19 +94,28 @@ def run(args: argparse.Namespace) -> int:
 
     scores: dict[str, dict] = {}
     for name, e in [("ensemble", est)] + [(f"member_{i}", m) for i, (m, _) in enumerate(members)]:
-        scores[name] = {"synthetic_val": orientation_scores(e.predict_crops(vx, flip_tta=False), vy),
-                        "synthetic_val_flip_tta": orientation_scores(e.predict_crops(vx, flip_tta=True), vy)}
+        scores[name] = {
+            "synthetic_val": orientation_scores(e.predict_crops(vx, flip_tta=False), vy),
+            "synthetic_val_flip_tta": orientation_scores(e.predict_crops(vx, flip_tta=True), vy),
+        }
     use_tta = scores["ensemble"]["synthetic_val_flip_tta"]["mae_deg"] < scores["ensemble"]["synthetic_val"]["mae_deg"]
     final = dict(scores.pop("ensemble"))
     if args.plain_val > 0 and str(first["data"].get("style", "plain")) != "plain":
         from services.orientation.dataset import make_synthetic_crops
 
         cached = Path(args.val_cache).with_suffix(".plainval.npz") if args.val_cache else None  # written by 'train --cache'
-        if cached is not None and cached.is_file() and len(np.load(cached)["x"]) == args.plain_val \
-                and int(np.load(cached)["seed"]) == int(first["data"]["val_seed"]) and str(np.load(cached)["crop_mode"]) == crop_mode:
+        if (
+            cached is not None
+            and cached.is_file()
+            and len(np.load(cached)["x"]) == args.plain_val
+            and int(np.load(cached)["seed"]) == int(first["data"]["val_seed"])
+            and str(np.load(cached)["crop_mode"]) == crop_mode
+        ):
             px, py = np.load(cached)["x"], np.load(cached)["y"]
         else:
-            px, py = make_synthetic_crops(args.plain_val, int(first["data"]["val_seed"]), workers=args.workers, mode=crop_mode, style="plain")
+            px, py = make_synthetic_crops(
+                args.plain_val, int(first["data"]["val_seed"]), workers=args.workers, mode=crop_mode, style="plain"
+            )
         final["synthetic_val_plain"] = orientation_scores(est.predict_crops(px, flip_tta=False), py)
         final["synthetic_val_plain_flip_tta"] = orientation_scores(est.predict_crops(px, flip_tta=True), py)
     nicr = Path(args.nicr)
@@ -105,17 +128,32 @@ def run(args: argparse.Namespace) -> int:
     manifest = {
         **model_files_manifest(est.model, out, "ensemble"),
         "data": {**first.get("data", {}), "note": "validation = the first member's validation crops"},
-        "recipe": {**recipe, "combination": "renormalised mean of the members' unit biternions",
-                   "best_epoch": first.get("recipe", {}).get("best_epoch"),
-                   "train_seconds": round(sum(float(m.get("recipe", {}).get("train_seconds", 0)) for _, m in members), 1)},
-        "members": [{"made_by": m.get("made_by"), "sha256": m.get("sha256"), "recipe": m.get("recipe"), "data": m.get("data"),
-                     "scores_on_first_members_val": scores[f"member_{i}"], "own_scores": m.get("scores")}
-                    for i, (_, m) in enumerate(members)],
-        "inference": {"flip_tta": bool(use_tta), "convention": "ray-relative, 0 = facing the camera, +90 deg = facing image-right"},
+        "recipe": {
+            **recipe,
+            "combination": "renormalised mean of the members' unit biternions",
+            "best_epoch": first.get("recipe", {}).get("best_epoch"),
+            "train_seconds": round(sum(float(m.get("recipe", {}).get("train_seconds", 0)) for _, m in members), 1),
+        },
+        "members": [
+            {
+                "made_by": m.get("made_by"),
+                "sha256": m.get("sha256"),
+                "recipe": m.get("recipe"),
+                "data": m.get("data"),
+                "scores_on_first_members_val": scores[f"member_{i}"],
+                "own_scores": m.get("scores"),
+            }
+            for i, (_, m) in enumerate(members)
+        ],
+        "inference": {
+            "flip_tta": bool(use_tta),
+            "convention": "ray-relative, 0 = facing the camera, +90 deg = facing image-right",
+        },
         "scores": final,
         "environment": {"torch": torch.__version__, "python": platform.python_version()},
     }
     (out / MANIFEST_NAME).write_text(json.dumps(manifest, indent=2) + "\n")
-    print(json.dumps({"weights": str(weights), "sha256": manifest["sha256"], "scores": final,
-                      "members_on_val": scores}, indent=2))
+    print(
+        json.dumps({"weights": str(weights), "sha256": manifest["sha256"], "scores": final, "members_on_val": scores}, indent=2)
+    )
     return 0

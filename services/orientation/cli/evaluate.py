@@ -18,7 +18,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=12345, help="seed of the synthetic crops (training uses 0 and 1)")
     p.add_argument("--model", default=None, help="model folder or weights file (default: bundled)")
     p.add_argument("--use-mask", action="store_true", help="apply the folder's person masks (default: the net's own depth mask)")
-    p.add_argument("--flip-tta", choices=["auto", "on", "off"], default="auto", help="test-time flip (auto = as the manifest says)")
+    p.add_argument(
+        "--flip-tta", choices=["auto", "on", "off"], default="auto", help="test-time flip (auto = as the manifest says)"
+    )
     p.add_argument("--json", action="store_true")
 
 
@@ -44,6 +46,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result))
     else:
-        print(f"MAE {result['mae_deg']} deg, median {result['median_deg']} deg, {result['flips']} flips > 90 deg, "
-              f"n = {result['n']} ({ms:.2f} ms/crop batched, model {est.model_id})")
+        print(
+            f"MAE {result['mae_deg']} deg, median {result['median_deg']} deg, {result['flips']} flips > 90 deg, "
+            f"n = {result['n']} ({ms:.2f} ms/crop batched, model {est.model_id})"
+        )
     return 0

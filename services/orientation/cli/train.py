@@ -34,14 +34,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="data and training seed (validation uses seed + 1)")
     p.add_argument("--workers", type=int, default=2, help="processes rendering crops")
     p.add_argument("--threads", type=int, default=2, help="torch threads (at most 2 on shared machines)")
-    p.add_argument("--out", required=True,
-                   help="output folder for weights + manifest (models/orientation replaces the bundled model)")
+    p.add_argument(
+        "--out", required=True, help="output folder for weights + manifest (models/orientation replaces the bundled model)"
+    )
     p.add_argument("--cache", default=None, help="optional .npz to reuse/save the rendered crops")
     p.add_argument("--nicr", default=str(NICR_DEFAULT), help="NICR-layout crop folder to report on (not used for selection)")
-    p.add_argument("--crop-mode", choices=["stretch", "aspect"], default="aspect",
-                   help="resample boxes as they are (stretch) or grown to the crop's aspect ratio first (aspect, default)")
-    p.add_argument("--style", choices=["plain", "randomised"], default="plain",
-                   help="synthetic crops as in the demo scenes (plain) or domain-randomised clothing, boxes and sensor (randomised)")
+    p.add_argument(
+        "--crop-mode",
+        choices=["stretch", "aspect"],
+        default="aspect",
+        help="resample boxes as they are (stretch) or grown to the crop's aspect ratio first (aspect, default)",
+    )
+    p.add_argument(
+        "--style",
+        choices=["plain", "randomised"],
+        default="plain",
+        help="synthetic crops as in the demo scenes (plain) or domain-randomised clothing, boxes and sensor (randomised)",
+    )
     p.add_argument("--ema", type=float, default=0.0, help="decay of an exponential moving average of the weights (0 = off)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -58,13 +67,26 @@ def _data(args) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
         print(f"cache {args.cache} does not match --train/--val/--seed/--style/--crop-mode; re-rendering", file=sys.stderr)
     t0 = time.perf_counter()
     show = None if args.quiet else (lambda i, n: progress_bar("rendering train crops", i, n))
-    tx, ty = make_synthetic_crops(args.train, args.seed, workers=args.workers, progress=show, mode=args.crop_mode, style=args.style)
+    tx, ty = make_synthetic_crops(
+        args.train, args.seed, workers=args.workers, progress=show, mode=args.crop_mode, style=args.style
+    )
     show = None if args.quiet else (lambda i, n: progress_bar("rendering val crops", i, n))
-    vx, vy = make_synthetic_crops(args.val, args.seed + 1, workers=args.workers, progress=show, mode=args.crop_mode, style=args.style)
+    vx, vy = make_synthetic_crops(
+        args.val, args.seed + 1, workers=args.workers, progress=show, mode=args.crop_mode, style=args.style
+    )
     seconds = time.perf_counter() - t0
     if args.cache:
-        np.savez(args.cache, train_x=tx, train_y=ty, val_x=vx, val_y=vy, seed=args.seed, seconds=seconds,
-                 crop_mode=args.crop_mode, style=args.style)
+        np.savez(
+            args.cache,
+            train_x=tx,
+            train_y=ty,
+            val_x=vx,
+            val_y=vy,
+            seed=args.seed,
+            seconds=seconds,
+            crop_mode=args.crop_mode,
+            style=args.style,
+        )
     return tx, ty, vx, vy, seconds
 
 
@@ -99,10 +121,13 @@ def run(args: argparse.Namespace) -> int:
 
     from services.orientation.estimator import OrientationEstimator
 
-    est = OrientationEstimator.load(str(weights), manifest={"recipe": {"width": recipe.width, "hidden": recipe.hidden},
-                                                            "data": {"crop_mode": args.crop_mode}})
-    scores = {"synthetic_val": orientation_scores(est.predict_crops(vx, flip_tta=False), vy),
-              "synthetic_val_flip_tta": orientation_scores(est.predict_crops(vx, flip_tta=True), vy)}
+    est = OrientationEstimator.load(
+        str(weights), manifest={"recipe": {"width": recipe.width, "hidden": recipe.hidden}, "data": {"crop_mode": args.crop_mode}}
+    )
+    scores = {
+        "synthetic_val": orientation_scores(est.predict_crops(vx, flip_tta=False), vy),
+        "synthetic_val_flip_tta": orientation_scores(est.predict_crops(vx, flip_tta=True), vy),
+    }
     if args.style != "plain":
         px, py = _plain_val(args)
         scores["synthetic_val_plain"] = orientation_scores(est.predict_crops(px, flip_tta=False), py)
@@ -117,14 +142,31 @@ def run(args: argparse.Namespace) -> int:
         scores["nicr_real"] = orientation_scores(est.predict_crops(nx, flip_tta=use_tta), ny)
     manifest = {
         **model_files_manifest(est.model, out, "train"),
-        "data": {"generator": "services.orientation.dataset.make_synthetic_crops", "train": len(tx), "val": len(vx),
-                 "train_seed": args.seed, "val_seed": args.seed + 1, "crop_size": list(tx.shape[1:]), "crop_mode": args.crop_mode,
-                 "style": args.style, "render_seconds": round(data_s, 1)},
-        "recipe": {**recipe.__dict__, "loss": "von Mises on biternions", "optimiser": "AdamW + OneCycle",
-                   "augmentation": "horizontal flip (phi -> -phi)",
-                   "selection": "best synthetic-val MAE epoch" + (" (EMA weights)" if recipe.ema > 0 else ""),
-                   "best_epoch": result.best_epoch, "train_seconds": round(result.seconds, 1), "threads": args.threads},
-        "inference": {"flip_tta": bool(use_tta), "convention": "ray-relative, 0 = facing the camera, +90 deg = facing image-right"},
+        "data": {
+            "generator": "services.orientation.dataset.make_synthetic_crops",
+            "train": len(tx),
+            "val": len(vx),
+            "train_seed": args.seed,
+            "val_seed": args.seed + 1,
+            "crop_size": list(tx.shape[1:]),
+            "crop_mode": args.crop_mode,
+            "style": args.style,
+            "render_seconds": round(data_s, 1),
+        },
+        "recipe": {
+            **recipe.__dict__,
+            "loss": "von Mises on biternions",
+            "optimiser": "AdamW + OneCycle",
+            "augmentation": "horizontal flip (phi -> -phi)",
+            "selection": "best synthetic-val MAE epoch" + (" (EMA weights)" if recipe.ema > 0 else ""),
+            "best_epoch": result.best_epoch,
+            "train_seconds": round(result.seconds, 1),
+            "threads": args.threads,
+        },
+        "inference": {
+            "flip_tta": bool(use_tta),
+            "convention": "ray-relative, 0 = facing the camera, +90 deg = facing image-right",
+        },
         "scores": scores,
         "history": result.history,
         "environment": {"torch": torch.__version__, "python": platform.python_version()},

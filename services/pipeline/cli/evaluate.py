@@ -23,9 +23,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--method", default="gcff", help="grouping method (services.grouper.methods), e.g. gcff, proximity, growl")
     p.add_argument("--mode", choices=["metric", "normalised"], default="metric", help="placement mode")
     p.add_argument("--model", default=None, help="orientation model (default: bundled)")
-    p.add_argument("--fit", choices=["auto", "yes", "no"], default="auto",
-                   help="fit the method on the validation scenes "
-                        "(auto: yes, except pretrained growl models, which load their bundled weights)")
+    p.add_argument(
+        "--fit",
+        choices=["auto", "yes", "no"],
+        default="auto",
+        help="fit the method on the validation scenes "
+        "(auto: yes, except pretrained growl models, which load their bundled weights)",
+    )
     p.add_argument("--json", action="store_true")
 
 
@@ -53,8 +57,16 @@ def run(args: argparse.Namespace) -> int:
     if not backends:
         raise UserError("--backends is empty")
     estimator = OrientationEstimator.load(args.model)
-    results = {"method": args.method, "mode": args.mode, "scenes": args.scenes, "seed": args.seed,
-               "val_scenes": args.val_scenes, "val_seed": args.val_seed, "orientation_model": estimator.model_id, "backends": {}}
+    results = {
+        "method": args.method,
+        "mode": args.mode,
+        "scenes": args.scenes,
+        "seed": args.seed,
+        "val_scenes": args.val_scenes,
+        "val_seed": args.val_seed,
+        "orientation_model": estimator.model_id,
+        "backends": {},
+    }
     for name in backends:
         options = {"model": args.onnx_model} if name == "onnx" else {}
         backend = make_backend(name, **options)
@@ -67,11 +79,13 @@ def run(args: argparse.Namespace) -> int:
         if not args.json:
             r = results["backends"][name]
             p = r["perception"]
-            print(f"{name:>6}: F1 detected-only {r['detected_T2/3']['f1']:.3f} (T=1 {r['detected_T1']['f1']:.3f}), "
-                  f"all people {r['all_T2/3']['f1']:.3f} (T=1 {r['all_T1']['f1']:.3f}); "
-                  f"people found {p['detected']}/{p['people']}, FP {p['false_positives']}, "
-                  f"orientation MAE {p['orientation_mae_deg']} deg, position median {p['position_median_m']} m",
-                  file=sys.stdout)
+            print(
+                f"{name:>6}: F1 detected-only {r['detected_T2/3']['f1']:.3f} (T=1 {r['detected_T1']['f1']:.3f}), "
+                f"all people {r['all_T2/3']['f1']:.3f} (T=1 {r['all_T1']['f1']:.3f}); "
+                f"people found {p['detected']}/{p['people']}, FP {p['false_positives']}, "
+                f"orientation MAE {p['orientation_mae_deg']} deg, position median {p['position_median_m']} m",
+                file=sys.stdout,
+            )
     if args.json:
         print(json.dumps(results))
     return 0

@@ -25,9 +25,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--frames", type=int, default=None, help="stop after N frames")
     parser.add_argument("--depth-format", choices=("raw", "png"), default="raw", help="depth encoding (default %(default)s)")
     parser.add_argument("--rgb-format", choices=("jpeg", "raw"), default="jpeg", help="colour encoding (default %(default)s)")
-    parser.add_argument("--render-scale", type=float, default=1.0, help="ray-cast resolution factor, <1 is faster (default %(default)s)")
+    parser.add_argument(
+        "--render-scale", type=float, default=1.0, help="ray-cast resolution factor, <1 is faster (default %(default)s)"
+    )
     parser.add_argument("--no-walkers", action="store_true", help="scenes without walking people")
-    parser.add_argument("--wait-subscriber", type=float, default=10.0, help="seconds to wait for a subscriber before sending (default %(default)s)")
+    parser.add_argument(
+        "--wait-subscriber",
+        type=float,
+        default=10.0,
+        help="seconds to wait for a subscriber before sending (default %(default)s)",
+    )
     add_camera_pose_arguments(parser)
     add_service_arguments(parser)
 

@@ -13,13 +13,19 @@ log = logging.getLogger("growl.replay")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--dataset", required=True, help="dataset name under ../shared/datasets (e.g. salsa_ps) or a frames.jsonl path")
-    parser.add_argument("--orientation", choices=("head", "body"), default="head", help="which facing direction to send (SALSA has both)")
+    parser.add_argument(
+        "--dataset", required=True, help="dataset name under ../shared/datasets (e.g. salsa_ps) or a frames.jsonl path"
+    )
+    parser.add_argument(
+        "--orientation", choices=("head", "body"), default="head", help="which facing direction to send (SALSA has both)"
+    )
     parser.add_argument("--rate", type=float, default=10.0, help="frames per second (default %(default)s)")
     parser.add_argument("--limit", type=int, default=None, help="stop after N frames")
     parser.add_argument("--start", type=int, default=0, help="first frame index (default 0)")
     parser.add_argument("--loop", action="store_true", help="start again at the end")
-    parser.add_argument("--wait-subscriber", type=float, default=10.0, help="seconds to wait for a grouper before sending (default %(default)s)")
+    parser.add_argument(
+        "--wait-subscriber", type=float, default=10.0, help="seconds to wait for a grouper before sending (default %(default)s)"
+    )
     add_service_arguments(parser, default_mode="peer")
 
 
@@ -31,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     from services.sources.replay import dataset_path, people_from_frame
 
     path = dataset_path(args.dataset)
-    frames = read_frames(path, orientation=args.orientation)[args.start:]
+    frames = read_frames(path, orientation=args.orientation)[args.start :]
     if not frames:
         raise ValueError(f"{path}: no frames from index {args.start}")
     keys = keys_from_args(args)
