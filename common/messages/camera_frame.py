@@ -15,6 +15,9 @@ rgb        colour image (H, W, 3) uint8 RGB, ``raw`` or ``jpeg``, or nil
 truth      nil, or ground truth from a synthetic source: ``{"boxes": {id: [x0,y0,x1,y1]},
            "groups": [[id, ...], ...], "people": [{"id","x","y","theta"}, ...]}`` (robot frame).
            Used by the ``truth`` detector backend and for scoring; real cameras send nil.
+odom       optional (minor revision): the robot's pose when the frame was taken, from its odometry,
+           ``{"x": m, "y": m, "yaw": rad CCW, "frame_id": "odom"}``; absent or nil: unknown (a
+           fixed robot). Downstream stages then track and group in ``frame_id`` instead of ``robot``.
 =========  ==========================================================================================
 """
 
@@ -29,6 +32,7 @@ import numpy as np
 from common.messages import codec
 from common.messages.codec import MessageError
 from common.messages.image import decode_image, encode_image
+from common.messages.limits import LIMITS
 
 SCHEMA = "growl.camera_frame"
 VERSION = 1
@@ -45,6 +49,18 @@ class FrameTruth:
 
 
 @dataclass(frozen=True)
+class OdomPose:
+    """The robot's pose in a world-fixed odometry frame: ``x``, ``y`` metres, ``yaw`` radians CCW
+    from that frame's +x, and the frame's name (``frame_id``, e.g. ``"odom"``). People measured in
+    the robot frame are moved into ``frame_id`` with it, so that tracks survive the robot turning."""
+
+    x: float
+    y: float
+    yaw: float
+    frame_id: str = "odom"
+
+
+@dataclass(frozen=True)
 class CameraFrame:
     robot: str
     seq: int
@@ -54,6 +70,7 @@ class CameraFrame:
     rgb: np.ndarray | None = None  # (H, W, 3) uint8 RGB
     source: str = ""
     truth: FrameTruth | None = None
+    odom: OdomPose | None = None
 
 
 def encode(msg: CameraFrame, rgb_format: str = "jpeg", depth_format: str = "raw", jpeg_quality: int = 85) -> bytes:
@@ -83,6 +100,7 @@ def encode(msg: CameraFrame, rgb_format: str = "jpeg", depth_format: str = "raw"
             "depth": encode_image(msg.depth_mm, depth_format),
             "rgb": None if msg.rgb is None else encode_image(msg.rgb, rgb_format, jpeg_quality),
             "truth": truth,
+            **({} if msg.odom is None else {"odom": encode_odom(msg.odom)}),
         },
     )
 
@@ -99,7 +117,7 @@ def decode(data: bytes, with_rgb: bool = True) -> CameraFrame:
         rgb = decode_image(rgb_field, f"{w}.rgb", dtype="|u1", ndim=3)
     _check_images(depth, rgb, camera, w)
     return CameraFrame(
-        robot=codec.as_str(codec.field(obj, "robot", w), f"{w}.robot"),
+        robot=codec.as_id(codec.field(obj, "robot", w), f"{w}.robot"),
         seq=codec.as_int(codec.field(obj, "seq", w), f"{w}.seq", 0),
         stamp_ns=codec.as_int(codec.field(obj, "stamp_ns", w), f"{w}.stamp_ns", 0),
         camera=camera,
@@ -107,42 +125,74 @@ def decode(data: bytes, with_rgb: bool = True) -> CameraFrame:
         rgb=rgb,
         source=codec.as_str(obj.get("source", ""), f"{w}.source"),
         truth=_decode_truth(obj.get("truth"), f"{w}.truth"),
+        odom=decode_odom(obj.get("odom"), f"{w}.odom"),
     )
 
 
-def decode_camera(value: Any, where: str) -> dict[str, float]:
-    """The camera map: every field of ``CAMERA_FIELDS`` a finite number, width/height positive ints."""
+def encode_odom(pose: OdomPose) -> dict[str, Any]:
+    """The wire map of a robot pose (``decode_odom`` checks it)."""
+    return {"x": float(pose.x), "y": float(pose.y), "yaw": float(pose.yaw), "frame_id": pose.frame_id}
+
+
+def decode_odom(value: Any, where: str) -> OdomPose | None:
+    """An optional robot pose: nil or absent is None; otherwise finite ``x``, ``y``, ``yaw`` and a
+    non-empty ``frame_id`` string, each named when wrong."""
+    if value is None:
+        return None
     m = codec.as_map(value, where)
+    frame_id = codec.as_str(codec.field(m, "frame_id", where), f"{where}.frame_id")
+    if not frame_id:
+        raise MessageError(f"{where}.frame_id: must be a non-empty frame name, e.g. 'odom'")
+    x, y, yaw = (codec.as_float(codec.field(m, k, where), f"{where}.{k}") for k in ("x", "y", "yaw"))
+    return OdomPose(x, y, yaw, frame_id)
+
+
+def decode_camera(value: Any, where: str) -> dict[str, float]:
+    """The camera map: every field of ``CAMERA_FIELDS`` a finite number within the limits of
+    ``limits.py`` (focal lengths, principal point near the image, height above the floor, pitch),
+    width/height positive ints within the image limits. A bad value is refused here, before a
+    detector turns it into a grid or rays (``fx=5e-324`` made the depth backend's grid infinite)."""
+    m = codec.as_map(value, where, LIMITS.camera_entries)
     out: dict[str, float] = {}
     for key in CAMERA_FIELDS:
         out[key] = codec.as_float(codec.field(m, key, where), f"{where}.{key}")
     for key in ("width", "height"):
-        out[key] = codec.as_int(m[key], f"{where}.{key}", 1)
+        out[key] = codec.as_int(m[key], f"{where}.{key}", 1, LIMITS.image_side_px)
+    codec.check_image_size(int(out["width"]), int(out["height"]), where)
+    lo, hi = LIMITS.focal_px
+    for key in ("fx", "fy"):
+        codec.check_range(out[key], lo, hi, f"{where}.{key}")
+    margin = LIMITS.principal_margin
+    for key, size in (("cx", out["width"]), ("cy", out["height"])):
+        codec.check_range(out[key], -margin * size, (1 + margin) * size, f"{where}.{key}")
+    codec.check_range(out["height_m"], *LIMITS.camera_height_m, f"{where}.height_m")
+    codec.check_range(out["pitch_rad"], -LIMITS.pitch_abs_rad, LIMITS.pitch_abs_rad, f"{where}.pitch_rad")
     for key, v in m.items():  # extra, forward-compatible entries are kept if numeric
         if key not in out and isinstance(v, (int, float)) and not isinstance(v, bool):
-            out[key] = v
+            out[codec.as_id(key, f"{where} key")] = v
     return out
 
 
 def _decode_truth(value: Any, where: str) -> FrameTruth | None:
     if value is None:
         return None
+    n = LIMITS.truth_entries
     m = codec.as_map(value, where)
-    boxes_m = codec.as_map(m.get("boxes", {}), f"{where}.boxes")
-    boxes = {codec.as_str(k, f"{where}.boxes key"): codec.as_box(b, f"{where}.boxes.{k}") for k, b in boxes_m.items()}
+    boxes_m = codec.as_map(m.get("boxes", {}), f"{where}.boxes", n)
+    boxes = {codec.as_id(k, f"{where}.boxes key"): codec.as_box(b, f"{where}.boxes.{k}") for k, b in boxes_m.items()}
     groups = tuple(
-        tuple(codec.as_str(pid, f"{where}.groups[{i}][{j}]") for j, pid in enumerate(codec.as_list(g, f"{where}.groups[{i}]")))
-        for i, g in enumerate(codec.as_list(m.get("groups", []), f"{where}.groups"))
+        tuple(codec.as_id(pid, f"{where}.groups[{i}][{j}]") for j, pid in enumerate(codec.as_list(g, f"{where}.groups[{i}]", n)))
+        for i, g in enumerate(codec.as_list(m.get("groups", []), f"{where}.groups", n))
     )
     people: list[dict[str, float | str]] = []
-    for i, p in enumerate(codec.as_list(m.get("people", []), f"{where}.people")):
+    for i, p in enumerate(codec.as_list(m.get("people", []), f"{where}.people", n)):
         pm = codec.as_map(p, f"{where}.people[{i}]")
         people.append(
             {
-                "id": codec.as_str(codec.field(pm, "id", f"{where}.people[{i}]"), f"{where}.people[{i}].id"),
+                "id": codec.as_id(codec.field(pm, "id", f"{where}.people[{i}]"), f"{where}.people[{i}].id"),
                 **{
-                    k: codec.as_float(codec.field(pm, k, f"{where}.people[{i}]"), f"{where}.people[{i}].{k}")
-                    for k in ("x", "y", "theta")
+                    k: codec.as_float(codec.field(pm, k, f"{where}.people[{i}]"), f"{where}.people[{i}].{k}", bound)
+                    for k, bound in (("x", LIMITS.position_abs_m), ("y", LIMITS.position_abs_m), ("theta", LIMITS.angle_abs_rad))
                 },
             }
         )

@@ -3,7 +3,9 @@
 Fields: ``schema``, ``v`` (1), ``robot``, ``seq`` and ``stamp_ns`` (copied from the camera frame),
 ``camera`` (the frame's camera map, so consumers need not have seen the frame),
 ``detections`` (list of ``{"box": [x0, y0, x1, y1] pixels, "score": float, "position": [x, y] | nil}``;
-``position`` is the floor position in the robot frame, metres, where the backend measures it), ``trace`` (trace.py).
+``position`` is the floor position in the robot frame, metres, where the backend measures it), ``trace`` (trace.py),
+and optionally ``odom`` (minor revision): the camera frame's robot pose, copied through unchanged
+(``camera_frame.OdomPose``; absent or nil when the frame had none).
 An empty ``detections`` list is a valid result (nobody seen) and is still published. Each entry
 decodes to a ``common.detection.Detection``, the type the detector backends return.
 """
@@ -14,7 +16,8 @@ from dataclasses import dataclass
 
 from common.detection import Detection
 from common.messages import codec
-from common.messages.camera_frame import decode_camera
+from common.messages.camera_frame import OdomPose, decode_camera, decode_odom, encode_odom
+from common.messages.limits import LIMITS
 from common.messages.trace import Stage, decode_trace, encode_trace
 
 SCHEMA = "growl.detections"
@@ -29,6 +32,7 @@ class Detections:
     camera: dict[str, float]
     detections: tuple[Detection, ...]
     trace: tuple[Stage, ...] = ()
+    odom: OdomPose | None = None
 
 
 def encode(msg: Detections) -> bytes:
@@ -49,6 +53,7 @@ def encode(msg: Detections) -> bytes:
                 for d in msg.detections
             ],
             "trace": encode_trace(msg.trace),
+            **({} if msg.odom is None else {"odom": encode_odom(msg.odom)}),
         },
     )
 
@@ -57,15 +62,19 @@ def decode(data: bytes) -> Detections:
     obj = codec.unpack(data, SCHEMA, VERSION)
     w = SCHEMA
     dets = []
-    for i, d in enumerate(codec.as_list(codec.field(obj, "detections", w), f"{w}.detections")):
+    # the count is checked before any entry: each one costs the orientation service a network crop
+    for i, d in enumerate(codec.as_list(codec.field(obj, "detections", w), f"{w}.detections", LIMITS.detections)):
         dw = f"{w}.detections[{i}]"
         m = codec.as_map(d, dw)
         position = m.get("position")
         if position is not None:
-            xy = codec.as_list(position, f"{dw}.position")
+            xy = codec.as_list(position, f"{dw}.position", 2)
             if len(xy) != 2:
                 raise codec.MessageError(f"{dw}.position: must be [x, y], got {len(xy)} numbers")
-            position = (codec.as_float(xy[0], f"{dw}.position[0]"), codec.as_float(xy[1], f"{dw}.position[1]"))
+            position = (
+                codec.as_float(xy[0], f"{dw}.position[0]", LIMITS.position_abs_m),
+                codec.as_float(xy[1], f"{dw}.position[1]", LIMITS.position_abs_m),
+            )
         dets.append(
             Detection(
                 codec.as_box(codec.field(m, "box", dw), f"{dw}.box"),
@@ -74,10 +83,11 @@ def decode(data: bytes) -> Detections:
             )
         )
     return Detections(
-        robot=codec.as_str(codec.field(obj, "robot", w), f"{w}.robot"),
+        robot=codec.as_id(codec.field(obj, "robot", w), f"{w}.robot"),
         seq=codec.as_int(codec.field(obj, "seq", w), f"{w}.seq", 0),
         stamp_ns=codec.as_int(codec.field(obj, "stamp_ns", w), f"{w}.stamp_ns", 0),
         camera=decode_camera(codec.field(obj, "camera", w), f"{w}.camera"),
         detections=tuple(dets),
         trace=decode_trace(obj.get("trace", []), f"{w}.trace"),
+        odom=decode_odom(obj.get("odom"), f"{w}.odom"),
     )

@@ -7,7 +7,12 @@ Fields: ``schema``, ``v`` (1), ``robot``, ``seq``, ``stamp_ns`` (capture time of
 ``frame_id`` (coordinate frame of x/y: ``"robot"`` = x forward, y left, metres, or any name an
 external tracker uses, e.g. ``"salsa_ps"``), ``source`` (str), ``people`` (list of person maps:
 ``{"id": str, "x": m, "y": m, "theta": rad CCW from +x, "box": [x0,y0,x1,y1] | nil,
-"score": float | nil, "depth_m": float | nil}``; ids unique in the frame), ``trace`` (trace.py).
+"score": float | nil, "depth_m": float | nil, "track": map | nil}``; ids unique in the frame), ``trace`` (trace.py).
+
+``track`` (minor revision, optional): what a tracker knows of the person, ``{"age_s": s since the
+track began, "hits": frames it was measured in, "velocity": [vx, vy] m/s in frame_id}``. The
+orientation service's people are tracks: ``id`` is the track id (stable while the person stays in
+view, never reused by the process) and every person has a ``track``.
 
 In Python a person's ``box`` and ``score`` are one ``common.detection.Detection`` (``PersonEntry.detection``):
 the detection the person was placed from, carried unchanged from the detector. So on the wire ``box``
@@ -24,11 +29,23 @@ from typing import Any
 from common.detection import BoxXYXY, Detection
 from common.messages import codec
 from common.messages.codec import MessageError
+from common.messages.limits import LIMITS
 from common.messages.trace import Stage, decode_trace, encode_trace
 from common.scene import Frame, Person
 
 SCHEMA = "growl.people"
 VERSION = 1
+
+
+@dataclass(frozen=True)
+class TrackInfo:
+    """A tracked person's track: ``age_s`` since it began (s), ``hits`` (frames it was measured in)
+    and its velocity ``vx``, ``vy`` (m/s, in the payload's ``frame_id``)."""
+
+    age_s: float
+    hits: int
+    vx: float
+    vy: float
 
 
 @dataclass(frozen=True)
@@ -43,6 +60,7 @@ class PersonEntry:
     theta: float
     detection: Detection | None = None
     depth_m: float | None = None
+    track: TrackInfo | None = None
 
     @property
     def box(self) -> BoxXYXY | None:
@@ -79,27 +97,49 @@ def encode_person(p: PersonEntry) -> dict[str, Any]:
         "box": None if p.box is None else [float(v) for v in p.box],
         "score": None if p.score is None else float(p.score),
         "depth_m": None if p.depth_m is None else float(p.depth_m),
+        **({} if p.track is None else {"track": encode_track(p.track)}),
     }
+
+
+def encode_track(t: TrackInfo) -> dict[str, Any]:
+    return {"age_s": float(t.age_s), "hits": int(t.hits), "velocity": [float(t.vx), float(t.vy)]}
+
+
+def decode_track(value: Any, where: str) -> TrackInfo | None:
+    """A person's optional ``track`` map: age >= 0 s, hits >= 1, a finite [vx, vy] velocity."""
+    if value is None:
+        return None
+    m = codec.as_map(value, where)
+    age = codec.as_float(codec.field(m, "age_s", where), f"{where}.age_s")
+    if age < 0:
+        raise MessageError(f"{where}.age_s: must be >= 0, got {age}")
+    hits = codec.as_int(codec.field(m, "hits", where), f"{where}.hits", 1)
+    v = codec.as_list(codec.field(m, "velocity", where), f"{where}.velocity")
+    if len(v) != 2:
+        raise MessageError(f"{where}.velocity: must be [vx, vy], got {len(v)} numbers")
+    return TrackInfo(age, hits, codec.as_float(v[0], f"{where}.velocity[0]"), codec.as_float(v[1], f"{where}.velocity[1]"))
 
 
 def decode_people_list(value: Any, where: str) -> tuple[PersonEntry, ...]:
     out: list[PersonEntry] = []
     seen: set[str] = set()
-    for i, item in enumerate(codec.as_list(value, where)):
+    # the count is checked before any entry: the grouper's cost grows with the pairs of people
+    for i, item in enumerate(codec.as_list(value, where, LIMITS.people)):
         w = f"{where}[{i}]"
         m = codec.as_map(item, w)
-        pid = codec.as_str(codec.field(m, "id", w), f"{w}.id")
+        pid = codec.as_id(codec.field(m, "id", w), f"{w}.id")
         if pid in seen:
-            raise MessageError(f"{w}.id: duplicate person id {pid!r}")
+            raise MessageError(f"{w}.id: duplicate person id {pid!r} (ids must be unique within a payload)")
         seen.add(pid)
         out.append(
             PersonEntry(
                 id=pid,
-                x=codec.as_float(codec.field(m, "x", w), f"{w}.x"),
-                y=codec.as_float(codec.field(m, "y", w), f"{w}.y"),
-                theta=codec.as_float(codec.field(m, "theta", w), f"{w}.theta"),
+                x=codec.as_float(codec.field(m, "x", w), f"{w}.x", LIMITS.position_abs_m),
+                y=codec.as_float(codec.field(m, "y", w), f"{w}.y", LIMITS.position_abs_m),
+                theta=codec.as_float(codec.field(m, "theta", w), f"{w}.theta", LIMITS.angle_abs_rad),
                 detection=_decode_detection(m, w),
-                depth_m=codec.as_opt_float(m.get("depth_m"), f"{w}.depth_m"),
+                depth_m=codec.as_opt_float(m.get("depth_m"), f"{w}.depth_m", LIMITS.position_abs_m),
+                track=decode_track(m.get("track"), f"{w}.track"),
             )
         )
     return tuple(out)
@@ -136,11 +176,11 @@ def decode(data: bytes) -> People:
     obj = codec.unpack(data, SCHEMA, VERSION)
     w = SCHEMA
     return People(
-        robot=codec.as_str(codec.field(obj, "robot", w), f"{w}.robot"),
+        robot=codec.as_id(codec.field(obj, "robot", w), f"{w}.robot"),
         seq=codec.as_int(codec.field(obj, "seq", w), f"{w}.seq", 0),
         stamp_ns=codec.as_int(codec.field(obj, "stamp_ns", w), f"{w}.stamp_ns", 0),
         people=decode_people_list(codec.field(obj, "people", w), f"{w}.people"),
-        frame_id=codec.as_str(obj.get("frame_id", "robot"), f"{w}.frame_id"),
+        frame_id=codec.as_id(obj.get("frame_id", "robot"), f"{w}.frame_id"),
         source=codec.as_str(obj.get("source", ""), f"{w}.source"),
         trace=decode_trace(obj.get("trace", []), f"{w}.trace"),
     )

@@ -22,6 +22,7 @@ from typing import Any
 
 from common.messages import codec
 from common.messages.codec import MessageError
+from common.messages.limits import LIMITS
 
 SCHEMA = "growl.service_info"
 VERSION = 1
@@ -47,11 +48,13 @@ class ServiceInfo:
 
 
 def _scalar_map(value: Any, where: str) -> dict[str, Any]:
-    m = codec.as_map(value, where)
+    m = codec.as_map(value, where, LIMITS.info_entries)
     for k, v in m.items():
         codec.as_str(k, f"{where} key")
         if v is not None and not isinstance(v, (str, int, float, bool)):
             raise MessageError(f"{where}.{k}: must be a string, number, bool or nil, got {type(v).__name__}")
+        if isinstance(v, str):
+            codec.as_str(v, f"{where}.{k}", LIMITS.text_chars)
     return dict(m)
 
 
@@ -88,9 +91,9 @@ def decode(data: bytes) -> ServiceInfo:
     counters = {k: codec.as_int(codec.field(counters_m, k, f"{w}.counters"), f"{w}.counters.{k}", 0) for k in COUNTERS}
     last = obj.get("last_rejection")
     return ServiceInfo(
-        service=codec.as_str(codec.field(obj, "service", w), f"{w}.service"),
-        robot=codec.as_str(codec.field(obj, "robot", w), f"{w}.robot"),
-        namespace=codec.as_str(codec.field(obj, "namespace", w), f"{w}.namespace"),
+        service=codec.as_id(codec.field(obj, "service", w), f"{w}.service"),
+        robot=codec.as_id(codec.field(obj, "robot", w), f"{w}.robot"),
+        namespace=codec.as_id(codec.field(obj, "namespace", w), f"{w}.namespace"),
         incarnation=codec.as_str(codec.field(obj, "incarnation", w), f"{w}.incarnation"),
         pid=codec.as_int(codec.field(obj, "pid", w), f"{w}.pid", 0),
         host=codec.as_str(codec.field(obj, "host", w), f"{w}.host"),
@@ -99,7 +102,7 @@ def decode(data: bytes) -> ServiceInfo:
         model=model,
         versions=codec.as_str_map(codec.field(obj, "versions", w), f"{w}.versions"),
         counters=counters,
-        status=codec.as_str(obj.get("status", "ok"), f"{w}.status"),
-        last_rejection=None if last is None else codec.as_str(last, f"{w}.last_rejection"),
+        status=codec.as_str(obj.get("status", "ok"), f"{w}.status", LIMITS.text_chars),
+        last_rejection=None if last is None else codec.as_str(last, f"{w}.last_rejection", LIMITS.text_chars),
         config=_scalar_map(obj.get("config", {}), f"{w}.config"),
     )

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from common.messages import codec
+from common.messages.limits import LIMITS
 
 
 @dataclass(frozen=True)
@@ -40,14 +41,14 @@ def encode_trace(trace: tuple[Stage, ...] | list[Stage]) -> list[dict[str, Any]]
 
 def decode_trace(value: Any, where: str) -> tuple[Stage, ...]:
     out = []
-    for i, item in enumerate(codec.as_list(value, where)):
+    for i, item in enumerate(codec.as_list(value, where, LIMITS.trace_stages)):
         w = f"{where}[{i}]"
         m = codec.as_map(item, w)
         out.append(
             Stage(
-                service=codec.as_str(codec.field(m, "service", w), f"{w}.service"),
+                service=codec.as_id(codec.field(m, "service", w), f"{w}.service"),
                 model_id=codec.as_str(codec.field(m, "model_id", w), f"{w}.model_id"),
-                sha256=codec.as_str(codec.field(m, "sha256", w), f"{w}.sha256"),
+                sha256=codec.as_id(codec.field(m, "sha256", w), f"{w}.sha256"),
                 incarnation=codec.as_str(codec.field(m, "incarnation", w), f"{w}.incarnation"),
                 received_ns=codec.as_int(codec.field(m, "received_ns", w), f"{w}.received_ns", 0),
                 published_ns=codec.as_int(codec.field(m, "published_ns", w), f"{w}.published_ns", 0),

@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Generic, Protocol, TypeVar
 
+from common.messages.codec import MessageError
 from common.runtime.inbox import Item
 
 In = TypeVar("In")
@@ -50,13 +51,31 @@ def _as_is(msg: object, error: Exception) -> Exception:
     return error
 
 
+def guarded(decode: Callable[[bytes], In]) -> Callable[[bytes], In]:
+    """``decode`` that raises only ``MessageError``: any other exception (a decoder bug a hostile
+    payload found) becomes one naming its type, so the payload is rejected, not the service."""
+
+    def safe_decode(data: bytes) -> In:
+        try:
+            return decode(data)
+        except MessageError:
+            raise
+        except Exception as exc:
+            raise MessageError(f"decoder failed ({type(exc).__name__}: {str(exc)[:200]})") from exc
+
+    return safe_decode
+
+
 @dataclass
 class StepLoop(Generic[In, Out]):
     """Decode the newest valid input, ``step(msg, received_ns)``, ``publish(out)``, count.
 
     ``failures`` are the exceptions that mean "this input cannot be processed" (the input is
-    rejected and the loop goes on); any other exception ends the loop, and with it the service,
-    because it means the service itself is broken. ``explain(msg, error)`` turns a failure into
+    rejected, counted with its reason, and the loop goes on). The default is every ``Exception``:
+    one hostile payload must never end a service (a camera model that overflowed the depth
+    backend's grid arithmetic once did, with ``OverflowError``), and the step and the encoding of
+    its output are both covered. A narrower tuple makes other exceptions end the loop (tests).
+    The decoder is ``guarded``: whatever it raises rejects that payload. ``explain(msg, error)`` turns a failure into
     the error recorded as the rejection reason (e.g. to name the method and the input's seq).
     """
 
@@ -64,7 +83,7 @@ class StepLoop(Generic[In, Out]):
     decode: Callable[[bytes], In]
     step: Callable[[In, int], Out]
     publish: Callable[[Out], None]
-    failures: tuple[type[Exception], ...] = (ValueError,)
+    failures: tuple[type[Exception], ...] = (Exception,)
     explain: Callable[[In, Exception], Exception] = _as_is
     wait_s: float = 0.5
 
@@ -79,7 +98,7 @@ class StepLoop(Generic[In, Out]):
         items = self.runtime.inbox.wait(self.wait_s)
         if not items:
             return None
-        newest = self.runtime.latest_valid(items, self.decode)
+        newest = self.runtime.latest_valid(items, guarded(self.decode))
         if newest is None:
             return None
         item, msg = newest
@@ -89,6 +108,10 @@ class StepLoop(Generic[In, Out]):
             self.runtime.reject(item, self.explain(msg, exc))
             return None
         self.runtime.count("processed")
-        self.publish(out)
+        try:
+            self.publish(out)
+        except self.failures as exc:  # e.g. an output its encoder refuses
+            self.runtime.reject(item, exc)
+            return None
         self.runtime.published()
         return out

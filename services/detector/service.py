@@ -45,6 +45,6 @@ def run_detector(
         def publish(out: Detections) -> None:
             pub.put(detections.encode(out))
 
-        # ValueError: a frame the camera model or the backend rejects (the frame is rejected, not the service)
-        StepLoop(rt, decode, step, publish, failures=(ValueError,)).run()
+        # any exception of the step (a frame the camera model or the backend fails on) rejects the frame, not the service
+        StepLoop(rt, decode, step, publish).run()
     return 0

@@ -12,10 +12,11 @@ import logging
 import numpy as np
 
 from common.keys import Keys
-from common.messages import MessageError, camera_frame, detections, people
+from common.messages import camera_frame, detections, people
 from common.runtime.service import ServiceRuntime
+from common.runtime.step_loop import guarded
 from common.runtime.zenoh_config import ZenohSettings
-from services.orientation.step_payload import Joiner, OrientationStep
+from services.orientation.step_payload import Joiner, OrientationStep, TrackerParams
 
 log = logging.getLogger("growl.orientation")
 
@@ -29,6 +30,7 @@ def run_orientation(
     threads: int = 1,
     camera_pose: dict[str, float] | None = None,
     runtime: str = "torch",
+    tracking: TrackerParams | None = TrackerParams(),  # None: per-frame people (ids p0, p1, ...), no tracks
 ) -> int:
     import torch
 
@@ -47,7 +49,7 @@ def run_orientation(
         **{f"camera.{k}": v for k, v in (camera_pose or {}).items()},
     }
     with ServiceRuntime("orientation", keys, settings, config, logger=log) as rt:
-        step = OrientationStep(estimator, mode, rt.incarnation, camera_pose=dict(camera_pose or {}))
+        step = OrientationStep(estimator, mode, rt.incarnation, camera_pose=dict(camera_pose or {}), tracking=tracking, report=lambda cause, line: rt.reject_input(keys.detections, cause, ValueError(line)))  # fmt: skip
         joiner = Joiner(buffer_size)
         rt.subscribe(keys.camera_frame, capacity=4)
         rt.subscribe(keys.detections, capacity=3)  # only the newest valid one is processed
@@ -59,9 +61,9 @@ def run_orientation(
             for item in (i for i in items if i.key == keys.camera_frame):  # every depth frame may be needed
                 try:
                     results.append(joiner.add_depth(camera_frame.decode(item.data, with_rgb=False), item.received_ns))
-                except MessageError as exc:
+                except Exception as exc:  # a malformed frame (MessageError) or any failure on it: reject, go on
                     rt.reject(item, exc)
-            newest = rt.latest_valid([i for i in items if i.key == keys.detections], detections.decode)
+            newest = rt.latest_valid([i for i in items if i.key == keys.detections], guarded(detections.decode))
             if newest is not None:
                 results.append(joiner.add_detections(newest[1], newest[0].received_ns))
             for result in results:
@@ -70,10 +72,11 @@ def run_orientation(
                 for dets, received_ns, depth in result.ready:
                     try:
                         out = step(dets, depth, received_ns)
-                    except ValueError as exc:  # e.g. boxes outside the depth image
+                        payload = people.encode(out)
+                    except Exception as exc:  # e.g. boxes outside the depth image; never ends the service
                         rt.reject_input(keys.detections, f"seq {dets.seq}", exc)
                         continue
                     rt.count("processed")
-                    pub.put(people.encode(out))
+                    pub.put(payload)
                     rt.published()
     return 0

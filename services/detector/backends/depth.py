@@ -145,10 +145,12 @@ class DepthBlobDetector(DetectorBackend):
         u = us[valid]
         v = vs[valid]
 
-        # floor grid covering the field of view
+        # floor grid covering the field of view, never wider than the range on either side: a
+        # tiny focal length (a wide or bogus camera model) would otherwise make the lateral extent,
+        # and with it the grid, unbounded (fx=5e-324 overflowed; fx=1e-9 asked for terabytes)
         cell = self.cell_m
         x_max = self.max_range_m
-        y_max = x_max * (camera.width / 2) / camera.fx + 0.5
+        y_max = min(x_max * (camera.width / 2) / camera.fx, x_max) + 0.5  # inf / huge -> x_max
         nx, ny = int(math.ceil(x_max / cell)), int(math.ceil(2 * y_max / cell))
         gi = np.floor(X / cell).astype(np.int32)
         gj = np.floor((Y + y_max) / cell).astype(np.int32)
