@@ -3,6 +3,10 @@
 Reads the liveliness tokens ``<ns>/<robot>/alive/*`` and each service's info queryable. With
 ``--wait detector,orientation,grouper`` it blocks until all of them are alive (liveliness, not
 sleeps) or the timeout passes (exit status 1). Scripts use it to start the pipeline in order.
+
+On a secured router pass any role's folder (``--security DIR`` or ``GROWL_SECURITY``, with a
+``tls/`` ``--connect``): the policy lets only the services' own roles declare tokens and info
+queryables, so what is listed here cannot be a client faking a service.
 """
 
 from __future__ import annotations
@@ -82,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     wanted = {s.strip() for s in args.wait.split(",") if s.strip()}
     try:
         session = open_session(settings_from_args(args), timeout_s=args.timeout)
-    except ConnectionError as exc:
+    except (ConnectionError, ValueError) as exc:  # ValueError: a bad --security folder or endpoint
         print(f"health: {exc}", file=sys.stderr)
         return 1
     with session:

@@ -13,7 +13,13 @@ flag                   environment                 default
 ``--zenoh-mode``       ``GROWL_ZENOH_MODE``        ``peer`` for services, ``client`` for tools
 ``--zenoh-config``     ``GROWL_ZENOH_CONFIG``      none (a JSON5 file applied first)
 ``--cfg KEY:JSON5``    (repeatable)                none (any Zenoh config path)
+``--security DIR``     ``GROWL_SECURITY``          none (a role folder: TLS, mTLS, password)
 =====================  ==========================  ==========================================
+
+With ``--security`` (a folder written by ``python -m common.security init``) every link is TLS with
+a certificate of the deployment's private CA on both sides, the client also logs in with its role's
+password, and a router enforces the role policy (common/security/policy.py). Endpoints must then be
+``tls/HOST:PORT`` and a peer opens no listener of its own, so all traffic passes the router's checks.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ import argparse
 import json
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -39,6 +46,8 @@ class ZenohSettings:
     listen: tuple[str, ...] | None = None  # None -> loopback port 0 for peers, nothing for clients
     config_file: str | None = None
     extra: tuple[tuple[str, str], ...] = field(default_factory=tuple)  # (path, JSON5 value)
+    security: str | None = None  # a role folder of common.security; None: plain TCP (loopback use)
+    namespace: str | None = None  # a router's access-control namespace (default: the keys' default)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -46,6 +55,39 @@ class ZenohSettings:
         for ep in (*self.connect, *(self.listen or ())):
             if "/" not in ep:
                 raise ValueError(f"zenoh endpoint {ep!r} must look like tcp/HOST:PORT")
+            if self.security and not ep.startswith("tls/"):
+                raise ValueError(f"zenoh endpoint {ep!r}: with --security every endpoint must be tls/HOST:PORT")
+
+
+def endpoint_host(endpoint: str) -> str:
+    """The host of ``proto/HOST:PORT[?..][#..]`` (brackets of an IPv6 address removed)."""
+    address = endpoint.partition("/")[2].split("#", 1)[0].split("?", 1)[0]
+    host = address.rsplit(":", 1)[0] if ":" in address else address
+    return host.strip("[]")
+
+
+def is_loopback_endpoint(endpoint: str) -> bool:
+    """Whether ``endpoint`` listens on or dials this host only (127.0.0.0/8, ::1, localhost)."""
+    import ipaddress
+
+    host = endpoint_host(endpoint)
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def add_security_arguments(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
+    """``--security DIR`` (env ``GROWL_SECURITY``): the role folder this process runs as."""
+    parser.add_argument(
+        "--security",
+        default=os.environ.get("GROWL_SECURITY") or None,
+        metavar="DIR",
+        help="role folder from `python -m common.security init` (TLS + mTLS + password; endpoints tls/...) "
+        "(env GROWL_SECURITY; default: none, plain TCP)",
+    )
 
 
 def _split(value: str | None) -> tuple[str, ...]:
@@ -83,6 +125,7 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser, default_mode: str = "pe
         metavar="KEY:JSON5",
         help="set any Zenoh config path, e.g. --cfg 'transport/link/tx/lease:30000' (repeatable)",
     )
+    add_security_arguments(g)
 
 
 def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
@@ -94,7 +137,12 @@ def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
         extra.append((key, value))
     listen = _split(args.listen) if args.listen else None
     return ZenohSettings(
-        mode=args.zenoh_mode, connect=_split(args.connect), listen=listen, config_file=args.zenoh_config, extra=tuple(extra)
+        mode=args.zenoh_mode,
+        connect=_split(args.connect),
+        listen=listen,
+        config_file=args.zenoh_config,
+        extra=tuple(extra),
+        security=getattr(args, "security", None),
     )
 
 
@@ -115,14 +163,46 @@ def build_config(settings: ZenohSettings) -> zenoh.Config:
         put("connect/endpoints", list(settings.connect))
     else:
         put("connect/endpoints", list(settings.connect))
-        listen = settings.listen if settings.listen is not None else (("tcp/127.0.0.1:0",) if settings.mode == "peer" else ())
+        own_listener = settings.mode == "peer" and not settings.security  # a secure peer: only via the router
+        listen = settings.listen if settings.listen is not None else (("tcp/127.0.0.1:0",) if own_listener else ())
         put("listen/endpoints", list(listen))
+    if settings.security:
+        apply_security(put, settings)
     for path, value in settings.extra:
         try:
             cfg.insert_json5(path, value)
         except Exception as exc:
             raise ValueError(f"--cfg {path}:{value}: {exc}") from None
     return cfg
+
+
+def apply_security(put: Callable[[str, object], None], settings: ZenohSettings) -> None:
+    """TLS with mutual certificates on every link; a client's user/password; a router's password
+    dictionary and role policy."""
+    from common.keys import DEFAULT_NAMESPACE
+    from common.security.policy import access_control
+    from common.security.roles import load_role_folder
+
+    assert settings.security is not None
+    role = load_role_folder(settings.security)
+    if role.is_router != (settings.mode == "router"):
+        what = "the router's folder" if role.is_router else f"the {role.role} role's folder"
+        raise ValueError(
+            f"--security {role.path} is {what}; a {settings.mode} needs "
+            + ("a client role's" if role.is_router else "the router's")
+        )
+    put("transport/link/tls/root_ca_certificate", str(role.ca))
+    put("transport/link/tls/enable_mtls", True)
+    if role.is_router:
+        put("transport/link/tls/listen_certificate", str(role.cert))
+        put("transport/link/tls/listen_private_key", str(role.key))
+        put("transport/auth/usrpwd/dictionary_file", str(role.usrpwd))
+        put("access_control", access_control(settings.namespace or DEFAULT_NAMESPACE))
+    else:
+        put("transport/link/tls/connect_certificate", str(role.cert))
+        put("transport/link/tls/connect_private_key", str(role.key))
+        put("transport/auth/usrpwd/user", role.user)
+        put("transport/auth/usrpwd/password", role.password)
 
 
 def open_session(settings: ZenohSettings, timeout_s: float = 10.0) -> zenoh.Session:
@@ -136,7 +216,12 @@ def open_session(settings: ZenohSettings, timeout_s: float = 10.0) -> zenoh.Sess
             return zenoh.open(build_config(settings))
         except zenoh.ZError as exc:
             if time.monotonic() > deadline:
+                hint = (
+                    f" (secured: is the router listening on TLS, and is {settings.security} a folder of the same deployment?)"
+                    if settings.security
+                    else ""
+                )
                 raise ConnectionError(
-                    f"could not open a zenoh {settings.mode} session to {', '.join(settings.connect)}: {exc}"
+                    f"could not open a zenoh {settings.mode} session to {', '.join(settings.connect)}: {exc}{hint}"
                 ) from None
             time.sleep(0.1)

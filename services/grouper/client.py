@@ -8,7 +8,8 @@
         for g in result.groups: print(g.robot, g.member_groups())
         client.history("robot", last=10)    # get("groups/robot?last=10")
 
-Only needs a reachable Zenoh router (client mode, multicast scouting off).
+Only needs a reachable Zenoh router (client mode, multicast scouting off); on a secured router, pass
+``security=`` a role folder (any role may read groups).
 """
 
 from __future__ import annotations
@@ -31,9 +32,14 @@ class QueryResult:
 
 class GroupsClient:
     def __init__(
-        self, connect: Sequence[str] = (DEFAULT_ROUTER,), settings: ZenohSettings | None = None, open_timeout_s: float = 5.0
+        self,
+        connect: Sequence[str] = (DEFAULT_ROUTER,),
+        settings: ZenohSettings | None = None,
+        open_timeout_s: float = 5.0,
+        security: str | None = None,
     ) -> None:
-        self.settings = settings or ZenohSettings(mode="client", connect=tuple(connect))
+        """``security``: a role folder of ``python -m common.security init`` (then ``connect`` is tls/...)."""
+        self.settings = settings or ZenohSettings(mode="client", connect=tuple(connect), security=security)
         self.session = open_session(self.settings, timeout_s=open_timeout_s)
         self._subscribers: list[Any] = []
 

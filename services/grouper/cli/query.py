@@ -11,7 +11,7 @@ import json
 import os
 import sys
 
-from common.runtime.zenoh_config import DEFAULT_ROUTER, ZenohSettings
+from common.runtime.zenoh_config import DEFAULT_ROUTER, ZenohSettings, add_security_arguments
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,6 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=os.environ.get("GROWL_CONNECT", DEFAULT_ROUTER),
         help="router endpoint(s), comma separated (env GROWL_CONNECT; default %(default)s)",
     )
+    add_security_arguments(parser)  # a role folder: TLS endpoints, certificate and password
 
 
 def run(args: argparse.Namespace) -> int:
@@ -33,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--last needs one --robot (history is per robot)")
     connect = tuple(e.strip() for e in args.connect.split(",") if e.strip())
     try:
-        client = GroupsClient(settings=ZenohSettings(mode="client", connect=connect))
+        client = GroupsClient(settings=ZenohSettings(mode="client", connect=connect, security=args.security))
     except ConnectionError as exc:
         sys.stderr.write(f"query: {exc}\n")
         return 1

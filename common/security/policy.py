@@ -1,0 +1,114 @@
+"""The router's access-control policy: which role may send or receive which message on which key.
+
+Zenoh's access control (1.x ``access_control`` config) filters each message at the router, on the
+way in from a client (``ingress``) and on the way out to it (``egress``), by the client's user name
+and its certificate's common name (both must match a role: a stolen password without the role's
+certificate gets nothing, and vice versa). The default is deny, so a role gets only what is listed
+here:
+
+========  ===========================================================================================
+robot     publish camera, detections, people and its services' stats; subscribe to camera and
+          detections; serve ``info/detector|orientation``; declare ``alive/detector|orientation``
+grouper   subscribe to people; publish and serve ``groups/**``; its stats, info and liveliness
+viewer    subscribe to and query ``groups/**``, ``info`` and ``stats``; watch the liveliness tokens
+========  ===========================================================================================
+
+Every role also has the viewer's rights, so ``python -m common.health`` and ``python -m
+services.grouper query`` work with any role's folder. Rule key expressions are per namespace and
+match every robot id (``<ns>/*/...``); a message on a key no rule includes (``**``, another
+namespace) is denied.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from common.keys import GROUPS_PREFIX, check_chunk
+from common.security.roles import GROUPER, ROBOT, VIEWER
+
+# (message, flow) pairs of each kind of right; a subscriber's data arrives as egress put/delete,
+# a publisher learns of matching subscribers through egress declare_subscriber, and so on.
+WRITE = (("put", "ingress"), ("delete", "ingress"), ("declare_subscriber", "egress"))
+READ = (("declare_subscriber", "ingress"), ("put", "egress"), ("delete", "egress"))
+SERVE = (("declare_queryable", "ingress"), ("reply", "ingress"))
+# a queryable receives a query only if a rule includes the query's key expression, and queries use
+# wildcards (``<ns>/<robot>/info/*``): the queries a role may receive are granted separately
+ANSWER = (("query", "egress"),)
+ASK = (("query", "ingress"), ("reply", "egress"), ("declare_queryable", "egress"))
+TOKEN = (("liveliness_token", "ingress"),)
+WATCH = (
+    ("declare_liveliness_subscriber", "ingress"),
+    ("liveliness_query", "ingress"),
+    ("liveliness_token", "egress"),
+    ("reply", "egress"),
+)
+RIGHTS = {"write": WRITE, "read": READ, "serve": SERVE, "answer": ANSWER, "ask": ASK, "token": TOKEN, "watch": WATCH}
+
+
+@dataclass(frozen=True)
+class Grant:
+    right: str
+    key_exprs: tuple[str, ...]
+
+
+def role_grants(namespace: str) -> dict[str, tuple[Grant, ...]]:
+    """What each client role may do, as rights on key expressions of ``namespace``."""
+    ns = check_chunk(namespace, "namespace")
+    groups = f"{GROUPS_PREFIX}/**"
+    viewer = (
+        Grant("read", (groups, f"{ns}/*/stats/*")),
+        Grant("ask", (groups, f"{ns}/*/info/*")),
+        Grant("watch", (f"{ns}/*/alive/*",)),
+    )
+    robot_services = ("detector", "orientation")
+    return {
+        VIEWER: viewer,
+        ROBOT: (
+            *viewer,
+            Grant(
+                "write",
+                (f"{ns}/*/camera/**", f"{ns}/*/detections", f"{ns}/*/people", *(f"{ns}/*/stats/{s}" for s in robot_services)),
+            ),
+            Grant("read", (f"{ns}/*/camera/**", f"{ns}/*/detections")),
+            Grant("serve", tuple(f"{ns}/*/info/{s}" for s in robot_services)),
+            Grant("answer", (f"{ns}/*/info/*",)),
+            Grant("token", tuple(f"{ns}/*/alive/{s}" for s in robot_services)),
+        ),
+        GROUPER: (
+            *viewer,
+            Grant("read", (f"{ns}/*/people",)),
+            Grant("write", (groups, f"{ns}/*/stats/grouper")),
+            Grant("serve", (groups, f"{ns}/*/info/grouper")),
+            Grant("answer", (groups, f"{ns}/*/info/*")),
+            Grant("token", (f"{ns}/*/alive/grouper",)),
+        ),
+    }
+
+
+def access_control(namespace: str) -> dict[str, Any]:
+    """The ``access_control`` section of the router's Zenoh config."""
+    rules: list[dict[str, Any]] = []
+    subjects: list[dict[str, Any]] = []
+    policies: list[dict[str, Any]] = []
+    for role, grants in role_grants(namespace).items():
+        subjects.append({"id": role, "usernames": [role], "cert_common_names": [role]})
+        rule_ids = []
+        for n, grant in enumerate(grants):
+            by_flow: dict[str, list[str]] = {}
+            for message, flow in RIGHTS[grant.right]:
+                by_flow.setdefault(flow, []).append(message)
+            for flow, messages in by_flow.items():
+                rule_id = f"{role}-{n}-{grant.right}-{flow}"
+                rules.append(
+                    {
+                        "id": rule_id,
+                        "permission": "allow",
+                        "flows": [flow],
+                        "messages": messages,
+                        "key_exprs": list(grant.key_exprs),
+                    }
+                )
+                rule_ids.append(rule_id)
+        policies.append({"id": f"{role}-policy", "rules": rule_ids, "subjects": [role]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies}
