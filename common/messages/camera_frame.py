@@ -119,7 +119,7 @@ def decode(data: bytes, with_rgb: bool = True) -> CameraFrame:
     return CameraFrame(
         robot=codec.as_id(codec.field(obj, "robot", w), f"{w}.robot"),
         seq=codec.as_int(codec.field(obj, "seq", w), f"{w}.seq", 0),
-        stamp_ns=codec.as_int(codec.field(obj, "stamp_ns", w), f"{w}.stamp_ns", 0),
+        stamp_ns=codec.as_stamp(codec.field(obj, "stamp_ns", w), f"{w}.stamp_ns"),
         camera=camera,
         depth_mm=depth,
         rgb=rgb,

@@ -13,6 +13,7 @@ numpy dtype strings); images may instead be ``{"format": "png"|"jpeg", "shape": 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Iterable
 from typing import Any
 
@@ -28,7 +29,7 @@ class MessageError(ValueError):
 
 class LimitError(MessageError):
     """A payload over one of the bounds of ``limits.py``; the message names the field, what it
-    got and the limit (e.g. ``growl.detections.detections: 10000 entries > limit 64``)."""
+    got and the limit (e.g. ``growl.detections.detections: 10000 entries > limit 32``)."""
 
 
 # dtypes an array field may carry; anything else is rejected rather than guessed.
@@ -149,6 +150,19 @@ def as_int(value: Any, where: str, minimum: int | None = None, maximum: int | No
     if maximum is not None and value > maximum:
         raise LimitError(f"{where}: {value} > limit {maximum}")
     return value
+
+
+def as_stamp(value: Any, where: str) -> int:
+    """A capture stamp: ns since the epoch, >= 0 and no later than the receiver's clock plus
+    ``LIMITS.stamp_future_s`` (a stamp far ahead would make every later frame look stale)."""
+    stamp = as_int(value, where, 0)
+    latest = time.time_ns() + int(LIMITS.stamp_future_s * 1e9)
+    if stamp > latest:
+        raise LimitError(
+            f"{where}: {stamp} is {(stamp - latest) / 1e9 + LIMITS.stamp_future_s:.3g} s ahead of this clock"
+            f" > limit {LIMITS.stamp_future_s:g} s"
+        )
+    return stamp
 
 
 def as_float(value: Any, where: str, abs_max: float | None = None) -> float:

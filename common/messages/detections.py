@@ -85,7 +85,7 @@ def decode(data: bytes) -> Detections:
     return Detections(
         robot=codec.as_id(codec.field(obj, "robot", w), f"{w}.robot"),
         seq=codec.as_int(codec.field(obj, "seq", w), f"{w}.seq", 0),
-        stamp_ns=codec.as_int(codec.field(obj, "stamp_ns", w), f"{w}.stamp_ns", 0),
+        stamp_ns=codec.as_stamp(codec.field(obj, "stamp_ns", w), f"{w}.stamp_ns"),
         camera=decode_camera(codec.field(obj, "camera", w), f"{w}.camera"),
         detections=tuple(dets),
         trace=decode_trace(obj.get("trace", []), f"{w}.trace"),

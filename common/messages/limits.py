@@ -6,7 +6,7 @@ empty maps that become Python dicts 60 times their wire size) or work for minute
 detection boxes, each costing the orientation network a crop). The decoders in this package check
 each limit below *before* the expensive step it guards (unpacking, image decoding, the service's
 step) and reject the payload with ``codec.LimitError``, a ``MessageError`` whose text names the field,
-what it got and the limit, e.g. ``growl.detections.detections: 10000 entries > limit 64``.
+what it got and the limit, e.g. ``growl.detections.detections: 10000 entries > limit 32``.
 
 The values are chosen to be far above what the pipeline meets in use (a Kinect-class camera:
 640x480 at up to a few tens of people in view; trackers reporting a room of people) and low
@@ -44,12 +44,18 @@ class Limits:
     pitch_abs_rad: float = 1.5  # |pitch_rad| (just short of straight down/up, pi/2)
     camera_entries: int = 32  # entries of a camera map (the eight fields plus extensions)
     # -- per-frame counts ----------------------------------------------------------------------
-    detections: int = 64  # boxes of one frame: each costs the orientation service a network crop
+    # boxes of one frame: each costs the orientation service a depth crop through its network and a
+    # placement (about 7 ms each on one core: 32 boxes stay far below a 1 s stall; see
+    # benchmarks/bench_fuzz.py, "step at the limit"); a Kinect-class view holds ~20 people at most
+    detections: int = 32
     people: int = 256  # people of one frame: the grouper's cost grows with their pairs
     groups: int = 128  # groups of one frame (at least two people each)
     trace_stages: int = 16
     truth_entries: int = 256  # boxes, groups and people of a synthetic frame's truth each
     # -- numbers -------------------------------------------------------------------------------
+    # a capture stamp later than the receiver's clock by more than this is refused: the stages skip
+    # frames not newer than the last one, so one stamp far in the future would freeze them
+    stamp_future_s: float = 60.0
     pixel_abs: float = 1e6  # any box coordinate, pixels
     position_abs_m: float = 1e6  # any floor coordinate or depth, metres
     angle_abs_rad: float = 1e6  # theta: any finite angle is meaningful, but not 1e300

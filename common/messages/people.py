@@ -178,7 +178,7 @@ def decode(data: bytes) -> People:
     return People(
         robot=codec.as_id(codec.field(obj, "robot", w), f"{w}.robot"),
         seq=codec.as_int(codec.field(obj, "seq", w), f"{w}.seq", 0),
-        stamp_ns=codec.as_int(codec.field(obj, "stamp_ns", w), f"{w}.stamp_ns", 0),
+        stamp_ns=codec.as_stamp(codec.field(obj, "stamp_ns", w), f"{w}.stamp_ns"),
         people=decode_people_list(codec.field(obj, "people", w), f"{w}.people"),
         frame_id=codec.as_id(obj.get("frame_id", "robot"), f"{w}.frame_id"),
         source=codec.as_str(obj.get("source", ""), f"{w}.source"),
