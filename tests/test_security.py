@@ -9,6 +9,7 @@ the role allowed to send it, so a test passes because of the policy, not because
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import signal
@@ -27,7 +28,7 @@ from typing import Any
 import pytest
 
 from common.keys import Keys
-from common.messages import groups, people
+from common.messages import MessageError, groups, people
 from common.messages.people import People, PersonEntry
 from common.runtime.local_pipeline import code_path
 from common.runtime.zenoh_config import ZenohSettings, build_config, open_session
@@ -203,9 +204,8 @@ def test_secure_settings_refuse_plain_endpoints_and_the_wrong_folder(tmp_path: P
 
 def test_router_refuses_a_non_loopback_plain_listener_unless_insecure() -> None:
     env = {**os.environ, "PYTHONPATH": code_path()}
-    refused = subprocess.run(
-        [sys.executable, "-m", "common.router", "--listen", "tcp/0.0.0.0:7447"], capture_output=True, text=True, timeout=60, env=env
-    )
+    exposed = [sys.executable, "-m", "common.router", "--listen", "tcp/0.0.0.0:7447"]
+    refused = subprocess.run(exposed, capture_output=True, text=True, timeout=60, env=env)
     assert refused.returncode == 2 and "refusing to listen on tcp/0.0.0.0:7447 without TLS" in refused.stderr
     # with --insecure it warns and tries to listen; 192.0.2.1 (TEST-NET-1) is no address of this
     # host, so the bind fails and nothing is ever exposed
@@ -301,10 +301,8 @@ def test_a_viewer_cannot_inject_people_or_groups_and_the_grouper_works_across_th
         data = sample.payload.to_bytes()
         with lock:
             raw.append(data)
-            try:
+            with contextlib.suppress(MessageError):  # the intruder's fake payload, if it got through
                 seen.append(groups.decode(data))
-            except Exception:
-                pass
 
     fake_groups = b"fake groups payload"
     with split.session(ROBOT) as robot, split.session(VIEWER) as intruder, split.session(VIEWER) as watcher:
@@ -342,9 +340,6 @@ def test_a_viewer_cannot_inject_people_or_groups_and_the_grouper_works_across_th
 
 def test_a_viewer_or_the_robot_cannot_make_health_report_a_fake_service(split: Split) -> None:
     k = split.keys
-
-    def fake_info(query: Any) -> None:
-        query.reply(str(query.key_expr).replace("*", "grouper"), b"fake info")
 
     with split.session(VIEWER) as viewer, split.session(ROBOT) as robot:
         tokens = [viewer.liveliness().declare_token(k.alive(name)) for name in ("detector", "fakesvc")]
