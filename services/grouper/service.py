@@ -4,25 +4,37 @@ A thin runner around ``GrouperStep``: latest-only input, so a slow method skips 
 lagging; every result is published and kept in a short history that queries on ``groups/<robot>``
 read (``?last=N``). Accepts ``people`` payloads from the orientation service or from any external
 tracker (third-person mode, e.g. the dataset replay tool).
+
+One process can serve many robots (``robots``: a list, or every robot in the namespace): one
+latest-only queue per robot (``KeyedInbox``, served first come first served, so a busy robot drops
+only its own frames), one publisher and history per robot (``RobotOutputs``), liveliness and info
+for each listed robot (``RobotPresence``; for every robot one ``<ns>/*/...`` token and queryable).
+A people payload whose ``robot`` is not the robot of its key is rejected, so one robot's frames
+can never become another robot's groups (or its per-robot state in the step).
 """
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import logging
+from collections.abc import Callable
 from typing import Any
 
-from common.keys import Keys
-from common.messages import ENCODINGS, groups, people
+from common.keys import EveryRobotKeys, Keys, RobotSelection, check_chunk, robot_of_key
+from common.messages import MessageError, groups, people
 from common.messages.groups import Groups
 from common.messages.people import People
+from common.runtime.keyed_inbox import DEFAULT_MAX_KEYS, KeyedInbox
+from common.runtime.robot_presence import RobotPresence
 from common.runtime.service import ServiceRuntime
 from common.runtime.step_loop import StepLoop
 from common.runtime.zenoh_config import ZenohSettings
 from common.scene import Frame, Person
 from services.grouper.estimator import GroupEstimator
-from services.grouper.history import GroupsHistory, QueryError, parse_query
+from services.grouper.history import GroupsHistory
 from services.grouper.methods import make_method
+from services.grouper.robot_outputs import RobotOutputs
 from services.grouper.step_payload import GrouperStep
 
 log = logging.getLogger("growl.grouper")
@@ -44,51 +56,93 @@ def load_method(method: str, params: dict[str, Any], model: str | None) -> Group
     return estimator
 
 
+def robot_checked_decode(inbox: KeyedInbox) -> Callable[[bytes], People]:
+    """``people.decode`` that also refuses a payload whose ``robot`` differs from its key's robot."""
+
+    def decode(data: bytes) -> People:
+        msg = people.decode(data)
+        key = inbox.last_key or ""
+        robot = robot_of_key(key)
+        try:
+            check_chunk(robot, "robot id")
+        except ValueError as exc:
+            raise MessageError(f"{key}: {exc}") from None
+        if msg.robot != robot:
+            raise MessageError(f"growl.people.robot is {msg.robot[:64]!r} but the payload came on {key} (robot {robot!r})")
+        return msg
+
+    return decode
+
+
 def run_grouper(
-    keys: Keys, settings: ZenohSettings, method: str, params: dict[str, Any], model: str | None = None, history_size: int = 100
+    keys: Keys,
+    settings: ZenohSettings,
+    method: str,
+    params: dict[str, Any],
+    model: str | None = None,
+    history_size: int = 100,
+    robots: RobotSelection | None = None,
+    max_robots: int = DEFAULT_MAX_KEYS,
+    step_options: dict[str, Any] | None = None,  # GrouperStep's tracking / temporal settings (cli/serve.py)
 ) -> int:
+    """Serve ``robots`` (default: ``keys.robot`` alone) in ``keys.namespace`` until a signal."""
+    selection = robots or RobotSelection((keys.robot,))
     estimator = load_method(method, params, model)
-    history = GroupsHistory(history_size)
-    config = {
+    config: dict[str, Any] = {
         "method": method,
         "model_path": model or "",
         "history": history_size,
+        "robots": selection.spec,
+        "max_robots": max_robots,
+        "robots_seen": "",  # rt.config["robots_seen"] is updated as robots appear (only a value changes)
         **{f"param.{k}": v for k, v in params.items()},
     }
-    with ServiceRuntime("grouper", keys, settings, config, logger=log) as rt:
-        step = GrouperStep(method, estimator, rt.incarnation)
-        rt.subscribe(keys.people, capacity=3)  # only the newest valid one is processed
-        pub = rt.publisher(keys.groups, groups.SCHEMA, "INTERACTIVE_HIGH")
+    # the runtime's own token, info and stats: every robot's (<ns>/*/...) or the first listed robot's
+    own_keys = EveryRobotKeys(keys.namespace) if selection.every else Keys(keys.namespace, selection.robots[0])
+    with ServiceRuntime("grouper", own_keys, settings, config, logger=log) as rt:
+        step = GrouperStep(method, estimator, rt.incarnation, **(step_options or {}))
+        inbox = KeyedInbox(
+            on_receive=lambda: rt.count("received"),
+            on_drop=lambda: rt.count("dropped"),
+            on_refused=lambda item, why: rt.reject(item, ValueError(why)),
+            max_keys=max_robots,
+        )
+        rt.inbox = inbox  # one latest-only queue per robot instead of one for all
 
-        def answer(query: Any) -> None:
-            try:
-                n = parse_query(query.parameters, history.capacity)
-            except QueryError as exc:
-                query.reply_err(str(exc))
-                return
-            items = history.last(n)
-            if not items:
-                query.reply_err(f"no groups yet: nothing received on {keys.people}")
-                return
-            for data in items:
-                query.reply(keys.groups, data, encoding=ENCODINGS[groups.SCHEMA])
+        def make_history(robot_keys: Keys) -> GroupsHistory:
+            return GroupsHistory(history_size)
 
-        rt.serve_queries(keys.groups, answer)
+        def make_publisher(robot_keys: Keys) -> Any:
+            return rt.publisher(robot_keys.groups, groups.SCHEMA, "INTERACTIVE_HIGH")
+
+        outputs = RobotOutputs(keys.namespace, selection, make_publisher, make_history, history_size, max_robots)
+        if selection.every:
+            rt.subscribe(own_keys.people, capacity=3)  # only the newest valid one per robot is processed
+            rt.serve_queries(own_keys.groups, outputs.answer)
+        for robot in selection.robots:
+            robot_keys = Keys(keys.namespace, robot)
+            rt.subscribe(robot_keys.people, capacity=3)
+            rt.serve_queries(robot_keys.groups, functools.partial(outputs.answer, robot=robot))
         rt.ready({"id": step.model.model_id, "sha256": step.model.sha256, "method": method})
-        last_groups: tuple[tuple[str, ...], ...] | None = None
 
         def publish(out: Groups) -> None:
-            nonlocal last_groups
+            known = len(outputs.robots())
+            target = outputs.get(out.robot)
+            if len(outputs.robots()) != known:
+                rt.config["robots_seen"] = ",".join(outputs.robots())
+                log.info("serving robot %s (%d robots)", out.robot, len(outputs.robots()))
             data = groups.encode(out)
-            history.add(data)  # before the put: whoever got the sample can already query it
-            pub.put(data)
-            if out.member_groups() != last_groups:
-                last_groups = out.member_groups()
-                log.debug("seq %d: groups %s", out.seq, last_groups)
+            target.history.add(data)  # before the put: whoever got the sample can already query it
+            target.publisher.put(data)
+            if out.member_groups() != target.last_groups:
+                target.last_groups = out.member_groups()
+                log.debug("%s seq %d: groups %s", out.robot, out.seq, target.last_groups)
 
         def explain(msg: People, exc: Exception) -> Exception:
-            return RuntimeError(f"{method} failed on seq {msg.seq}: {exc}")
+            return RuntimeError(f"{method} failed on {msg.robot} seq {msg.seq}: {exc}")
 
-        # any Exception: a method failing on one odd frame must not stop the service
-        StepLoop(rt, people.decode, step, publish, failures=(Exception,), explain=explain).run()
+        rt.config["robots_seen"] = ",".join(outputs.robots())
+        with RobotPresence(rt, selection.robots[1:]):
+            # any Exception: a method failing on one odd frame must not stop the service
+            StepLoop(rt, robot_checked_decode(inbox), step, publish, failures=(Exception,), explain=explain).run()
     return 0

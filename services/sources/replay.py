@@ -3,12 +3,19 @@
 Third-person mode: the positions are the dataset's own floor coordinates (``frame_id`` = dataset
 name), the ids are the dataset's person ids, so the grouper's output can be scored against the
 file's ground truth by frame (``seq`` = index of the frame in the file).
+
+Simulated robots (``--robots N``): N robots ``<robot>0`` .. ``<robot>N-1`` replay the same file, each
+from its own start (spread evenly over the file, so they show different scenes at one time) at the
+full rate each, their frames interleaved evenly in time (robot i at phase i/N of the period), as N
+cameras running independently would be: one source for a many-robot grouper or its benchmark.
 """
 
 from __future__ import annotations
 
 import os
 import time
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 from common.messages.people import People, PersonEntry
@@ -45,3 +52,32 @@ def people_from_frame(frame: Frame, robot: str, seq: int, frame_id: str, stamp_n
         people=tuple(PersonEntry(p.id, p.x, p.y, p.theta) for p in frame.people),
         trace=(Stage("replay", frame_id, "", f"{os.getpid()}", now, now),),
     )
+
+
+def simulated_robot_ids(prefix: str, count: int) -> tuple[str, ...]:
+    """``prefix0 .. prefix{count-1}``: the ids of ``--robots count``."""
+    if count < 1:
+        raise ValueError(f"--robots must be >= 1, got {count}")
+    return tuple(f"{prefix}{i}" for i in range(count))
+
+
+@dataclass(frozen=True)
+class ReplaySend:
+    """One frame to send: which robot, which frame of the file (its ``seq``)."""
+
+    robot: str
+    index: int
+
+
+def interleaved_sends(robots: tuple[str, ...], n_frames: int, start: int = 0, loop: bool = False) -> Iterator[ReplaySend]:
+    """The send order of ``robots`` replaying ``n_frames`` frames: one frame of each robot per round,
+    robot ``i`` starting ``i * n_frames // len(robots)`` frames after ``start``. Ends after one pass
+    of the file per robot unless ``loop``."""
+    if n_frames < 1:
+        raise ValueError(f"no frames to replay from index {start}")
+    offsets = [i * n_frames // len(robots) for i in range(len(robots))]
+    step = 0
+    while loop or step < n_frames:
+        for robot, offset in zip(robots, offsets, strict=True):
+            yield ReplaySend(robot, start + (offset + step) % n_frames)
+        step += 1
