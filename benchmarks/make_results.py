@@ -69,6 +69,9 @@ SECTIONS: dict[str, Section] = {
     "grouper-step": Section(
         "benchmarks.bench_grouper_step:grouper_step_data", "benchmarks.bench_grouper_step:grouper_step_section"
     ),
+    "secure-split": Section(
+        "benchmarks.bench_secure_split:secure_split_data", "benchmarks.bench_secure_split:secure_split_section"
+    ),
 }
 
 HEADER = """# Results

@@ -5,9 +5,10 @@ No zenohd binary is available from the registries we can install from; a Python 
 given this endpoint find it. Prints ``router listening on ...`` once the session is open, which
 scripts can wait for.
 
-Off the loopback it must be secured: with ``--security DIR`` (the router's folder from ``python -m
-common.security init``) it listens on ``tls/...`` only, accepts only clients with a certificate of
-the deployment's CA and a valid password, and enforces the role policy of common/security/policy.py.
+Off the loopback it must be secured: with ``--security DIR`` (env ``GROWL_ROUTER_SECURITY``: the
+router's folder from ``python -m common.security init``) it listens on ``tls/...`` only, accepts only
+clients with a certificate of the deployment's CA and a valid password, and enforces the role policy
+of common/security/policy.py.
 A non-loopback listener without TLS is refused unless ``--insecure`` is given, which warns.
 
 Stops within 2 s of SIGTERM/SIGINT: the session is closed on a helper thread with a deadline and the
@@ -59,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
         default=os.environ.get("GROWL_NS", DEFAULT_NAMESPACE),
         help="key namespace the access-control policy covers, with --security (env GROWL_NS; default %(default)s)",
     )
-    add_security_arguments(parser)
+    add_security_arguments(parser, env="GROWL_ROUTER_SECURITY")  # GROWL_SECURITY is the robot services' role
     parser.add_argument(
         "--insecure",
         action="store_true",

@@ -127,7 +127,7 @@ def split(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Split]:
         "PYTHONUNBUFFERED": "1",
         "OMP_NUM_THREADS": "1",
     }
-    router_env = {**env, "GROWL_SECURITY": str(folders[ROUTER])}
+    router_env = {**env, "GROWL_ROUTER_SECURITY": str(folders[ROUTER])}
     router = start_logged(["-m", "common.router", "--listen", endpoint], router_env, tmp / "router.log")
     wait_for(lambda: "router listening" in (tmp / "router.log").read_text() or router.poll() is not None, 20, "the router")
     assert router.poll() is None, (tmp / "router.log").read_text()

@@ -79,14 +79,16 @@ def is_loopback_endpoint(endpoint: str) -> bool:
         return False
 
 
-def add_security_arguments(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
-    """``--security DIR`` (env ``GROWL_SECURITY``): the role folder this process runs as."""
+def add_security_arguments(parser: argparse.ArgumentParser | argparse._ArgumentGroup, env: str = "GROWL_SECURITY") -> None:
+    """``--security DIR`` (env ``env``): the role folder this process runs as. The router reads its
+    own variable (``GROWL_ROUTER_SECURITY``), so one environment file can hold both the router's
+    folder and the robot services' folder."""
     parser.add_argument(
         "--security",
-        default=os.environ.get("GROWL_SECURITY") or None,
+        default=os.environ.get(env) or None,
         metavar="DIR",
         help="role folder from `python -m common.security init` (TLS + mTLS + password; endpoints tls/...) "
-        "(env GROWL_SECURITY; default: none, plain TCP)",
+        f"(env {env}; default: none, plain TCP)",
     )
 
 
