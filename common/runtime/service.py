@@ -7,16 +7,31 @@ rejected payloads and about why nothing is being published.
 
 Queries are served from one small thread that polls channel-style queryables, so no reply work runs
 inside a Zenoh callback; subscriber callbacks only enqueue (inbox.py).
+
+Stopping: SIGTERM/SIGINT set ``stop`` and wake the inbox, so the worker loop ends within one
+iteration; leaving the ``with`` block undeclares and closes everything, flushes the logs and ends
+the process with ``os._exit`` there and then. Measured (tests/test_stops.py, docs in
+deploy/README.md): the session is closed within ~5 ms of the signal, but the interpreter's own
+teardown of torch, numpy and friends took another 0.5-1.5 s, which is what held a stopped service
+past its 2 s budget; a signalled service has nothing left to do at that point, so it skips it. A
+step still busy ``STOP_DEADLINE_S`` after the signal (one huge input) cannot hold the stop either:
+a watchdog logs where the main thread is and ends the process. A supervisor passes its restart
+count and the cause of the last exit in ``GROWL_RESTARTS`` and ``GROWL_LAST_EXIT``
+(common/runtime/supervisor.py); they show in the info payload's ``config`` as ``restarts`` and
+``last_exit``.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import signal
 import socket
+import sys
 import threading
 import time
+import traceback
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -25,6 +40,7 @@ from common.messages import ENCODINGS, service_info
 from common.messages.service_info import COUNTERS, ServiceInfo
 from common.runtime.inbox import Inbox, Item
 from common.runtime.rate_log import RateLimitedLog
+from common.runtime.supervisor import LAST_EXIT_ENV, RESTARTS_ENV
 from common.runtime.versions import software_versions
 from common.runtime.zenoh_config import ZenohSettings, open_session
 
@@ -32,6 +48,19 @@ if TYPE_CHECKING:
     import zenoh
 
 QueryHandler = Callable[[Any], None]
+
+STOP_DEADLINE_S = 1.5  # signal to forced exit; the target is every process gone within 2 s of SIGTERM
+LAST_EXIT_CHARS = 300
+
+
+def supervision_config(environ: dict[str, str] | os._Environ[str] = os.environ) -> dict[str, Any]:
+    """``restarts`` and ``last_exit`` for the info payload when a supervisor started this process
+    (empty otherwise); a malformed count is reported as -1 rather than guessed."""
+    if RESTARTS_ENV not in environ:
+        return {}
+    raw = environ[RESTARTS_ENV]
+    restarts = int(raw) if raw.isdigit() else -1
+    return {"restarts": restarts, "last_exit": environ.get(LAST_EXIT_ENV, "")[:LAST_EXIT_CHARS]}
 
 
 class ServiceRuntime:
@@ -58,11 +87,13 @@ class ServiceRuntime:
         self.name = name
         self.keys = keys
         self.settings = settings
-        self.config = dict(config or {})
+        self.config = dict(config or {}) | supervision_config()
         self.log = logger or logging.getLogger(f"growl.{name}")
         self.rate_log = RateLimitedLog(self.log, interval_s=5.0)
         self.idle_log = RateLimitedLog(self.log, interval_s=30.0)  # "why nothing is published" repeats slowly
         self.stop = threading.Event()
+        self.stop_signal: int | None = None  # the signal that asked for the stop, if one did
+        self._watchdog: threading.Timer | None = None
         self.counters = dict.fromkeys(COUNTERS, 0)
         self._lock = threading.Lock()
         self.started_ns = time.time_ns()
@@ -95,8 +126,9 @@ class ServiceRuntime:
     def __exit__(self, *exc: object) -> None:
         self.stop.set()
         self.inbox.wake()
-        if self._token is not None:
-            self._token.undeclare()  # observers see the service leave before the session closes
+        token = self._take_token()
+        if token is not None:
+            token.undeclare()  # observers see the service leave before the session closes
         if self._thread is not None:
             self._thread.join(timeout=2.0)
         for sub in self._subscribers:
@@ -108,11 +140,52 @@ class ServiceRuntime:
         for sig, handler in self._old_handlers.items():
             signal.signal(sig, handler)
         self.log.info("%s stopped (counters %s)", self.name, self.counters)
+        if self.stop_signal is not None and exc[0] is None:
+            self._exit_process(0)
+
+    def _take_token(self) -> zenoh.LivelinessToken | None:
+        """The token, once: the stop and the watchdog may both try to undeclare it."""
+        with self._lock:
+            token, self._token = self._token, None
+        return token
+
+    def _exit_process(self, code: int) -> None:
+        """End the process now: flush the logs and stdio, skip the interpreter teardown."""
+        logging.shutdown()
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(OSError, ValueError):  # closed or broken: nothing more can be written
+                stream.flush()
+        os._exit(code)
 
     def _on_signal(self, signum: int, frame: object) -> None:
         self.log.info("%s: signal %d, stopping", self.name, signum)
+        self.stop_signal = signum
         self.stop.set()
         self.inbox.wake()
+        if self._watchdog is None:
+            self._watchdog = threading.Timer(STOP_DEADLINE_S, self._stop_overdue)
+            self._watchdog.daemon = True
+            self._watchdog.start()
+
+    def _stop_overdue(self) -> None:
+        """Still running ``STOP_DEADLINE_S`` after the signal: say where the main thread is stuck,
+        withdraw the liveliness token if the session still answers, and end the process."""
+        main = sys._current_frames().get(threading.main_thread().ident or -1)
+        where = "".join(traceback.format_stack(main)[-3:]).rstrip() if main is not None else "(main thread gone)"
+        self.log.warning(
+            "%s: not stopped %.1f s after signal %s; exiting now. Main thread at:\n%s",
+            self.name,
+            STOP_DEADLINE_S,
+            self.stop_signal,
+            where,
+        )
+        token = self._take_token()
+        if token is not None:
+            try:
+                token.undeclare()
+            except Exception as exc:  # a session already closing: its router drops the token anyway
+                self.log.warning("%s: could not undeclare the liveliness token: %s", self.name, exc)
+        self._exit_process(0)
 
     @property
     def running(self) -> bool:
