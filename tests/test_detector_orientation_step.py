@@ -9,6 +9,7 @@ from common.messages import camera_frame, detections
 from common.messages.camera_frame import CameraFrame, FrameTruth
 from common.messages.detections import Detections
 from services.orientation.step_payload import Joiner
+from services.orientation.tracking import TrackerParams
 
 
 def frame(seq: int, depth=None, truth=None) -> CameraFrame:
@@ -118,7 +119,9 @@ def test_orientation_step_places_detections_on_the_floor():
     sf = synthetic_scene(3)
     cam = CameraFrame("r1", 5, 77, DEFAULT_CAMERA.to_dict(), sf.depth_mm, None, "test", FrameTruth(boxes=dict(sf.boxes)))
     dets = DetectorStep(make_backend("truth"))(cam, 0)
-    out = OrientationStep(FacingCamera(), incarnation="2@h:1", clock=lambda: 999)(dets, cam, received_ns=500)
+    # min_hits=1: a single frame's people are published (tracks are confirmed on their first measurement)
+    single = TrackerParams(min_hits=1)
+    out = OrientationStep(FacingCamera(), incarnation="2@h:1", clock=lambda: 999, tracking=single)(dets, cam, received_ns=500)
     assert out.seq == 5 and out.stamp_ns == 77 and len(out.people) == len(sf.boxes)
     assert [s.service for s in out.trace] == ["detector", "orientation"] and out.trace[-1].received_ns == 500
     truth = {a.id: a for a in sf.visible_actors}
@@ -129,7 +132,7 @@ def test_orientation_step_places_detections_on_the_floor():
         assert np.cos(person.theta - np.arctan2(-person.y, -person.x)) > 0.99
         assert person.detection in dets.detections  # box and score are the detector's, not looked up
     with pytest.raises(ValueError, match="does not match"):
-        OrientationStep(FacingCamera())(dets, frame(6), 0)
+        OrientationStep(FacingCamera(), tracking=single)(dets, frame(6), 0)
 
 
 def test_orientation_step_keeps_scores_of_detections_with_equal_boxes():
@@ -141,6 +144,8 @@ def test_orientation_step_keeps_scores_of_detections_with_equal_boxes():
     box = next(iter(sf.boxes.values()))
     cam = CameraFrame("r1", 2, 7, DEFAULT_CAMERA.to_dict(), sf.depth_mm)
     found = (Detection(box, 0.9, (2.0, 0.1)), Detection(box, 0.3))
-    out = OrientationStep(FacingCamera())(Detections("r1", 2, 7, DEFAULT_CAMERA.to_dict(), found), cam, 0)
+    out = OrientationStep(FacingCamera(), tracking=TrackerParams(min_hits=1))(
+        Detections("r1", 2, 7, DEFAULT_CAMERA.to_dict(), found), cam, 0
+    )
     assert [p.detection for p in out.people] == list(found)
     assert [p.score for p in out.people] == [0.9, 0.3]

@@ -51,4 +51,5 @@ class DetectorStep:
             camera=camera_map,
             detections=tuple(found),
             trace=(stage,),
+            odom=frame.odom,  # the robot's pose travels with the frame's detections to the tracker
         )

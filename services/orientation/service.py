@@ -30,7 +30,7 @@ def run_orientation(
     threads: int = 1,
     camera_pose: dict[str, float] | None = None,
     runtime: str = "torch",
-    tracking: TrackerParams | None = TrackerParams(),  # None: per-frame people (ids p0, p1, ...), no tracks
+    tracking: TrackerParams | None = TrackerParams(),  # noqa: B008 (frozen)  None: per-frame people, no tracks
 ) -> int:
     import torch
 
@@ -49,7 +49,9 @@ def run_orientation(
         **{f"camera.{k}": v for k, v in (camera_pose or {}).items()},
     }
     with ServiceRuntime("orientation", keys, settings, config, logger=log) as rt:
-        step = OrientationStep(estimator, mode, rt.incarnation, camera_pose=dict(camera_pose or {}), tracking=tracking, report=lambda cause, line: rt.reject_input(keys.detections, cause, ValueError(line)))  # fmt: skip
+        report = lambda cause, line: rt.reject_input(keys.detections, cause, ValueError(line))  # noqa: E731  tracking events
+        pose = dict(camera_pose or {})
+        step = OrientationStep(estimator, mode, rt.incarnation, camera_pose=pose, tracking=tracking, report=report)
         joiner = Joiner(buffer_size)
         rt.subscribe(keys.camera_frame, capacity=4)
         rt.subscribe(keys.detections, capacity=3)  # only the newest valid one is processed

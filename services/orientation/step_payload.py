@@ -5,11 +5,30 @@ Wraps the perception step ``services.orientation.step.orient_and_place`` (bitern
 crops, then placement on the floor plane); each person carries the detection it was placed from,
 so its box and score are the detector's. No Zenoh here. ``Joiner`` pairs detections with depth
 frames by sequence number.
+
+Tracking (``tracking=TrackerParams(...)``, the service's default): one ``RobotTracks`` per robot id (the
+payload's ``robot``) follows the placed people over frames; a person's ``id`` is its track id
+(``"t17"``: stable while the person stays in view and across short occlusions, never reused by
+the process) and carries a ``track`` map (age, hits, velocity). Only tracks confirmed (after
+``TrackerParams.min_hits`` measurements) and measured in this frame are published, so a one-frame
+false detection never reaches the grouper; the price is that a person appears ``min_hits - 1``
+frames after they came into view. When the detections carry the robot's odometry pose, people are
+moved into that frame before tracking and the payload's ``frame_id`` is its name (``"odom"``).
+
+``tracking=None`` gives the per-frame people of before (ids ``p0, p1, ...`` in detection order,
+no ``track``): the offline chain uses it to score independent scenes, one frame each, so that its
+figures stay comparable with the single-frame benchmarks (``services.pipeline.chain``).
+
+A frame the tracker cannot use raises ``StaleFrame`` (a ``ValueError``: the service rejects it,
+counts and logs it); resets and other events go to ``report(cause, line)`` (the service counts
+and logs them, rate-limited; default: a rate-limited log line here).
 """
 
 from __future__ import annotations
 
+import logging
 import time
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -17,9 +36,29 @@ from typing import Any
 from common.camera import CameraModel
 from common.messages.camera_frame import CameraFrame
 from common.messages.detections import Detections
-from common.messages.people import People, PersonEntry
+from common.messages.people import People, PersonEntry, TrackInfo
 from common.messages.trace import Stage
+from common.runtime.rate_log import RateLimitedLog
 from services.orientation.depth_buffer import DepthBuffer
+from services.orientation.placement import PlacedPerson
+from services.orientation.tracking.measurement import MeasuredPerson
+from services.orientation.tracking.odom import Pose2D, PoseJumpLimits
+from services.orientation.tracking.params import TrackerParams
+from services.orientation.tracking.robot_tracks import ROBOT_FRAME, FrameTracks, RobotTracks
+
+# Robots whose tracks one step keeps; the least recently seen beyond this is forgotten, so that
+# payloads naming ever new robots cannot grow the step's memory without bound.
+MAX_ROBOTS = 64
+
+_log = RateLimitedLog(logging.getLogger("growl.orientation"), interval_s=5.0)
+
+
+class StaleFrame(ValueError):
+    """A frame whose stamp is not newer than the last one of its robot: skipped, tracks unchanged."""
+
+
+def _log_event(cause: str, line: str) -> None:
+    _log.warning(cause, f"orientation tracking: {cause}: {line}")
 
 
 @dataclass
@@ -29,40 +68,80 @@ class OrientationStep:
     incarnation: str = ""
     clock: Callable[[], int] = time.time_ns
     camera_pose: dict[str, float] = field(default_factory=dict)  # overrides of height_m / pitch_rad
+    tracking: TrackerParams | None = field(default_factory=TrackerParams)  # None: per-frame people, no tracks
+    pose_limits: PoseJumpLimits = field(default_factory=PoseJumpLimits)
+    report: Callable[[str, str], None] = _log_event  # (cause, line) of each tracking event
 
     def __post_init__(self) -> None:
         self.model_id = str(getattr(self.estimator, "model_id", type(self.estimator).__name__))
         self.sha256 = str(getattr(self.estimator, "sha256", ""))
+        self._robots: OrderedDict[str, RobotTracks] = OrderedDict()
+
+    def tracks_of(self, robot: str) -> RobotTracks:
+        """The tracks kept for ``robot`` (created on first use; the least recent beyond ``MAX_ROBOTS`` forgotten)."""
+        state = self._robots.get(robot)
+        if state is None:
+            state = self._robots[robot] = RobotTracks(self.tracking, self.pose_limits)
+            while len(self._robots) > MAX_ROBOTS:
+                self._robots.popitem(last=False)
+        self._robots.move_to_end(robot)
+        return state
 
     def __call__(self, dets: Detections, depth: CameraFrame, received_ns: int) -> People:
         from services.orientation.step import orient_and_place
 
         if depth.seq != dets.seq:
             raise ValueError(f"depth frame seq {depth.seq} does not match detections seq {dets.seq}")
+        state = self.tracks_of(dets.robot) if self.tracking is not None else None
+        if state is not None and state.last_stamp_ns is not None and dets.stamp_ns <= state.last_stamp_ns:
+            # judged before the network runs: a late or repeated frame costs nothing
+            raise StaleFrame(state.update(dets.stamp_ns, ()).events[0].message)
         camera = CameraModel.from_dict({**depth.camera, **self.camera_pose})
         found = list(dets.detections)
         placed = orient_and_place(depth.depth_mm, found, camera, self.estimator, mode=self.mode) if found else []
-        people = tuple(
-            PersonEntry(
-                id=f"p{i}",
-                x=float(p.x),
-                y=float(p.y),
-                theta=float(p.theta),
-                detection=p.detection,
-                depth_m=None if p.depth_m is None else float(p.depth_m),
-            )
-            for i, p in enumerate(placed)
-        )
+        if state is None:
+            people, frame_id = _untracked(placed), ROBOT_FRAME
+        else:
+            odom = dets.odom if dets.odom is not None else depth.odom
+            pose = None if odom is None else Pose2D(odom.x, odom.y, odom.yaw)
+            measured = [MeasuredPerson(p.x, p.y, p.theta) for p in placed]
+            tracks = state.update(dets.stamp_ns, measured, pose, ROBOT_FRAME if odom is None else odom.frame_id)
+            for event in tracks.events:
+                self.report(event.cause, f"robot {dets.robot!r} seq {dets.seq}: {event.message}")
+            people, frame_id = _tracked(placed, tracks), tracks.frame_id
         stage = Stage("orientation", self.model_id, self.sha256, self.incarnation, received_ns, self.clock())
         return People(
             robot=dets.robot,
             seq=dets.seq,
             stamp_ns=dets.stamp_ns,
             people=people,
-            frame_id="robot",
+            frame_id=frame_id,
             source="orientation",
             trace=(*dets.trace, stage),
         )
+
+
+def _depth(p: PlacedPerson) -> float | None:
+    return None if p.depth_m is None else float(p.depth_m)
+
+
+def _untracked(placed: list[PlacedPerson]) -> tuple[PersonEntry, ...]:
+    """Per-frame people, ids ``p0, p1, ...`` in detection order (``tracking=None``)."""
+    return tuple(
+        PersonEntry(id=f"p{i}", x=float(p.x), y=float(p.y), theta=float(p.theta), detection=p.detection, depth_m=_depth(p))
+        for i, p in enumerate(placed)
+    )
+
+
+def _tracked(placed: list[PlacedPerson], tracks: FrameTracks) -> tuple[PersonEntry, ...]:
+    """The frame's confirmed, measured tracks as people (in detection order): track id, the measured
+    position in the tracks' frame, the track's facing, the detection it was measured from."""
+    out = []
+    for t in tracks.published:
+        p = placed[t.input_index]
+        info = TrackInfo(age_s=t.track.age_s, hits=t.track.hits, vx=t.track.vx, vy=t.track.vy)
+        out.append(PersonEntry(t.track.track_id, t.x, t.y, t.theta, p.detection, _depth(p), info))
+    return tuple(out)
 
 
 @dataclass

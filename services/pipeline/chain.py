@@ -23,6 +23,7 @@ from services.detector.step_payload import DetectorStep
 from services.grouper.estimator import GroupEstimator
 from services.grouper.step_payload import GrouperStep
 from services.orientation.step_payload import Joiner, OrientationStep
+from services.orientation.tracking.params import TrackerParams
 
 
 @dataclass
@@ -72,12 +73,15 @@ def build_chain(
     grouping: GroupEstimator | None = None,
     mode: str = "metric",
     camera_pose: dict[str, float] | None = None,
+    tracking: TrackerParams | None = None,
 ) -> OfflineChain:
     """A chain from its three parts: a detector backend (``services.detector.backends``), an
     orientation estimator (``OrientationEstimator`` or anything with ``predict(depth_mm, boxes)``)
-    and, optionally, a grouping method with its name (``services.grouper.methods``)."""
+    and, optionally, a grouping method with its name (``services.grouper.methods``). ``tracking``:
+    the person tracker's parameters, or None for per-frame people (see the module docstring)."""
     if (method is None) != (grouping is None):
         raise ValueError("give both the grouping method's name and the method, or neither")
     pose = dict(camera_pose or {})
     group = GrouperStep(method, grouping) if method is not None and grouping is not None else None
-    return OfflineChain(DetectorStep(backend, camera_pose=pose), OrientationStep(orientation, mode=mode, camera_pose=pose), group)
+    orient = OrientationStep(orientation, mode=mode, camera_pose=pose, tracking=tracking)
+    return OfflineChain(DetectorStep(backend, camera_pose=pose), orient, group)

@@ -3,17 +3,23 @@
 ``--model`` (env GROWL_ORIENTATION_MODEL; default the bundled model under models/orientation/),
 ``--mode metric|normalised`` (env GROWL_PLACEMENT_MODE), ``--runtime torch|cv2`` (env
 GROWL_ORIENTATION_RUNTIME: the network in torch, or its ONNX export beside the weights in ``cv2.dnn``,
-about half the time per crop, see docs/RESULTS.md), plus the shared flags.
+about half the time per crop, see docs/RESULTS.md), the person tracker's flags (``--tracking on|off``,
+env GROWL_TRACKING; ``--min-hits``, ``--max-age-s``, ``--facing-time-constant-s``, ``--fuse-heading``,
+env GROWL_TRACK_MIN_HITS, GROWL_TRACK_MAX_AGE_S, GROWL_FACING_TIME_CONSTANT_S, GROWL_FUSE_HEADING;
+defaults those of ``services.orientation.tracking.TrackerParams``), plus the shared flags.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+from dataclasses import replace
 
+from common.cli import UserError
 from common.runtime.service import setup_logging
 from common.runtime.service_args import add_camera_pose_arguments, add_service_arguments, camera_pose_from_args, keys_from_args
 from common.runtime.zenoh_config import settings_from_args
+from services.orientation.tracking.params import TrackerParams
 
 RUNTIMES = ("torch", "cv2")  # as services.orientation.estimator.RUNTIMES, without importing torch to parse flags
 
@@ -43,8 +49,61 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=int(os.environ.get("GROWL_TORCH_THREADS", "1")),
         help="torch CPU threads (env GROWL_TORCH_THREADS; default %(default)s)",
     )
+    add_tracking_arguments(parser)
     add_camera_pose_arguments(parser)
     add_service_arguments(parser)
+
+
+def add_tracking_arguments(parser: argparse.ArgumentParser) -> None:
+    """Flags of the person tracker (each with an env override, like the other flags)."""
+    d = TrackerParams()
+    env = os.environ.get
+    parser.add_argument(
+        "--tracking",
+        choices=("on", "off"),
+        default=env("GROWL_TRACKING", "on"),
+        help="publish person tracks (on) or per-frame people, ids p0, p1, ... (off) (env GROWL_TRACKING; default %(default)s)",
+    )
+    parser.add_argument(
+        "--min-hits",
+        type=int,
+        default=int(env("GROWL_TRACK_MIN_HITS", str(d.min_hits))),
+        help="frames a person must be measured in before being published (env GROWL_TRACK_MIN_HITS; default %(default)s)",
+    )
+    parser.add_argument(
+        "--max-age-s",
+        type=float,
+        default=float(env("GROWL_TRACK_MAX_AGE_S", str(d.max_age_s))),
+        help="seconds a track survives unmeasured, e.g. occluded (env GROWL_TRACK_MAX_AGE_S; default %(default)s)",
+    )
+    parser.add_argument(
+        "--facing-time-constant-s",
+        type=float,
+        default=float(env("GROWL_FACING_TIME_CONSTANT_S", str(d.orientation_time_constant_s))),
+        help="time constant of the per-track facing smoothing, 0 = off (env GROWL_FACING_TIME_CONSTANT_S; default %(default)s)",
+    )
+    parser.add_argument(
+        "--fuse-heading",
+        choices=("on", "off"),
+        default=env("GROWL_FUSE_HEADING", "on" if d.fuse_heading else "off"),
+        help="blend a walker's facing with its direction of motion (env GROWL_FUSE_HEADING; default %(default)s)",
+    )
+
+
+def tracking_from_args(args: argparse.Namespace) -> TrackerParams | None:
+    """The tracker's parameters from the flags, or None with ``--tracking off``; a bad value is a UserError."""
+    if args.tracking == "off":
+        return None
+    try:
+        return replace(
+            TrackerParams(),
+            min_hits=args.min_hits,
+            max_age_s=args.max_age_s,
+            orientation_time_constant_s=args.facing_time_constant_s,
+            fuse_heading=args.fuse_heading == "on",
+        )
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -60,4 +119,5 @@ def run(args: argparse.Namespace) -> int:
         args.threads,
         camera_pose_from_args(args),
         args.runtime,
+        tracking_from_args(args),
     )

@@ -1,0 +1,263 @@
+"""The orientation step with person tracking: sequences of rendered frames through ``OrientationStep``.
+
+Ids stay with a walking person, survive a two-frame miss, are new after a track expired (and never
+reused), survive a turning robot when frames carry its odometry pose, and every kind of bad input
+(a frame older than the last, a time jump, a pose jump, an empty frame, a NaN position) gives one
+event naming its cause while the step goes on.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+import pytest
+
+from common.camera import DEFAULT_CAMERA
+from common.detection import Detection
+from common.messages import camera_frame, detections, people
+from common.messages.camera_frame import CameraFrame, OdomPose
+from common.messages.detections import Detections
+from common.synthetic import render
+from common.synthetic.layout import SceneActor
+from services.orientation.step_payload import OrientationStep, StaleFrame
+from services.orientation.tracking import MeasuredPerson, TrackerParams
+from services.orientation.tracking.robot_tracks import RobotTracks
+
+DT_NS = 100_000_000  # 10 fps
+T0 = 1_700_000_000_000_000_000  # in the past: a stamp ahead of the clock is refused by the decoders
+
+
+class FacingCamera:
+    """Test double for the orientation network: everyone faces the camera (ray-relative 0)."""
+
+    model_id = "facing-camera"
+    sha256 = ""
+
+    def predict(self, depth_mm, boxes):
+        return np.zeros(len(boxes))
+
+
+class Events:
+    """Collects the step's tracking events."""
+
+    def __init__(self) -> None:
+        self.got: list[tuple[str, str]] = []
+
+    def __call__(self, cause: str, line: str) -> None:
+        self.got.append((cause, line))
+
+    def causes(self) -> list[str]:
+        return [c for c, _ in self.got]
+
+
+def world_to_robot(pose: OdomPose | None, x: float, y: float, theta: float) -> tuple[float, float, float]:
+    if pose is None:
+        return x, y, theta
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    dx, dy = x - pose.x, y - pose.y
+    return c * dx + s * dy, -s * dx + c * dy, theta - pose.yaw
+
+
+def frame_of(
+    actors: dict[str, tuple[float, float, float]], k: int, pose: OdomPose | None = None, hide: tuple[str, ...] = ()
+) -> tuple[Detections, CameraFrame, dict[str, tuple[float, float, float, float]]]:
+    """Frame ``k`` (stamp T0 + k * 0.1 s) of people at world poses ``actors``; ``hide`` leaves some undetected."""
+    shown = [SceneActor(pid, *world_to_robot(pose, *xyt)) for pid, xyt in actors.items()]
+    sf = render(shown, DEFAULT_CAMERA, np.random.default_rng(k), noise=False)
+    stamp = T0 + k * DT_NS
+    cam = camera_frame.decode(
+        camera_frame.encode(CameraFrame("r1", k, stamp, DEFAULT_CAMERA.to_dict(), sf.depth_mm, None, "test", None, pose))
+    )
+    found = tuple(Detection(b, 1.0) for pid, b in sorted(sf.boxes.items()) if pid not in hide)
+    dets = detections.decode(detections.encode(Detections("r1", k, stamp, DEFAULT_CAMERA.to_dict(), found, (), pose)))
+    return dets, cam, dict(sf.boxes)
+
+
+def ids_by_actor(out: people.People, boxes: dict) -> dict[str, str]:
+    """Published track id of each actor (matched by its detection box)."""
+    by_box = {tuple(b): pid for pid, b in boxes.items()}
+    return {by_box[tuple(p.box)]: p.id for p in out.people}
+
+
+def run(step: OrientationStep, dets: Detections, cam: CameraFrame) -> people.People:
+    out = step(dets, cam, received_ns=0)
+    return people.decode(people.encode(out))  # what the grouper would read
+
+
+def walkers(k: int) -> dict[str, tuple[float, float, float]]:
+    """One person walking across at 0.8 m/s, one standing."""
+    return {"walker": (3.5, 1.2 - 0.08 * k, -math.pi / 2), "stander": (2.5, -1.0, 0.5)}
+
+
+def test_ids_stay_with_a_walking_person_and_tracks_carry_age_hits_velocity():
+    step = OrientationStep(FacingCamera(), report=Events())
+    seen = []
+    for k in range(8):
+        dets, cam, boxes = frame_of(walkers(k), k)
+        out = run(step, dets, cam)
+        seen.append(ids_by_actor(out, boxes))
+        assert out.frame_id == "robot"
+    assert seen[0] == {} and seen[1] == {}  # tentative until min_hits = 3 measurements
+    assert set(seen[2]) == {"walker", "stander"}
+    assert all(s == seen[2] for s in seen[2:]), seen
+    assert len(set(seen[2].values())) == 2 and all(i.startswith("t") for i in seen[2].values())
+    last = {p.id: p for p in out.people}
+    walker = last[seen[-1]["walker"]].track
+    assert walker is not None and walker.hits == 8 and walker.age_s == pytest.approx(0.7)
+    assert walker.vy == pytest.approx(-0.8, abs=0.25) and abs(walker.vx) < 0.25
+    stander = last[seen[-1]["stander"]].track
+    assert stander is not None and math.hypot(stander.vx, stander.vy) < 0.25
+
+
+def test_a_two_frame_miss_keeps_the_id_and_an_expired_track_comes_back_with_a_new_one():
+    step = OrientationStep(FacingCamera(), report=Events())
+    ids = []
+    for k in range(10):
+        dets, cam, boxes = frame_of(walkers(k), k, hide=("walker",) if k in (5, 6) else ())
+        ids.append(ids_by_actor(run(step, dets, cam), boxes))
+    assert "walker" not in ids[5] and "walker" not in ids[6]  # a coasting track is not published
+    assert ids[7]["walker"] == ids[4]["walker"] and ids[9]["walker"] == ids[4]["walker"]
+    # the walker leaves for longer than max_age_s (1.5 s): their track ends; back, they get a new id
+    first = ids[4]["walker"]
+    for k in range(10, 27):
+        dets, cam, boxes = frame_of(walkers(9), k, hide=("walker",))
+        ids.append(ids_by_actor(run(step, dets, cam), boxes))
+    assert ids[-1]["stander"] == ids[4]["stander"]
+    back = []
+    for k in range(27, 30):
+        dets, cam, boxes = frame_of(walkers(9), k)
+        back.append(ids_by_actor(run(step, dets, cam), boxes))
+    assert "walker" not in back[0] and back[2]["walker"] != first
+    assert back[2]["walker"] not in {i for d in ids for i in d.values()}, "an id was reused"
+
+
+def test_a_turning_robot_with_odometry_keeps_ids_and_publishes_in_odom():
+    """The robot turns at 20 deg/s on the spot; two people stand still in the room."""
+    room = {"a": (3.0, 0.6, math.pi), "b": (3.2, -0.8, 2.5)}
+    step = OrientationStep(FacingCamera(), report=Events())
+    yaw_rate = math.radians(20.0)
+    outs, ids = [], []
+    for k in range(12):
+        pose = OdomPose(1.0, 0.5, yaw_rate * 0.1 * k - 0.1, "odom")
+        # the people in odom; frame_of renders them where the turned robot sees them
+        dets, cam, boxes = frame_of({p: (x + 1.0, y + 0.5, t) for p, (x, y, t) in room.items()}, k, pose)
+        out = run(step, dets, cam)
+        outs.append(out)
+        ids.append(ids_by_actor(out, boxes))
+    assert all(o.frame_id == "odom" for o in outs)
+    assert all(d == ids[2] for d in ids[2:]) and set(ids[2]) == {"a", "b"}
+    for out, found in zip(outs[2:], ids[2:]):
+        for actor, pid in found.items():
+            p = next(q for q in out.people if q.id == pid)
+            x, y, _ = room[actor]
+            assert math.hypot(p.x - (x + 1.0), p.y - (y + 0.5)) < 0.35, (actor, p)  # still in odom
+            assert p.track is not None and math.hypot(p.track.vx, p.track.vy) < 0.3
+
+
+def test_without_tracking_people_are_per_frame_as_before():
+    dets, cam, _ = frame_of(walkers(0), 0)
+    out = OrientationStep(FacingCamera(), tracking=None)(dets, cam, 0)
+    assert [p.id for p in out.people] == ["p0", "p1"] and all(p.track is None for p in out.people)
+    out = OrientationStep(FacingCamera(), tracking=TrackerParams(min_hits=1))(dets, cam, 0)
+    assert len(out.people) == 2 and all(p.track is not None and p.track.hits == 1 for p in out.people)
+
+
+def test_a_frame_older_than_the_last_is_refused_and_the_tracks_go_on():
+    events = Events()
+    step = OrientationStep(FacingCamera(), report=events)
+    for k in range(4):
+        dets, cam, boxes = frame_of(walkers(k), k)
+        before = ids_by_actor(run(step, dets, cam), boxes)
+    old, old_cam, _ = frame_of(walkers(2), 2)
+    with pytest.raises(StaleFrame, match=r"0\.100 s older than the last frame's"):
+        step(old, old_cam, 0)
+    with pytest.raises(StaleFrame, match="repeats"):
+        step(dets, cam, 0)
+    dets, cam, boxes = frame_of(walkers(4), 4)
+    assert ids_by_actor(run(step, dets, cam), boxes) == before
+    assert events.got == []  # refused frames are the service's to count (it rejects the ValueError)
+
+
+def test_a_time_jump_resets_the_tracks_with_one_event():
+    events = Events()
+    step = OrientationStep(FacingCamera(), report=events)
+    for k in range(3):
+        dets, cam, boxes = frame_of(walkers(k), k)
+        before = ids_by_actor(run(step, dets, cam), boxes)
+    dets, cam, boxes = frame_of(walkers(3), 3 + 30)  # 3.1 s later: more than max_time_jump_s
+    assert ids_by_actor(run(step, dets, cam), boxes) == {}  # new tentative tracks
+    assert events.causes() == ["time jump"] and "3.100 s after the last frame" in events.got[0][1]
+    for k in (34, 35):
+        dets, cam, boxes = frame_of(walkers(3), k)
+        after = ids_by_actor(run(step, dets, cam), boxes)
+    assert set(after) == set(before) and not set(after.values()) & set(before.values())
+
+
+def test_a_pose_jump_and_a_change_of_frame_reset_the_tracks():
+    events = Events()
+    step = OrientationStep(FacingCamera(), report=events)
+    room = {"a": (3.0, 0.5, math.pi)}
+    for k in range(3):
+        dets, cam, boxes = frame_of(room, k, OdomPose(0.0, 0.0, 0.0))
+        first = ids_by_actor(run(step, dets, cam), boxes)
+    moved = OdomPose(0.0, 0.0, 0.6)  # 34 deg in 0.1 s: no robot turns like that
+    shifted = {"a": (3.0 * math.cos(0.6) - 0.5 * math.sin(0.6), 3.0 * math.sin(0.6) + 0.5 * math.cos(0.6), math.pi)}
+    dets, cam, boxes = frame_of(shifted, 3, moved)
+    assert ids_by_actor(run(step, dets, cam), boxes) == {}
+    assert events.causes() == ["pose jump"] and "turned 34.4 deg in 0.100 s" in events.got[0][1]
+    dets, cam, boxes = frame_of(room, 4)  # the pose is gone: back to the robot frame
+    out = run(step, dets, cam)
+    assert out.frame_id == "robot" and events.causes() == ["pose jump", "frame change"]
+    assert "'odom' to 'robot'" in events.got[1][1] and first
+
+
+def test_an_empty_frame_lets_tracks_coast_with_one_event():
+    events = Events()
+    step = OrientationStep(FacingCamera(), report=events)
+    for k in range(3):
+        dets, cam, boxes = frame_of(walkers(k), k)
+        before = ids_by_actor(run(step, dets, cam), boxes)
+    dets, cam, _ = frame_of(walkers(3), 3, hide=("walker", "stander"))
+    assert run(step, dets, cam).people == ()
+    assert events.causes() == ["empty frame"] and "2 track(s) coast" in events.got[0][1]
+    dets, cam, boxes = frame_of(walkers(4), 4)
+    assert ids_by_actor(run(step, dets, cam), boxes) == before
+
+
+def test_nan_positions_are_dropped_with_one_event_and_the_others_tracked():
+    tracks = RobotTracks(TrackerParams(min_hits=2))
+    good = MeasuredPerson(2.0, 0.0, 0.0)
+    for k in range(2):
+        tracks.update(T0 + k * DT_NS, [good, MeasuredPerson(3.0, 1.0, 0.0)])
+    out = tracks.update(T0 + 2 * DT_NS, [good, MeasuredPerson(float("nan"), 1.0, 0.0), MeasuredPerson(4.0, float("inf"), 0.0)])
+    assert [e.cause for e in out.events] == ["bad measurement"]
+    assert "position (nan, 1.0) is not finite" in out.events[0].message and "1 more" in out.events[0].message
+    assert [p.input_index for p in out.published] == [0]
+    out = tracks.update(T0 + 3 * DT_NS, [MeasuredPerson(2.0, 0.0, float("nan"))])  # facing lost: the track's kept
+    assert [e.cause for e in out.events] == ["bad measurement"] and len(out.published) == 1
+    assert out.published[0].theta == pytest.approx(0.0) and out.published[0].x == 2.0
+
+
+def test_robots_are_tracked_apart():
+    step = OrientationStep(FacingCamera(), report=Events())
+    for k in range(3):
+        dets, cam, _ = frame_of(walkers(k), k)
+        step(dets, cam, 0)
+    other = Detections("r2", 0, T0, dets.camera, dets.detections)  # an older stamp, but another robot
+    out = step(other, CameraFrame("r2", 0, T0, cam.camera, cam.depth_mm), 0)
+    assert out.people == ()  # r2's first frame: tentative tracks only
+    assert len(step.tracks_of("r1").tracker.tracks) == 2 and len(step.tracks_of("r2").tracker.tracks) == 2
+
+
+def test_the_default_report_logs_one_line_per_cause_and_interval(caplog):
+    step = OrientationStep(FacingCamera())
+    dets, cam, _ = frame_of(walkers(0), 0)
+    step(dets, cam, 0)
+    with caplog.at_level(logging.WARNING, logger="growl.orientation"):
+        for k in (40, 80, 120):  # three time jumps within the rate-limit interval
+            dets, cam, _ = frame_of(walkers(0), k)
+            step(dets, cam, 0)
+    lines = [r.getMessage() for r in caplog.records if "time jump" in r.getMessage()]
+    assert len(lines) == 1 and "max_time_jump_s" in lines[0]
