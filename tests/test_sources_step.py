@@ -46,3 +46,22 @@ def test_replay_names_unknown_datasets():
     assert dataset_path("salsa_ps").name == "frames.jsonl"
     with pytest.raises(FileNotFoundError, match=r"known: .*salsa_ps"):
         dataset_path("no_such_set")
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--hold", "1", "--robot-motion", "turn:20"], "continuous world"),
+        (["--world", "continuous", "--hold", "1"], "--world scenes only"),
+        (["--robot-motion", "spin:3"], "robot motion 'spin:3'"),
+    ],
+)
+def test_demo_cli_refuses_contradictory_worlds_before_connecting(argv, message):
+    import argparse
+
+    from services.sources.cli import demo
+
+    parser = argparse.ArgumentParser()
+    demo.add_arguments(parser)
+    with pytest.raises(SystemExit, match=message):
+        demo.run(parser.parse_args(argv))

@@ -1,6 +1,12 @@
 """The demo camera: a stream of synthetic RGB-D frames in which groups form, change and leave.
 
-The stream is a sequence of scenes. Each scene is a layout from ``common.synthetic.sample_layout``
+Two worlds. ``DemoWorld`` (the default) renders a continuous simulation (``common.synthetic.world``):
+people walk in, join a group, stand, leave for another group or walk out, each with one persistent
+id in the frame truth, and the robot may turn or drive (``common.synthetic.robot_motion``); each
+frame then carries the robot's pose in ``odom``. ``DemoScenario`` (``--world scenes``) is the older
+sequence of independent scenes, kept for the tests and benchmarks whose figures were measured on it.
+
+In the scene world the stream is a sequence of scenes. Each scene is a layout from ``common.synthetic.sample_layout``
 (F-formation groups, singletons, walkers) held for ``hold_s`` seconds; then the next scene is
 sampled, so groups appear, change size and vanish. Within a scene the walkers walk (about 0.8 m/s
 along their facing direction) and everyone sways a little, so consecutive frames differ. Every
@@ -18,22 +24,32 @@ from typing import Any
 import numpy as np
 
 from common.camera import DEFAULT_CAMERA, CameraModel
-from common.messages.camera_frame import CameraFrame, FrameTruth
+from common.messages.camera_frame import CameraFrame, FrameTruth, OdomPose
 from common.synthetic import render, sample_layout, sample_props
 from common.synthetic.layout import SceneActor
+from common.synthetic.robot_motion import RobotMotion
+from common.synthetic.world import World, WorldConfig
 
 WALK_SPEED_M_S = 0.8
 SWAY_RAD = math.radians(3.0)
+# A person becomes visible in the continuous world's truth at SHOW_PX unoccluded pixels and stays
+# visible down to KEEP_PX: without that hysteresis a member at the back of a formation, swaying at
+# the edge of visibility, would flicker in and out of the truth several times a second.
+SHOW_PX = 800
+KEEP_PX = 400
 
 
 @dataclass(frozen=True)
 class DemoFrame:
-    """One rendered demo frame and the scene it belongs to."""
+    """One rendered demo frame and the scene it belongs to (always 0 in the continuous world);
+    ``odom`` is the robot's pose in the world when it can move (None for a still robot)."""
 
     scene: int
     rgb: np.ndarray
     depth_mm: np.ndarray
     truth: FrameTruth
+    odom: OdomPose | None = None
+    source: str = ""  # the camera frame's ``source``; empty: ``demo:scene<scene>``
 
 
 class DemoScenario:
@@ -78,6 +94,56 @@ class DemoScenario:
             scene += 1
 
 
+class DemoWorld:
+    """Iterate ``frames()`` to get ``DemoFrame``s of a continuous world at ``rate_hz`` of simulated
+    time. The people's world depends on ``seed`` (and ``config``) only; the robot's ``motion`` moves
+    the camera through it. The renderer's noise has its own generator, so a moving robot sees
+    exactly the people a still one sees."""
+
+    def __init__(
+        self,
+        seed: int = 0,
+        rate_hz: float = 10.0,
+        camera: CameraModel = DEFAULT_CAMERA,
+        render_scale: float = 1.0,
+        motion: RobotMotion | None = None,
+        config: WorldConfig | None = None,
+    ) -> None:
+        if not rate_hz > 0:
+            raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+        self.world = World(seed, config, camera)
+        self.render_rng = np.random.default_rng([seed, 1])
+        self.rate_hz = rate_hz
+        self.camera = camera
+        self.render_scale = render_scale
+        self.motion = motion or RobotMotion()
+
+    def frames(self) -> Iterator[DemoFrame]:
+        dt = 1.0 / self.rate_hz
+        index = 0
+        shown: set[str] = set()
+        while True:
+            pose = self.motion.pose_at(index * dt)
+            actors = self.world.actors_seen_from(pose)
+            props = self.world.props_seen_from(pose)
+            sf = render(actors, self.camera, self.render_rng, props=props, scale=self.render_scale, min_visible_px=KEEP_PX)
+            shown = {a for a in sf.boxes if sf.visible_px[a] >= SHOW_PX or a in shown}
+            visible = [a for a in actors if a.id in shown]
+            people: tuple[dict[str, float | str], ...] = tuple(
+                {"id": a.id, "x": float(a.x), "y": float(a.y), "theta": float(a.theta)} for a in visible
+            )
+            by_group: dict[int, list[str]] = {}
+            for a in visible:
+                if a.group is not None:
+                    by_group.setdefault(a.group, []).append(a.id)
+            groups = tuple(tuple(g) for g in by_group.values() if len(g) >= 2)
+            truth = FrameTruth(boxes={a: sf.boxes[a] for a in shown}, groups=groups, people=people)
+            odom = OdomPose(pose.x, pose.y, math.remainder(pose.yaw, 2 * math.pi)) if self.motion.moves else None
+            yield DemoFrame(0, sf.rgb, sf.depth_mm, truth, odom, "demo:world")
+            self.world.step(dt)
+            index += 1
+
+
 def _walk(actor: SceneActor, dt: float) -> SceneActor:
     if not actor.walking:
         return actor
@@ -87,6 +153,7 @@ def _walk(actor: SceneActor, dt: float) -> SceneActor:
 
 
 def camera_frame_message(frame: DemoFrame, robot: str, seq: int, stamp_ns: int, camera: CameraModel) -> CameraFrame:
+    """The ``growl.camera_frame`` of a demo frame (with its truth and, if the robot moves, its odometry)."""
     return CameraFrame(
         robot=robot,
         seq=seq,
@@ -94,6 +161,7 @@ def camera_frame_message(frame: DemoFrame, robot: str, seq: int, stamp_ns: int, 
         camera=camera.to_dict(),
         depth_mm=frame.depth_mm,
         rgb=frame.rgb,
-        source=f"demo:scene{frame.scene}",
+        source=frame.source or f"demo:scene{frame.scene}",
         truth=frame.truth,
+        odom=frame.odom,
     )
