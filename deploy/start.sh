@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Start the pipeline on this machine: a Python Zenoh router, the detector, orientation and grouper
-# services, and optionally the demo camera. Each process runs in the background with its log and
-# pid file in $GROWL_RUN_DIR; `deploy/stop.sh` stops them (by pid). Returns once every started
-# service holds its liveliness token (python -m common.health --wait ...).
+# services, and optionally the demo camera, all under one supervisor (common/runtime/supervisor.py):
+# a process that dies is restarted with a bounded exponential back-off (0.5 s doubling to 30 s), the
+# cause logged in $GROWL_RUN_DIR/supervisor.log. Each process has its log and pid file in
+# $GROWL_RUN_DIR; `deploy/stop.sh` stops the supervisor, which stops them in order. Returns once
+# every started service holds its liveliness token (python -m common.health --wait ...).
 #
 #   deploy/start.sh [--demo] [--no-router] [--only detector,orientation,grouper] [-- extra demo flags]
 #
@@ -14,7 +16,8 @@
 #   GROWL_DETECTOR_BACKEND [depth], GROWL_DETECTOR_MODEL, GROWL_ORIENTATION_MODEL, GROWL_ORIENTATION_RUNTIME [torch], GROWL_METHOD [growl],
 #   GROWL_GROUPER_MODEL      models/backends (empty = bundled defaults)
 #   GROWL_DEMO_RATE [10]     demo camera frames per second
-#   GROWL_RUN_DIR [${TMPDIR:-/tmp}/growl-$USER]   logs and pid files
+#   GROWL_RUN_DIR [${TMPDIR:-/tmp}/growl-$USER]   logs, pid files and the grouper's ?last=N history file
+#   GROWL_STOP_TIMEOUT [5]   seconds the supervisor gives each process after SIGTERM before SIGKILL
 #   GROWL_PYTHON [.venv/bin/python, created by deploy/ensure_venv.sh when missing]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -38,37 +41,45 @@ while [ $# -gt 0 ]; do
 done
 mkdir -p "$RUN"
 
-launch() {  # name, command...
-  local name=$1; shift
-  if [ -f "$RUN/$name.pid" ] && kill -0 "$(cat "$RUN/$name.pid")" 2>/dev/null; then
-    echo "start.sh: $name already running (pid $(cat "$RUN/$name.pid")); run deploy/stop.sh first" >&2; exit 1
-  fi
-  "$@" >"$RUN/$name.log" 2>&1 &
-  echo $! >"$RUN/$name.pid"
-  echo "started $name (pid $!, log $RUN/$name.log)"
-}
-
+# a process that exited stays a zombie (kill -0 succeeds) until its parent reaps it: look at its state
+alive() { local st; st=$(ps -o stat= -p "$1" 2>/dev/null) && [ -n "$st" ] && [ "${st:0:1}" != Z ]; }
+if [ -f "$RUN/supervisor.pid" ] && alive "$(cat "$RUN/supervisor.pid")"; then
+  echo "start.sh: already running (supervisor pid $(cat "$RUN/supervisor.pid")); run deploy/stop.sh first" >&2; exit 1
+fi
+export GROWL_HISTORY_DIR=${GROWL_HISTORY_DIR:-$RUN}  # the grouper keeps its ?last=N history there
+PROGRAMS=()
+q() { printf '%q ' "$@"; }  # one command line, quoted for the supervisor's shlex.split
 if [ "$ROUTER" = 1 ]; then
-  launch router "$PY" -m common.router --listen "$ROUTER_LISTEN"
-  for _ in $(seq 100); do  # the router prints one line once it listens
-    grep -q "router listening" "$RUN/router.log" 2>/dev/null && break
-    kill -0 "$(cat "$RUN/router.pid")" 2>/dev/null || { echo "start.sh: the router failed:" >&2; cat "$RUN/router.log" >&2; exit 1; }
-    sleep 0.1
-  done
+  PROGRAMS+=(--program "router=$(q "$PY" -m common.router --listen "$ROUTER_LISTEN")" --ready "router=router listening")
 fi
 IFS=',' read -r -a SERVICES <<<"$ONLY"
 for svc in "${SERVICES[@]}"; do
   case "$svc" in
-    detector|orientation|grouper) launch "$svc" "$PY" -m "services.$svc" ;;
+    detector|orientation|grouper) PROGRAMS+=(--program "$svc=$(q "$PY" -m "services.$svc")" --ready "$svc=$svc ready") ;;
     *) echo "start.sh: unknown service '$svc'" >&2; exit 2 ;;
   esac
+  [ "$ROUTER" = 1 ] && PROGRAMS+=(--after "$svc=router")
 done
+if [ "$DEMO" = 1 ]; then  # the camera starts once the services are ready (restarted like them if it dies)
+  PROGRAMS+=(--program "demo=$(q "$PY" -m services.sources demo --rate "${GROWL_DEMO_RATE:-10}" "${DEMO_ARGS[@]}")")
+  PROGRAMS+=(--after "demo=$ONLY")
+fi
+rm -f "$RUN/supervisor.stopped"
+"$PY" -m common.runtime.supervisor --run-dir "$RUN" --stop-timeout "${GROWL_STOP_TIMEOUT:-5}" "${PROGRAMS[@]}" \
+  >"$RUN/supervisor.log" 2>&1 &
+echo $! >"$RUN/supervisor.pid"
+NAMES=$([ "$ROUTER" = 1 ] && printf 'router,')$ONLY$([ "$DEMO" = 1 ] && printf ',demo')
+echo "started the supervisor (pid $!, log $RUN/supervisor.log) of $NAMES; logs and pids in $RUN"
+if [ "$ROUTER" = 1 ]; then
+  for _ in $(seq 200); do  # the router prints one line once it listens
+    grep -q "router listening" "$RUN/router.log" 2>/dev/null && break
+    alive "$(cat "$RUN/supervisor.pid")" || { echo "start.sh: the supervisor failed:" >&2; cat "$RUN/supervisor.log" >&2; exit 1; }
+    sleep 0.1
+  done
+fi
 if ! "$PY" -m common.health --wait "$ONLY" --timeout "${GROWL_START_TIMEOUT:-120}" >"$RUN/health.log" 2>&1; then
-  echo "start.sh: not every service came up; see the logs in $RUN:" >&2
+  echo "start.sh: not every service came up; see the logs in $RUN (supervisor.log says what died):" >&2
   cat "$RUN/health.log" >&2
   exit 1
 fi
 cat "$RUN/health.log"
-if [ "$DEMO" = 1 ]; then
-  launch demo "$PY" -m services.sources demo --rate "${GROWL_DEMO_RATE:-10}" "${DEMO_ARGS[@]}"
-fi

@@ -19,6 +19,7 @@ import functools
 import importlib.util
 import logging
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from common.keys import EveryRobotKeys, Keys, RobotSelection, check_chunk, robot_of_key
@@ -33,6 +34,7 @@ from common.runtime.zenoh_config import ZenohSettings
 from common.scene import Frame, Person
 from services.grouper.estimator import GroupEstimator
 from services.grouper.history import GroupsHistory
+from services.grouper.history_store import robot_history
 from services.grouper.methods import make_method
 from services.grouper.robot_outputs import RobotOutputs
 from services.grouper.step_payload import GrouperStep
@@ -84,6 +86,7 @@ def run_grouper(
     robots: RobotSelection | None = None,
     max_robots: int = DEFAULT_MAX_KEYS,
     step_options: dict[str, Any] | None = None,  # GrouperStep's tracking / temporal settings (cli/serve.py)
+    history_dir: Path | None = None,  # each robot's ?last=N history is kept there across restarts
 ) -> int:
     """Serve ``robots`` (default: ``keys.robot`` alone) in ``keys.namespace`` until a signal."""
     selection = robots or RobotSelection((keys.robot,))
@@ -92,6 +95,7 @@ def run_grouper(
         "method": method,
         "model_path": model or "",
         "history": history_size,
+        "history_dir": str(history_dir or ""),
         "robots": selection.spec,
         "max_robots": max_robots,
         "robots_seen": "",  # rt.config["robots_seen"] is updated as robots appear (only a value changes)
@@ -110,7 +114,7 @@ def run_grouper(
         rt.inbox = inbox  # one latest-only queue per robot instead of one for all
 
         def make_history(robot_keys: Keys) -> GroupsHistory:
-            return GroupsHistory(history_size)
+            return robot_history(robot_keys.robot, history_size, history_dir, logger=log)
 
         def make_publisher(robot_keys: Keys) -> Any:
             return rt.publisher(robot_keys.groups, groups.SCHEMA, "INTERACTIVE_HIGH")
@@ -145,4 +149,6 @@ def run_grouper(
         with RobotPresence(rt, selection.robots[1:]):
             # any Exception: a method failing on one odd frame must not stop the service
             StepLoop(rt, robot_checked_decode(inbox), step, publish, failures=(Exception,), explain=explain).run()
+        for robot in outputs.robots():  # the newest results, for the next start (a kill -9 loses up to 1 s)
+            outputs.get(robot).history.flush()
     return 0

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 from typing import Any
 
 from common.keys import DEFAULT_ROBOT, Keys, RobotSelection
@@ -121,6 +122,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--set", dest="settings", action="append", default=[], metavar="KEY=VALUE", help="method parameter, repeatable"
     )
     parser.add_argument("--history", type=int, default=100, help="results kept for ?last=N queries (default %(default)s)")
+    parser.add_argument(
+        "--history-dir",
+        type=Path,
+        default=os.environ.get("GROWL_HISTORY_DIR") or None,
+        help="folder where each robot's ?last=N history is kept across restarts (env GROWL_HISTORY_DIR, set by "
+        "deploy/start.sh to its run folder; default: memory only)",
+    )
     add_tracking_arguments(parser)
     parser.add_argument(
         "--max-robots",
@@ -166,4 +174,5 @@ def run(args: argparse.Namespace) -> int:
         robots=selection,
         max_robots=args.max_robots,
         step_options=step_options(args),
+        history_dir=args.history_dir,
     )
