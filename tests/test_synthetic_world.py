@@ -91,7 +91,7 @@ def test_demo_world_frames_carry_persistent_truth_and_no_odometry_when_still():
     for f in frames:
         ids = {p["id"] for p in f.truth.people}
         assert ids == set(f.truth.boxes) and all(set(g) <= ids and len(g) >= 2 for g in f.truth.groups)
-        assert f.odom is None
+        assert f.odom is None and len(f.formations) == len(f.truth.groups)
     assert {p["id"] for p in frames[0].truth.people} & {p["id"] for p in frames[-1].truth.people}
     msg = camera_frame.decode(camera_frame.encode(camera_frame_message(frames[0], "r1", 0, 1, DEFAULT_CAMERA)))
     assert msg.source == "demo:world" and msg.odom is None and msg.truth.groups == frames[0].truth.groups
@@ -130,3 +130,21 @@ def test_robot_motions():
     for bad in ("spin:3", "turn:fast", "sweep:20", "sweep:20:0", "path:0,0,0", "path:0,0,0;1,1,0@0"):
         with pytest.raises(ValueError, match="robot motion"):
             parse_robot_motion(bad)
+
+
+def test_formation_keys_follow_a_formation_and_change_when_it_forms_again():
+    world = World(6)
+    keys_seen: dict[str, set[int]] = {}
+    previous: dict[int, str] = {}
+    for _ in range(1200):
+        spots_now = {a.group for a in world.actors() if a.group is not None}
+        for spot in spots_now:
+            key = world.formation_key(spot)
+            keys_seen.setdefault(key, set()).add(spot)
+            if spot in previous and previous[spot] != key:
+                # a new key only after the spot held no formation for a while
+                assert int(key.split(".")[1]) == int(previous[spot].split(".")[1]) + 1
+            previous[spot] = key
+        world.step(0.1)
+    assert all(len(spots) == 1 for spots in keys_seen.values())
+    assert len(keys_seen) > len(world.spots), "no formation dissolved and formed again in two minutes"

@@ -102,7 +102,10 @@ class World:
         self.spots = self._place_spots()
         self.props = self._place_props()
         self.people: list[_Person] = []
+        self._formation_count = [0] * len(self.spots)  # formations each spot has held so far
+        self._formed = [False] * len(self.spots)
         self._populate()
+        self._update_formations()
 
     # -- set-up ---------------------------------------------------------------------------------
 
@@ -326,6 +329,21 @@ class World:
                 if self._walk(p, p.exit, dt) < 0.05:
                     gone.append(p)
         self.people = [p for p in self.people if p not in gone]
+        self._update_formations()
+
+    def _update_formations(self) -> None:
+        """A spot's formation exists while two or more people have joined it; when it dissolves and
+        later forms again, that is a new formation (a new key)."""
+        for s in range(len(self.spots)):
+            formed = sum(1 for p in self.people if p.joined and p.spot == s) >= 2
+            if formed and not self._formed[s]:
+                self._formation_count[s] += 1
+            self._formed[s] = formed
+
+    def formation_key(self, spot: int) -> str:
+        """The identity of the formation now at ``spot`` (``"f<spot>.<n>"``: its n-th formation), so
+        that a true group can be followed through members joining and leaving."""
+        return f"f{spot}.{self._formation_count[spot]}"
 
     # -- views ----------------------------------------------------------------------------------
 

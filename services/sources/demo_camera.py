@@ -50,6 +50,7 @@ class DemoFrame:
     truth: FrameTruth
     odom: OdomPose | None = None
     source: str = ""  # the camera frame's ``source``; empty: ``demo:scene<scene>``
+    formations: tuple[str, ...] = ()  # continuous world: the identity of each of truth.groups (World.formation_key)
 
 
 class DemoScenario:
@@ -136,10 +137,12 @@ class DemoWorld:
             for a in visible:
                 if a.group is not None:
                     by_group.setdefault(a.group, []).append(a.id)
-            groups = tuple(tuple(g) for g in by_group.values() if len(g) >= 2)
+            kept = [(spot, tuple(g)) for spot, g in by_group.items() if len(g) >= 2]
+            groups = tuple(g for _, g in kept)
+            formations = tuple(self.world.formation_key(spot) for spot, _ in kept)
             truth = FrameTruth(boxes={a: sf.boxes[a] for a in shown}, groups=groups, people=people)
             odom = OdomPose(pose.x, pose.y, math.remainder(pose.yaw, 2 * math.pi)) if self.motion.moves else None
-            yield DemoFrame(0, sf.rgb, sf.depth_mm, truth, odom, "demo:world")
+            yield DemoFrame(0, sf.rgb, sf.depth_mm, truth, odom, "demo:world", formations)
             self.world.step(dt)
             index += 1
 
