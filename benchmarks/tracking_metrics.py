@@ -29,6 +29,7 @@ Counting rules (fixed before any measurement):
 
 from __future__ import annotations
 
+import itertools
 import math
 import statistics
 from collections import Counter
@@ -125,7 +126,7 @@ def person_scores(frames: Sequence[TrackedFrame], max_m: float = MATCH_M) -> Per
 def partition_changes(partitions: Sequence[Sequence[Sequence[str]]]) -> int:
     """How many frames' groups (of two or more, as sets of ids) differ from the previous frame's."""
     sets = [frozenset(frozenset(g) for g in groups if len(g) >= 2) for groups in partitions]
-    return sum(1 for a, b in zip(sets, sets[1:]) if a != b)
+    return sum(1 for a, b in itertools.pairwise(sets) if a != b)
 
 
 def match_groups(frame: TrackedFrame, to_actor: Mapping[str, str], threshold: float = GROUP_MATCH) -> dict[str, str]:
@@ -184,7 +185,7 @@ def group_scores(frames: Sequence[TrackedFrame], max_m: float = MATCH_M) -> Grou
     start = frames[0].t_s
     formed = [k for k, t in first_seen.items() if t > start]  # formed during the run, not already there
     delays = [first_matched[k] - first_seen[k] for k in formed if k in first_matched]
-    switches = [sum(1 for a, b in zip(ids, ids[1:]) if a != b) for ids in matched_ids.values()]
+    switches = [sum(1 for a, b in itertools.pairwise(ids) if a != b) for ids in matched_ids.values()]
     dt = (frames[-1].t_s - start) / max(len(frames) - 1, 1)
     return GroupScores(
         partition_changes=partition_changes([list(f.groups.values()) for f in frames]),
