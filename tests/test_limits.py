@@ -63,6 +63,7 @@ def test_the_version_must_be_exactly_the_integer(module, v):
 
 def test_a_payload_over_its_byte_limit_is_refused_before_unpacking():
     data = _pack({"schema": "growl.people", "v": 1, "pad": b"\x00" * LIMITS.people_bytes})
+    assert len(data) > LIMITS.people_bytes
     with pytest.raises(LimitError, match=rf"growl.people: payload {len(data)} bytes > limit {LIMITS.people_bytes}"):
         people.decode(data)
 
@@ -78,7 +79,9 @@ def test_detections_over_the_per_frame_limit_are_refused_naming_the_count_and_li
 
 def test_people_over_the_per_frame_limit_are_refused_naming_the_count_and_limit():
     assert len(people.decode(_people(LIMITS.people)).people) == LIMITS.people
-    with pytest.raises(LimitError, match=rf"growl.people.people: 10000 entries > limit {LIMITS.people}"):
+    with pytest.raises(LimitError, match=rf"growl.people.people: 1000 entries > limit {LIMITS.people}"):
+        people.decode(_people(1000))
+    with pytest.raises(LimitError, match=rf"growl.people: payload \d+ bytes > limit {LIMITS.people_bytes}"):
         people.decode(_people(10_000))
 
 
@@ -90,8 +93,8 @@ def test_one_msgpack_container_over_the_wire_limit_is_refused_while_parsing():
 
 
 def test_many_small_maps_are_refused_by_the_total_entry_budget():
-    # 300,000 empty maps: 300 KB on the wire, ~20 MB of Python dicts if msgpack built them all
-    obj = {"schema": "growl.people", "v": 1, "junk": [[{}] * 1000 for _ in range(300)]}
+    # 200,000 empty maps: 200 KB on the wire, ~13 MB of Python dicts if msgpack built them all
+    obj = {"schema": "growl.people", "v": 1, "junk": [[{}] * 1000 for _ in range(200)]}
     data = _pack(obj)
     assert len(data) < LIMITS.people_bytes
     with pytest.raises(LimitError, match=rf"more than {LIMITS.wire_total_entries} list and map entries"):
@@ -316,7 +319,7 @@ def test_step_loop_rejects_an_output_its_publisher_refuses():
 def test_a_rejected_payload_is_counted_with_its_limit_reason():
     rt = runtime()
     loop = StepLoop(rt, people.decode, lambda m, r: m, lambda out: None, wait_s=0.0)
-    rt.inbox.push(KEY, _people(10_000))
+    rt.inbox.push(KEY, _people(1000))
     assert loop.run_once() is None
     assert rt.counters["rejected"] == 1
-    assert f"people: 10000 entries > limit {LIMITS.people}" in (rt.last_rejection or "")
+    assert f"people: 1000 entries > limit {LIMITS.people}" in (rt.last_rejection or "")

@@ -27,12 +27,14 @@ class Limits:
     # per schema: a camera frame carries images, the others only small fields
     camera_frame_bytes: int = 24 * 1024 * 1024  # raw 2048x2048 depth (8 MiB) + raw RGB (12 MiB) fit
     detections_bytes: int = 256 * 1024
-    people_bytes: int = 1024 * 1024
+    people_bytes: int = 256 * 1024  # 256 people with boxes and tracks take ~50 KB
     groups_bytes: int = 8 * 1024 * 1024  # people plus the pair-probability matrix
     service_info_bytes: int = 256 * 1024
     # -- inside msgpack (passed to its unpacker: bounds each container and the total) -----------
     wire_container_len: int = 65_536  # entries of one msgpack array or map
-    wire_total_entries: int = 200_000  # entries of all arrays and maps of one payload together
+    # entries of all arrays and maps of one payload together (each container counts one more): a
+    # full people payload (256 people) has ~3,500; the count stops a parse of tiny maps early
+    wire_total_entries: int = 20_000
     wire_str_bytes: int = 65_536  # one msgpack string (fields have tighter limits below)
     # -- images --------------------------------------------------------------------------------
     image_side_px: int = 4096  # width and height each
