@@ -34,6 +34,7 @@ from benchmarks.random_layouts import random_scene
 from common.messages.groups import GroupEntry, Groups
 from common.messages.people import People, PersonEntry
 from common.messages.trace import Stage
+from services.grouper.group_tracking import GroupTrackerParams
 from services.grouper.service import load_method
 from services.grouper.step_payload import GrouperStep
 
@@ -68,7 +69,7 @@ def two_call_step(step: GrouperStep, msg: People, received_ns: int) -> Groups:
             sub = probs[np.ix_(rows, rows)]
             confidence = float(np.clip(sub[~np.eye(len(rows), dtype=bool)].mean(), 0.0, 1.0))
         cx, cy = positions[rows].mean(axis=0)
-        entries.append(GroupEntry(gid, tuple(group), confidence, (float(cx), float(cy))))
+        entries.append(GroupEntry(str(gid), tuple(group), confidence, (float(cx), float(cy))))
     now = step.clock()
     stage = Stage("grouper", step.model.model_id, step.model.sha256, step.incarnation, received_ns, now)
     return Groups(
@@ -89,9 +90,22 @@ def payloads(n: int, count: int, rng: np.random.Generator) -> list[People]:
     return out
 
 
+def same_groups(a: Groups, b: Groups) -> bool:
+    """Same member sets with the same confidences (group ids and member order aside: the tracked step
+    names groups by track and sorts members)."""
+    def norm(g: Groups) -> dict[frozenset[str], float | None]:
+        return {frozenset(e.members): e.confidence for e in g.groups}
+
+    def close(x: float | None, y: float | None) -> bool:
+        return (x is None and y is None) or (x is not None and y is not None and abs(x - y) <= 1e-6)
+
+    na, nb = norm(a), norm(b)
+    return na.keys() == nb.keys() and all(close(na[k], nb[k]) for k in na)
+
+
 def _same(a: Groups, b: Groups) -> bool:
     """Same groups, confidences and pair probabilities (bit for bit: one network, same inputs)."""
-    if a.groups != b.groups:
+    if not same_groups(a, b):
         return False
     if a.pair_probabilities is None or b.pair_probabilities is None:
         return a.pair_probabilities is None and b.pair_probabilities is None
@@ -106,8 +120,12 @@ def grouper_step_data(repeats: int = REPEATS, sizes: tuple[int, ...] = SIZES, sc
                          f"got {repeats}, {scenes_per_size}, {sizes}")
     torch.set_num_threads(1)
     estimator = load_method("growl", {}, None)
-    step = GrouperStep("growl", estimator)
-    variants = {"before": lambda m: two_call_step(step, m, 0), "after": lambda m: step(m, 0)}
+    step = GrouperStep("growl", estimator, tracking=GroupTrackerParams(confirm_s=0.0))
+    def tracked(m: People) -> Groups:
+        step.robots.clear()  # each call from a fresh tracking state: the payloads repeat one stamp
+        return step(m, 0)
+
+    variants = {"before": lambda m: two_call_step(step, m, 0), "after": tracked}
     rng = np.random.default_rng(SEED)
     rows = []
     t_start = time.perf_counter()

@@ -3,8 +3,9 @@ publishes, and its section is rendered from the result dict alone."""
 
 import numpy as np
 
-from benchmarks.bench_grouper_step import grouper_step_section, payloads, two_call_step
+from benchmarks.bench_grouper_step import grouper_step_section, payloads, same_groups, two_call_step
 from services.grouper.estimator import GroupEstimator
+from services.grouper.group_tracking import GroupTrackerParams
 from services.grouper.step_payload import GrouperStep
 
 
@@ -22,10 +23,11 @@ class Halves(GroupEstimator):
 
 
 def test_the_old_two_call_step_publishes_what_the_step_publishes():
-    step = GrouperStep("halves", Halves(), clock=lambda: 7)
+    step = GrouperStep("halves", Halves(), clock=lambda: 7, tracking=GroupTrackerParams(confirm_s=0.0))
     for msg in payloads(6, 3, np.random.default_rng(0)):
+        step.robots.clear()  # the payloads share one stamp: each from a fresh tracking state
         old, new = two_call_step(step, msg, 1), step(msg, 1)
-        assert old.groups == new.groups and old.pair_ids == new.pair_ids
+        assert old.groups and same_groups(old, new) and old.pair_ids == new.pair_ids
         assert np.array_equal(old.pair_probabilities, new.pair_probabilities)
         assert old.trace == new.trace
 

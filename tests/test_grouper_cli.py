@@ -268,3 +268,32 @@ def test_real_command_line_exit_codes(scene, tmp_path):
     )
     assert bad.returncode == 2
     assert bad.stderr.strip() == "python -m services.grouper predict: error: parameter 'stride_cm' expects float, got 'wide'"
+
+
+def test_evaluate_temporal_prints_both_modes(scene, capsys):
+    code, out, err = _cli(
+        ["evaluate", "--method", "proximity", "--data", str(scene), "--protocol", "temporal", "--temporal"], capsys
+    )
+    assert code == 0, err
+    assert "temporal mode, same models (memory chosen on validation per run:" in out
+    code, out, _ = _cli(
+        ["evaluate", "--method", "proximity", "--data", str(scene), "--protocol", "temporal", "--temporal", "--json"], capsys
+    )
+    result = json.loads(out)
+    assert result["temporal"] and "memory" in result["runs"][0]["temporal"]
+    assert result["temporal_summary"]["T=2/3"]["f1"]["mean"] == pytest.approx(
+        result["runs"][0]["temporal"]["scores"]["T=2/3"]["f1"]
+    )
+
+
+def test_predict_temporal_streams_and_memory_errors(scene, tmp_path, capsys):
+    out_path = tmp_path / "out.jsonl"
+    argv = ["predict", "--method", "proximity", "--set", "distance_m=1.2", "--data", str(scene), "--out", str(out_path)]
+    code, out, err = _cli([*argv, "--temporal", "--memory", "0.5"], capsys)
+    assert code == 0, err
+    assert "temporal, memory 0.5" in out
+    assert score_frames([f.groups for f in read_frames(scene)], [f.groups for f in read_frames(out_path)]).f1 == 1.0
+    code, _, err = _cli([*argv, "--memory", "0.5"], capsys)
+    assert code != 0 and "--memory is used only with --temporal" in err
+    code, _, err = _cli([*argv, "--temporal", "--memory", "1.5"], capsys)
+    assert code != 0 and "--memory: must be in [0, 1)" in err

@@ -1,11 +1,13 @@
 """Round trips and rejections of every wire payload (common/messages)."""
 
+from dataclasses import replace
+
 import msgpack
 import numpy as np
 import pytest
 
 from common.detection import Detection
-from common.messages import MessageError, camera_frame, detections, groups, people, service_info
+from common.messages import MessageError, camera_frame, codec, detections, groups, people, service_info
 from common.messages.camera_frame import CameraFrame, FrameTruth
 from common.messages.detections import Detections
 from common.messages.groups import GroupEntry, GroupModel, Groups
@@ -169,7 +171,7 @@ def make_groups() -> Groups:
         9,
         10,
         ppl,
-        (GroupEntry(0, ("a", "b"), 0.9, (0.5, 0.0)),),
+        (GroupEntry("g7", ("a", "b"), 0.9, (0.5, 0.0), 3, 1.5),),
         GroupModel("growl", "growl-v1", "cd" * 32),
         12.5,
         "robot",
@@ -185,6 +187,88 @@ def test_groups_round_trip():
     assert back.member_groups() == (("a", "b"),)
     assert np.array_equal(back.pair_probabilities, msg.pair_probabilities) and back.pair_ids == ("a", "b", "c")
     assert back.model == msg.model and back.latency_ms == 12.5 and back.people == msg.people
+    assert back.groups == msg.groups and back.groups[0].id == "g7" and back.groups[0].age_s == 1.5
+
+
+def test_groups_v1_payload_is_refused():
+    """v2 changed what a group id means: a v1 reader's payload must not be misread, nor v2 by v1 readers."""
+    obj = msgpack.unpackb(groups.encode(make_groups()), raw=False)
+    obj["v"] = 1
+    with pytest.raises(MessageError, match="version"):
+        groups.decode(msgpack.packb(obj, use_bin_type=True))
+
+
+def test_groups_tentative_round_trip_and_disjoint_from_confirmed():
+    msg = replace(make_groups(), tentative=(GroupEntry("g8", ("c", "b"), None, (3.0, 2.5), 9, 0.2),))
+    with pytest.raises(MessageError, match="'b' is in two groups"):
+        groups.decode(groups.encode(msg))
+    ok = replace(msg, groups=(), tentative=msg.tentative)
+    assert groups.decode(groups.encode(ok)).tentative == ok.tentative
+
+
+def test_groups_dense_matrix_up_to_the_limit_then_sparse():
+    n = groups.MAX_DENSE_PAIR_PEOPLE + 1
+    ppl = tuple(PersonEntry(f"p{k}", float(k), 0.0, 0.0) for k in range(n))
+    matrix = np.zeros((n, n), np.float32)
+    matrix[0, 1] = matrix[1, 0] = 0.8
+    matrix[2, 3] = matrix[3, 2] = 0.01  # below the floor: left out
+    small = replace(make_groups(), groups=(), people=ppl[:-1], pair_ids=tuple(p.id for p in ppl[:-1]))
+    small = replace(small, pair_probabilities=matrix[:-1, :-1])
+    back = groups.decode(groups.encode(small))
+    assert back.pair_sparse is None and np.array_equal(back.pair_probabilities, matrix[:-1, :-1])
+    big = replace(small, people=ppl, pair_ids=tuple(p.id for p in ppl), pair_probabilities=matrix)
+    back = groups.decode(groups.encode(big))
+    assert back.pair_probabilities is None and back.pair_sparse is not None
+    assert back.pair_sparse.i.tolist() == [0] and back.pair_sparse.j.tolist() == [1]
+    assert back.pair_sparse.p.tolist() == pytest.approx([0.8])
+
+
+def test_groups_payload_of_10000_people_stays_small():
+    """Issue 15: the pair part of a groups payload is bounded whatever the number of people."""
+    n = 10_000
+    ids = tuple(f"p{k}" for k in range(n))
+    rng = np.random.default_rng(0)
+    i = rng.integers(0, n, 300_000)
+    j = rng.integers(0, n, 300_000)
+    p = rng.uniform(0.0, 1.0, 300_000)
+    sparse = groups.SparsePairs.from_triples(i, j, p)
+    assert len(sparse) == groups.MAX_SPARSE_PAIRS and float(sparse.p.min()) >= groups.SPARSE_PAIR_FLOOR
+    assert float(sparse.p.min()) >= float(np.sort(p[i != j])[-groups.MAX_SPARSE_PAIRS])  # the most probable kept
+    msg = replace(make_groups(), people=(), groups=(), pair_ids=ids, pair_probabilities=None, pair_sparse=sparse)
+    data = groups.encode(msg)
+    pair_bytes = len(data) - len(groups.encode(replace(msg, pair_ids=None, pair_sparse=None)))
+    dense_bytes = 4 * n * n
+    assert pair_bytes < 12 * groups.MAX_SPARSE_PAIRS + 10 * n + 1024  # triples plus the id list
+    assert pair_bytes * 1000 < dense_bytes
+
+
+@pytest.mark.parametrize(
+    ("mutate", "match"),
+    [
+        (lambda sp: {**sp, "p": {**sp["p"], "data": b"\x00\x00\xc0\x7f" + sp["p"]["data"][4:]}}, r"finite and in \[0, 1\]"),
+        (lambda sp: {**sp, "i": sp["j"], "j": sp["i"]}, "0 <= i < j"),
+        (lambda sp: {**sp, "p": {**sp["p"], "shape": [0], "data": b""}}, "same length"),
+    ],
+)
+def test_groups_sparse_pairs_are_checked(mutate, match):
+    n = groups.MAX_DENSE_PAIR_PEOPLE + 2
+    ppl = tuple(PersonEntry(f"p{k}", float(k), 0.0, 0.0) for k in range(n))
+    matrix = np.zeros((n, n), np.float32)
+    matrix[0, 1] = matrix[1, 0] = 0.8
+    msg = replace(make_groups(), groups=(), people=ppl, pair_ids=tuple(p.id for p in ppl), pair_probabilities=matrix)
+    obj = msgpack.unpackb(groups.encode(msg), raw=False)
+    obj["pair_probabilities"]["sparse"] = mutate(obj["pair_probabilities"]["sparse"])
+    with pytest.raises(MessageError, match=match):
+        groups.decode(msgpack.packb(obj, use_bin_type=True))
+
+
+def test_groups_dense_matrix_above_the_limit_is_refused():
+    n = groups.MAX_DENSE_PAIR_PEOPLE + 1
+    ppl = tuple(PersonEntry(f"p{k}", float(k), 0.0, 0.0) for k in range(n))
+    obj = msgpack.unpackb(groups.encode(replace(make_groups(), groups=(), people=ppl, pair_ids=None, pair_probabilities=None)))
+    obj["pair_probabilities"] = {"ids": [p.id for p in ppl], "dense": codec.encode_array(np.zeros((n, n), np.float32))}
+    with pytest.raises(MessageError, match=f"{n} ids > limit {n - 1}"):
+        groups.decode(msgpack.packb(obj, use_bin_type=True))
 
 
 @pytest.mark.parametrize(
@@ -195,7 +279,11 @@ def test_groups_round_trip():
         (["groups", 0, "confidence"], 1.5, r"must be in \[0, 1\]"),
         (["pair_probabilities", "ids"], ["a", "b"], "does not match 2 ids"),
         (["model", "sha256"], KeyError, "missing field 'sha256'"),
-        (["pair_probabilities", "matrix", "data"], b"\x00\x00\xc0\x7f" * 9, r"finite and in \[0, 1\]"),
+        (["pair_probabilities", "dense", "data"], b"\x00\x00\xc0\x7f" * 9, r"finite and in \[0, 1\]"),
+        (["groups", 0, "id"], 3, "must be a string"),
+        (["groups", 0, "id"], "", "non-empty"),
+        (["groups", 0, "age_s"], -1.0, "must be >= 0"),
+        (["groups", 0, "first_seen_ns"], KeyError, "missing field 'first_seen_ns'"),
     ],
 )
 def test_groups_decoder_checks_consistency(path, value, match):

@@ -20,7 +20,7 @@ from typing import Any
 
 from common.keys import ALL_GROUPS, GROUPS_PREFIX, check_chunk
 from common.messages import MessageError, groups
-from common.messages.groups import Groups
+from common.messages.groups import GroupEntry, Groups
 from common.runtime.zenoh_config import DEFAULT_ROUTER, ZenohSettings, open_session
 
 
@@ -97,6 +97,28 @@ class GroupsClient:
         self._subscribers.append(self.session.declare_subscriber(key, callback))
 
 
+def _entry_to_dict(e: GroupEntry) -> dict[str, Any]:
+    return {
+        "id": e.id,
+        "members": list(e.members),
+        "confidence": e.confidence,
+        "center": list(e.center),
+        "first_seen_ns": e.first_seen_ns,
+        "age_s": round(e.age_s, 3),
+    }
+
+
+def _pairs_to_dict(g: Groups) -> dict[str, Any] | None:
+    """The dense matrix as rows, or the sparse form as ``[i, j, p]`` triples (as on the wire)."""
+    ids = list(g.pair_ids or ())
+    if g.pair_probabilities is not None:
+        return {"ids": ids, "dense": [[round(float(v), 4) for v in row] for row in g.pair_probabilities]}
+    if g.pair_sparse is not None:
+        sp = g.pair_sparse
+        return {"ids": ids, "sparse": [[int(i), int(j), round(float(p), 4)] for i, j, p in zip(sp.i, sp.j, sp.p)]}
+    return None
+
+
 def groups_to_dict(g: Groups) -> dict[str, Any]:
     """A JSON-ready view of a groups payload."""
     return {
@@ -106,15 +128,12 @@ def groups_to_dict(g: Groups) -> dict[str, Any]:
         "frame_id": g.frame_id,
         "latency_ms": round(g.latency_ms, 3),
         "model": {"method": g.model.method, "model_id": g.model.model_id, "sha256": g.model.sha256},
-        "groups": [
-            {"id": e.id, "members": list(e.members), "confidence": e.confidence, "center": list(e.center)} for e in g.groups
-        ],
+        "groups": [_entry_to_dict(e) for e in g.groups],
+        "tentative": [_entry_to_dict(e) for e in g.tentative],
         "people": [
             {"id": p.id, "x": p.x, "y": p.y, "theta": p.theta, "box": None if p.box is None else list(p.box)} for p in g.people
         ],
-        "pair_probabilities": None
-        if g.pair_probabilities is None
-        else {"ids": list(g.pair_ids or ()), "matrix": [[round(float(v), 4) for v in row] for row in g.pair_probabilities]},
+        "pair_probabilities": _pairs_to_dict(g),
         "trace": [
             {
                 "service": s.service,
@@ -135,7 +154,7 @@ def format_groups(g: Groups) -> str:
     parts = []
     for e in g.groups:
         conf = "" if e.confidence is None else f" {e.confidence:.2f}"
-        parts.append("{" + ",".join(e.members) + "}" + conf)
+        parts.append(f"{e.id}{{" + ",".join(e.members) + "}" + conf + f" {e.age_s:.1f} s")
     singles = [p.id for p in g.people if p.id not in grouped]
     return (
         f"groups/{g.robot} seq {g.seq} ({g.latency_ms:.1f} ms, {g.model.method} {g.model.model_id}): "

@@ -5,6 +5,11 @@ over ``seeds`` training seeds on protocols whose splits are fixed. Test frames a
 Setti's metric at T = 2/3 and T = 1 (the canonical numbers) and, for comparison with the GROWL
 paper only, with the GROWL-compatible scorer. The result is a plain dict ready for ``json.dumps``:
 per-run scores and a summary of mean ± std over runs (std with ddof = 1; 0 for a single run).
+
+With ``temporal=True`` each run also scores the causal temporal mode (``services/grouper/temporal``)
+with the same fitted model: its filter factor is chosen on the split's validation frames processed
+as streams in time order, then every test stream is processed in time order from a fresh filter.
+Both the single-frame and the temporal scores of one model come from the same run.
 """
 
 from __future__ import annotations
@@ -22,6 +27,9 @@ from common.scene import Frame
 from services.grouper.estimator import GroupEstimator
 from services.grouper.methods import make_method
 from services.grouper.protocols import Split, make_splits, with_auxiliary_training
+from services.grouper.temporal.frame_scores import FrameScorer
+from services.grouper.temporal.selection import choose_memory, describe, run_streams
+from services.grouper.temporal.streams import split_streams
 
 THRESHOLDS = {"T=2/3": TWO_THIRDS, "T=1": 1.0}
 LEAKY_PROTOCOLS = {"paper": "random frame-level split of a 3-s sequence: temporally leaky, for paper comparison only"}
@@ -37,9 +45,18 @@ def score_predictions(test: Sequence[Frame], predictions: Sequence[Sequence[Sequ
 
 
 def run_split(
-    method: str, params: dict[str, Any], split: Split, estimator_factory: Callable[..., GroupEstimator] = make_method
+    method: str,
+    params: dict[str, Any],
+    split: Split,
+    estimator_factory: Callable[..., GroupEstimator] = make_method,
+    temporal: bool = False,
+    positions: dict[int, int] | None = None,
 ) -> dict[str, Any]:
-    """Fit on ``split.train`` (choosing on ``split.validation``), predict and score ``split.test``."""
+    """Fit on ``split.train`` (choosing on ``split.validation``), predict and score ``split.test``.
+
+    ``temporal``: also score the temporal mode of the same fitted model (``run["temporal"]``);
+    ``positions`` (``id(frame)`` -> index in its file) lets streams break where frames are not
+    consecutive."""
     estimator = estimator_factory(method, **params)
     t0 = time.perf_counter()
     estimator.fit(split.train, split.validation or None)
@@ -47,6 +64,9 @@ def run_split(
     t0 = time.perf_counter()
     predictions = [estimator.predict(f) for f in split.test]
     predict_s = time.perf_counter() - t0
+    extra: dict[str, Any] = {}
+    if temporal:
+        extra["temporal"] = run_temporal(estimator, split, positions)
     return {
         "split": split.name,
         "n_train": len(split.train),
@@ -59,6 +79,23 @@ def run_split(
         "fit_s": fit_s,
         "predict_ms_per_frame": 1000.0 * predict_s / max(1, len(split.test)),
         "scores": score_predictions(split.test, predictions),
+        **extra,
+    }
+
+
+def run_temporal(estimator: GroupEstimator, split: Split, positions: dict[int, int] | None = None) -> dict[str, Any]:
+    """The temporal mode of a fitted estimator on one split: memory chosen on the validation
+    streams, test streams run in time order, scored like the single-frame predictions."""
+    validation = split_streams(split.validation, positions)
+    memory, table = choose_memory(estimator, validation)
+    test_streams = split_streams(split.test, positions)
+    predictions = run_streams(estimator, test_streams, memory)
+    ordered = [f for s in test_streams for f in s]
+    return {
+        **describe(memory, table, FrameScorer(estimator)),
+        "validation_streams": len(validation),
+        "test_streams": len(test_streams),
+        "scores": score_predictions(ordered, predictions),
     }
 
 
@@ -72,6 +109,7 @@ def evaluate(
     progress: Callable[[str], None] | None = None,
     auxiliary: Sequence[Frame] = (),
     repeat: int = 1,
+    temporal: bool = False,
 ) -> dict[str, Any]:
     """Evaluate ``method`` under ``protocol``.
 
@@ -87,6 +125,8 @@ def evaluate(
         auxiliary: frames of other datasets added to every split's training part (never to its
             validation or test part), with the split's own training frames repeated ``repeat``
             times; see ``protocols.with_auxiliary_training``.
+        temporal: also score the temporal mode of every fitted model (streams: one per sequence
+            of ``frames`` / ``train_frames`` in file order, see ``temporal.streams``).
     """
     params = dict(params or {})
     probe = make_method(method, **params)  # fail early on unknown method or parameter
@@ -107,17 +147,25 @@ def evaluate(
             if has_seed:  # paper: one training seed per random split; else k-th seed on a fixed split
                 p["seed"] = base_seed + (index if protocol == "paper" else k)
             runs_per_split.append((split, p))
+    positions = {id(f): i for i, f in enumerate(frames)}
+    positions = _train_positions(positions, train_frames)
     runs = []
     for split, p in runs_per_split:
-        run = run_split(method, p, split)
+        run = run_split(method, p, split, temporal=temporal, positions=positions)
         if "seed" in p:
             run["seed"] = p["seed"]
         runs.append(run)
         if progress:
             s = run["scores"]
+            t = run["temporal"]["scores"] if temporal else None
             progress(
                 f"{method} {split.name}{' seed ' + str(p['seed']) if 'seed' in p else ''}: "
                 f"F1@2/3 {s['T=2/3']['f1']:.3f}  F1@1 {s['T=1']['f1']:.3f}  ({run['fit_s']:.1f} s fit)"
+                + (
+                    f"  temporal (memory {run['temporal']['memory']:g}): F1@2/3 {t['T=2/3']['f1']:.3f}  F1@1 {t['T=1']['f1']:.3f}"
+                    if t
+                    else ""
+                )
             )
     return {
         "method": method,
@@ -129,9 +177,20 @@ def evaluate(
         "n_train_frames": len(train_frames or []),
         "n_auxiliary_frames": len(auxiliary),
         "repeat": repeat,
+        "temporal": temporal,
         "runs": runs,
         "summary": summarise(runs),
+        **({"temporal_summary": summarise([r["temporal"] for r in runs])} if temporal else {}),
     }
+
+
+def _train_positions(positions: dict[int, int], train_frames: Sequence[Frame] | None) -> dict[int, int]:
+    """``positions`` with the training file's frames after the data file's, one index apart, so a
+    stream never runs from the end of one file into the start of the next."""
+    base = len(positions) + 1
+    for i, f in enumerate(train_frames or []):
+        positions.setdefault(id(f), base + i)
+    return positions
 
 
 def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -163,6 +222,13 @@ def format_table(result: dict[str, Any]) -> str:
     for name in THRESHOLDS:
         cells = [f"{s[name][k]['mean']:.3f} ± {s[name][k]['std']:.3f}" for k in ("precision", "recall", "f1")]
         lines.append(f"{name:8} " + " ".join(f"{c:>15}" for c in cells))
+    if result.get("temporal"):
+        t = result["temporal_summary"]
+        memories = ", ".join(f"{r['temporal']['memory']:g}" for r in result["runs"])
+        lines.append(f"temporal mode, same models (memory chosen on validation per run: {memories}):")
+        for name in THRESHOLDS:
+            cells = [f"{t[name][k]['mean']:.3f} ± {t[name][k]['std']:.3f}" for k in ("precision", "recall", "f1")]
+            lines.append(f"{name:8} " + " ".join(f"{c:>15}" for c in cells))
     g = s["growl_compat"]
     lines.append(f"(GROWL-paper scorer, lenient, for comparison only: F1 {g['f1']['mean']:.3f} ± {g['f1']['std']:.3f})")
     for run in result["runs"]:

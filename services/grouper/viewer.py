@@ -8,6 +8,7 @@ centre, x (forward) up, y (left) to the left, a 1 m grid, the camera's field of 
 from __future__ import annotations
 
 import math
+import zlib
 
 import cv2
 import numpy as np
@@ -30,11 +31,16 @@ PALETTE = [
 GREY = (150, 150, 150)
 
 
+def group_colour(group_id: str) -> tuple[int, int, int]:
+    """A group track's colour, the same in every frame (CRC-32 of its id: stable across processes)."""
+    return PALETTE[zlib.crc32(group_id.encode()) % len(PALETTE)]
+
+
 def colour_of(groups: Groups) -> dict[str, tuple[int, int, int]]:
     colours = {p.id: GREY for p in groups.people}
     for g in groups.groups:
         for pid in g.members:
-            colours[pid] = PALETTE[g.id % len(PALETTE)]
+            colours[pid] = group_colour(g.id)
     return colours
 
 
@@ -91,7 +97,7 @@ def draw_top_down(
 
     colours = colour_of(groups)
     for g in groups.groups:
-        c = PALETTE[g.id % len(PALETTE)]
+        c = group_colour(g.id)
         members = [p for p in groups.people if p.id in g.members]
         radius = max(math.hypot(p.x - g.center[0], p.y - g.center[1]) for p in members) + 0.35
         cv2.circle(img, to_px(*g.center), max(3, int(radius * scale)), c, 1, cv2.LINE_AA)

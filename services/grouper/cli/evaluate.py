@@ -2,10 +2,12 @@
 
     python -m services.grouper evaluate --method gcff --data ../shared/datasets/cocktail_party/frames.jsonl \\
         --protocol folds5 [--train FILE ...] [--auxiliary FILE ... [--repeat K]] [--seeds N] \\
-        [--orientation head|body] [--set KEY=VALUE ...] [--json]
+        [--orientation head|body] [--set KEY=VALUE ...] [--temporal] [--json]
 
 Prints P, R and F1 (Setti's metric) at T = 2/3 and T = 1, mean ± std over seeds or folds; ``--json``
 prints the full result (per-run scores, parameters and fitted attributes, the GROWL-compatible score) instead.
+``--temporal`` also scores the causal temporal mode of each fitted model (services/grouper/temporal):
+the data file is read as streams in file order, one per sequence, with the ids as given.
 """
 
 from __future__ import annotations
@@ -41,6 +43,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--repeat", type=int, default=1, help="repeat each split's own training frames K times beside --auxiliary"
     )
     parser.add_argument("--seeds", type=int, default=None, help="paper: random splits (default 5); else training seeds")
+    parser.add_argument(
+        "--temporal",
+        action="store_true",
+        help="also score the temporal mode of the same models (filter factor chosen on validation streams)",
+    )
     parser.add_argument("--json", action="store_true", help="print the full result as JSON")
     parser.add_argument("--quiet", action="store_true", help="no per-run progress on stderr")
 
@@ -56,7 +63,9 @@ def run(args: argparse.Namespace) -> int:
     if args.repeat < 1:
         raise ValueError(f"--repeat must be >= 1, got {args.repeat}")
     progress = None if args.quiet or args.json else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    result = evaluate(args.method, frames, args.protocol, params, train, args.seeds, progress, auxiliary, args.repeat)
+    result = evaluate(
+        args.method, frames, args.protocol, params, train, args.seeds, progress, auxiliary, args.repeat, args.temporal
+    )
     result["data"] = args.data
     result["train"] = list(args.train)
     result["auxiliary"] = list(args.auxiliary)

@@ -29,9 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def group_signature(g) -> tuple:
-    """What "the groups changed" means here: the sizes and rough places (0.5 m cells) of the groups.
-    Per-frame person ids (p0, p1, ...) are not tracks, so comparing member ids would flicker."""
-    return tuple(sorted((len(e.members), round(e.center[0] / 0.5), round(e.center[1] / 0.5)) for e in g.groups))
+    """What "the groups changed" means here: a published group track appeared, dissolved or changed
+    members (growl.groups v2 ids are group tracks, stable from frame to frame)."""
+    return tuple(sorted((e.id, e.members) for e in g.groups))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,0 +1,142 @@
+"""The causal temporal mode: streams, the pair filter, the stream object, selection on validation only."""
+
+import numpy as np
+import pytest
+
+from common.scene import Frame, Person
+from services.grouper.estimator import GroupEstimator
+from services.grouper.evaluation import evaluate
+from services.grouper.methods import make_method
+from services.grouper.temporal.frame_scores import FrameScorer, co_membership
+from services.grouper.temporal.pair_filter import PairFilter, check_memory
+from services.grouper.temporal.selection import choose_memory, run_streams
+from services.grouper.temporal.stream import TemporalGrouping
+from services.grouper.temporal.streams import sequence_of, split_streams
+
+
+class FlickerGROWL(GroupEstimator):
+    """GROWL-like double: pair (a, b) scores 0.9, except on frames named in ``odd`` where it scores 0.2."""
+
+    name = "flicker"
+
+    def __init__(self, odd: tuple[str, ...] = ()) -> None:
+        self.odd = odd
+
+    threshold_used = 0.5
+
+    class growl_config:
+        grouping = "average"
+
+    def link_probabilities(self, frame: Frame) -> np.ndarray:
+        m = np.zeros((len(frame), len(frame)))
+        ids = frame.ids
+        if "a" in ids and "b" in ids:
+            i, j = ids.index("a"), ids.index("b")
+            m[i, j] = m[j, i] = 0.2 if frame.frame in self.odd else 0.9
+        return m
+
+    def predict(self, frame: Frame):
+        return FrameScorer(self).cut(frame.ids, self.link_probabilities(frame))
+
+
+def frame(name: str, ids=("a", "b", "c"), truth=(("a", "b"),)) -> Frame:
+    people = tuple(Person(pid, float(k), 0.0, 0.0) for k, pid in enumerate(ids))
+    return Frame(name, people, tuple(g for g in truth if all(m in ids for m in g)))
+
+
+def test_sequences_and_streams_break_on_sequence_and_file_gaps():
+    assert sequence_of("seq1_17") == "seq1" and sequence_of("ps_3.2") == "ps" and sequence_of("1275403283") == ""
+    fs = [frame(n) for n in ("seq1_1", "seq1_2", "seq2_1", "seq2_2", "seq2_3")]
+    assert [[f.frame for f in s] for s in split_streams(fs)] == [["seq1_1", "seq1_2"], ["seq2_1", "seq2_2", "seq2_3"]]
+    positions = {id(f): k for k, f in enumerate(fs)}
+    picked = [fs[2], fs[4]]  # not consecutive in the file: two streams
+    assert len(split_streams(picked, positions)) == 2 and len(split_streams(picked)) == 1
+
+
+def test_pair_filter_mixes_the_past_and_restarts_new_people():
+    f = PairFilter()
+    first = np.array([[0, 1.0], [1.0, 0]])
+    assert np.array_equal(f.update(["a", "b"], first, 0.5), first)
+    out = f.update(["b", "a", "c"], np.zeros((3, 3)), 0.5)  # order changed, c is new
+    assert out[0, 1] == pytest.approx(0.5) and out[1, 0] == pytest.approx(0.5)
+    cur = np.zeros((3, 3))
+    cur[0, 2] = cur[2, 0] = 0.8
+    out = f.update(["b", "a", "c"], cur, 0.5)
+    assert out[0, 2] == pytest.approx(0.4)  # b-c had one frame of history at 0
+    out = f.update(["a", "c"], np.full((2, 2), 0.6), 0.9)
+    assert out[0, 1] == pytest.approx(0.9 * 0.0 + 0.1 * 0.6)
+    with pytest.raises(ValueError, match="repeat"):
+        f.update(["a", "a"], np.zeros((2, 2)), 0.5)
+    with pytest.raises(ValueError, match=r"\[0, 1\)"):
+        check_memory(1.0)
+
+
+def test_memory_zero_is_the_single_frame_method():
+    est = make_method("proximity", distance_m=1.2, tune=False)
+    rng = np.random.default_rng(1)
+    frames = [Frame(f"s_{k}", tuple(Person(f"p{i}", *rng.uniform(0, 4, 2), 0.0) for i in range(6))) for k in range(10)]
+    assert run_streams(est, [frames], 0.0) == [est.predict(f) for f in frames]
+    growl_like = FlickerGROWL(odd=("s_3",))
+    fs = [frame(f"s_{k}") for k in range(6)]
+    assert run_streams(growl_like, [fs], 0.0) == [growl_like.predict(f) for f in fs]
+
+
+def test_temporal_grouping_is_causal():
+    est = FlickerGROWL(odd=("s_3",))
+    fs = [frame(f"s_{k}") for k in range(6)]
+    before = TemporalGrouping(est, 0.7).run(fs)
+    changed = fs[:4] + [frame("s_4", ids=("a", "c")), frame("s_5", ids=("c",))]
+    after = TemporalGrouping(est, 0.7).run(changed)
+    assert before[:4] == after[:4]  # what comes later never changes an earlier frame
+    assert before[3] == (("a", "b"),)  # the odd frame is held by the past
+    assert est.predict(fs[3]) == ()
+
+
+def test_memory_is_chosen_on_validation_streams_ties_to_the_smaller():
+    flicker = FlickerGROWL(odd=("v_2", "v_5"))
+    val = [frame(f"v_{k}") for k in range(8)]
+    memory, table = choose_memory(flicker, [val])
+    assert memory > 0 and table[f"{memory:g}"] == 1.0 and table["0"] < 1.0
+    steady = FlickerGROWL()
+    memory, table = choose_memory(steady, [val])
+    assert memory == 0.0 and set(table.values()) == {1.0}
+
+
+def test_a_new_person_does_not_inherit_history():
+    est = FlickerGROWL(odd=("s_2",))
+    fs = [frame("s_0"), frame("s_1"), frame("s_2", ids=("a", "b", "c"))]
+    # b leaves for a frame: back in s_2, b-a restarts without history, so the odd score stands
+    fs[1] = frame("s_1", ids=("a", "c"))
+    assert TemporalGrouping(est, 0.9).run(fs)[2] == ()
+
+
+def test_co_membership_cut_for_methods_without_probabilities():
+    m = co_membership(["a", "b", "c"], [("a", "c")])
+    assert m[0, 2] == m[2, 0] == 1.0 and m[0, 1] == 0.0 and m[0, 0] == 0.0
+    scorer = FrameScorer(make_method("proximity", distance_m=1.0, tune=False))
+    assert not scorer.probabilistic
+    assert scorer.cut(["a", "b", "c"], m * 0.6) == (("a", "c"),)
+    assert scorer.cut(["a", "b", "c"], m * 0.4) == ()
+
+
+def test_evaluate_temporal_scores_the_same_models_beside_single_frames():
+    rng = np.random.default_rng(2)
+    frames = []
+    for k in range(40):
+        a = rng.normal(0, 0.05, 2)
+        people = (
+            Person("1", 0.0 + a[0], 0.0, 0.0),
+            Person("2", 0.7, 0.0 + a[1], np.pi),
+            Person("3", 4.0, 4.0, 0.0),
+            Person("4", 4.6, 4.0, np.pi),
+        )
+        frames.append(Frame(f"q_{k}", people, (("1", "2"), ("3", "4"))))
+    result = evaluate("proximity", frames, "folds5", temporal=True)
+    assert result["temporal"] and "temporal_summary" in result
+    for run in result["runs"]:
+        t = run["temporal"]
+        assert set(t["validation_f1_by_memory"]) >= {"0", "0.9"} and t["test_streams"] == 1
+        assert t["filtered"] == "co-membership"
+        assert t["scores"]["T=2/3"]["f1"] == pytest.approx(1.0)
+    # the middle folds' validation is half a fold on each side of the test fold: two streams
+    assert [r["temporal"]["validation_streams"] for r in result["runs"]] == [1, 2, 2, 2, 1]
