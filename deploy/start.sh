@@ -68,7 +68,7 @@ rm -f "$RUN/supervisor.stopped"
 "$PY" -m common.runtime.supervisor --run-dir "$RUN" --stop-timeout "${GROWL_STOP_TIMEOUT:-5}" "${PROGRAMS[@]}" \
   >"$RUN/supervisor.log" 2>&1 &
 echo $! >"$RUN/supervisor.pid"
-NAMES=$([ "$ROUTER" = 1 ] && printf 'router,')$ONLY$([ "$DEMO" = 1 ] && printf ',demo')
+NAMES=$([ "$ROUTER" = 1 ] && printf 'router,' || true)$ONLY$([ "$DEMO" = 1 ] && printf ',demo' || true)  # || true: set -e must not end the script here
 echo "started the supervisor (pid $!, log $RUN/supervisor.log) of $NAMES; logs and pids in $RUN"
 if [ "$ROUTER" = 1 ]; then
   for _ in $(seq 200); do  # the router prints one line once it listens
