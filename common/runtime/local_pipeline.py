@@ -1,8 +1,11 @@
 """Start the router and services as separate local processes on a free loopback port, with their
-own namespace and robot id; used by the integration test and the pipeline benchmark.
+own namespace and robot id; used by the integration test and the pipeline benchmark. ``Deployment``
+does the same through deploy/start.sh and deploy/stop.sh (everything under the supervisor), for the
+stop and supervision test and benchmark; ``GroupsWatch`` collects the groups payloads they publish.
 
 Readiness is the services' liveliness tokens (``common.health.wait_alive``), never a sleep. Every
-process is stopped by its own pid (SIGTERM, then SIGKILL after 10 s). The processes run in the log
+process is stopped by its own pid (SIGTERM, then SIGKILL after 10 s; the seconds each took are
+kept in ``stop_seconds``). The processes run in the log
 folder and import the same copy of the code as the caller, checkout or installed package
 (:func:`code_path`).
 """
@@ -10,14 +13,16 @@ folder and import the same copy of the code as the caller, checkout or installed
 from __future__ import annotations
 
 import os
+import re
 import site
 import socket
 import subprocess
 import sys
+import threading
 import time
 import uuid
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from common.keys import Keys
 from common.paths import code_root
@@ -27,6 +32,7 @@ if TYPE_CHECKING:
     import zenoh
 
 SERVICES = ("detector", "orientation", "grouper")
+STOP_LINE = re.compile(r"^\s*(\w+) \(pid \d+\): (.+) in ([0-9.]+) s$")  # a line of deploy/stop.sh's report
 
 
 def code_path() -> str:
@@ -66,6 +72,7 @@ class LocalPipeline:
             **(env or {}),
         }
         self.procs: dict[str, subprocess.Popen] = {}
+        self.stop_seconds: dict[str, float] = {}  # SIGTERM to exit, per stopped process
         self.logs: dict[str, Path] = {}
         self.session: zenoh.Session | None = None  # opened by start_router
         self._n = 0
@@ -106,6 +113,7 @@ class LocalPipeline:
 
     def stop(self, name: str) -> int:
         proc = self.procs.pop(name)
+        t0 = time.monotonic()
         if proc.poll() is None:
             proc.terminate()
         try:
@@ -114,6 +122,8 @@ class LocalPipeline:
             proc.kill()
             proc.wait(5)
             return -9
+        finally:
+            self.stop_seconds[name] = time.monotonic() - t0
 
     def stop_all(self) -> dict[str, int]:
         codes: dict[str, int] = {}
@@ -128,3 +138,99 @@ class LocalPipeline:
         if "router" in self.procs:
             codes["router"] = self.stop("router")
         return codes
+
+
+class GroupsWatch:
+    """Every groups payload of one robot, decoded, with its arrival time (monotonic)."""
+
+    def __init__(self, session: Any, key: str) -> None:
+        from common.messages import MessageError, groups
+
+        self.items: list[tuple[float, Any]] = []
+        self.lock = threading.Lock()
+
+        def on_sample(sample: Any) -> None:
+            try:
+                msg = groups.decode(sample.payload.to_bytes())
+            except MessageError:
+                return
+            with self.lock:
+                self.items.append((time.monotonic(), msg))
+
+        self.sub = session.declare_subscriber(key, on_sample)
+
+    def first_after(self, t0: float, accept: Any, timeout_s: float) -> float | None:
+        """Seconds from ``t0`` to the first payload after it that ``accept(msg)``; None on timeout."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            with self.lock:
+                for t, msg in self.items:
+                    if t >= t0 and accept(msg):
+                        return t - t0
+            time.sleep(0.02)
+        return None
+
+
+def incarnation(msg: Any, service: str) -> str | None:
+    return next((s.incarnation for s in msg.trace if s.service == service), None)
+
+
+class Deployment:
+    """deploy/start.sh and deploy/stop.sh on a free port, in a fresh run folder."""
+
+    def __init__(self, run_dir: Path) -> None:
+        self.run_dir = run_dir
+        port = free_port()
+        self.namespace = f"sv{uuid.uuid4().hex[:8]}"
+        self.robot = f"r{uuid.uuid4().hex[:6]}"
+        self.endpoint = f"tcp/127.0.0.1:{port}"
+        self.env = {
+            **os.environ,
+            "GROWL_RUN_DIR": str(run_dir),
+            "GROWL_PORT": str(port),
+            "GROWL_CONNECT": self.endpoint,
+            "GROWL_ROUTER_LISTEN": self.endpoint,
+            "GROWL_NS": self.namespace,
+            "GROWL_ROBOT": self.robot,
+            "GROWL_PYTHON": sys.executable,
+            "PYTHONPATH": code_path(),
+            "PYTHONUNBUFFERED": "1",
+            "OMP_NUM_THREADS": "1",
+        }
+
+    def start(self, timeout_s: float = 180) -> None:
+        """``deploy/start.sh --demo``; on failure stops what it started and raises ``ServiceFailed``."""
+        try:
+            out = subprocess.run(
+                ["bash", str(code_root() / "deploy/start.sh"), "--demo"],
+                env=self.env,
+                capture_output=True,
+                text=True,
+                timeout=timeout_s,
+            )
+            failed = f"exit status {out.returncode}:\n{out.stdout}\n{out.stderr}" if out.returncode else ""
+        except subprocess.TimeoutExpired as exc:
+            failed = f"not up after {timeout_s} s: {exc.stdout!r} {exc.stderr!r}"
+        if failed:
+            self.stop()
+            raise ServiceFailed(f"deploy/start.sh failed, {failed}")
+
+    def stop(self) -> tuple[int, str, float]:
+        t0 = time.monotonic()
+        out = subprocess.run(
+            ["bash", str(code_root() / "deploy/stop.sh")], env=self.env, capture_output=True, text=True, timeout=120
+        )
+        return out.returncode, out.stdout + out.stderr, time.monotonic() - t0
+
+    def pid(self, name: str) -> int:
+        return int((self.run_dir / f"{name}.pid").read_text())
+
+
+def parse_stop_report(text: str) -> dict[str, dict[str, Any]]:
+    """``{name: {"how": "exit code 0", "seconds": 0.05}}`` from deploy/stop.sh's output."""
+    out = {}
+    for line in text.splitlines():
+        m = STOP_LINE.match(line)
+        if m:
+            out[m.group(1)] = {"how": m.group(2), "seconds": float(m.group(3))}
+    return out
