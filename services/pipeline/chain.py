@@ -6,6 +6,14 @@ services run between Zenoh subscriptions, fed directly. Benchmarks, ``python -m 
 evaluate`` and the integration test (which checks that the running services over Zenoh give exactly
 what this chain gives) all use this one chain, so there is one definition of what the system
 computes from a frame.
+
+Tracking: the orientation service tracks people over frames (``OrientationStep(tracking=...)``)
+and the grouper service tracks groups (``GrouperStep(tracking=...)``). The chain does neither by
+default (``build_chain(tracking=None, group_tracking=None)``): its benchmarks and ``evaluate``
+score independent scenes, one frame each, where no track could ever be confirmed, so the chain
+gives per-frame people (ids ``p0, p1, ...``) and per-frame groups, and its figures stay comparable
+with the single-frame ones before tracking. Pass the services' parameters to compute what the
+services compute over a stream of frames (the integration test does).
 """
 
 from __future__ import annotations
@@ -21,6 +29,7 @@ from common.messages.people import People
 from services.detector.backends.base import DetectorBackend
 from services.detector.step_payload import DetectorStep
 from services.grouper.estimator import GroupEstimator
+from services.grouper.group_tracking import GroupTrackerParams
 from services.grouper.step_payload import GrouperStep
 from services.orientation.step_payload import Joiner, OrientationStep
 from services.orientation.tracking.params import TrackerParams
@@ -74,14 +83,18 @@ def build_chain(
     mode: str = "metric",
     camera_pose: dict[str, float] | None = None,
     tracking: TrackerParams | None = None,
+    group_tracking: GroupTrackerParams | None = None,
 ) -> OfflineChain:
     """A chain from its three parts: a detector backend (``services.detector.backends``), an
     orientation estimator (``OrientationEstimator`` or anything with ``predict(depth_mm, boxes)``)
     and, optionally, a grouping method with its name (``services.grouper.methods``). ``tracking``:
-    the person tracker's parameters, or None for per-frame people (see the module docstring)."""
+    the person tracker's parameters, or None for per-frame people; ``group_tracking``: the group
+    tracker's, or None for per-frame groups (see the module docstring)."""
     if (method is None) != (grouping is None):
         raise ValueError("give both the grouping method's name and the method, or neither")
     pose = dict(camera_pose or {})
-    group = GrouperStep(method, grouping) if method is not None and grouping is not None else None
+    group = None
+    if method is not None and grouping is not None:
+        group = GrouperStep(method, grouping, tracking=group_tracking)
     orient = OrientationStep(orientation, mode=mode, camera_pose=pose, tracking=tracking)
     return OfflineChain(DetectorStep(backend, camera_pose=pose), orient, group)

@@ -1,4 +1,4 @@
-"""Person tracking on the floor plane (library only; not yet wired into the orientation service).
+"""Person tracking on the floor plane; the orientation step runs it per robot (``robot_tracks.RobotTracks``).
 
 ``PersonTracker`` gives ids that stay with a person (constant-velocity Kalman filter, gated
 assignment); ``ExternalIdTracker`` keeps the ids of an external tracker and adds age and velocity;

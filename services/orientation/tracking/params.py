@@ -47,8 +47,10 @@ class TrackerParams:
       facing on the unit circle, s; the weight of a new measurement is ``1 - exp(-dt / tau)``
       (times its confidence), so the smoothing does not depend on the frame rate. 0 disables it.
     - ``fuse_heading``: also pull the facing toward the track's direction of motion while it
-      walks. Off by default: whether it helps is for a measurement to say (people sometimes walk
-      sideways or backwards, and the velocity of a slow track is mostly noise).
+      walks (above ``heading_fusion_min_speed_mps``; people sometimes walk sideways or backwards,
+      and the velocity of a slow track is mostly noise). On: on the demo stream it was chosen on
+      validation seeds and lowers the facing error of walkers on the test seeds
+      (``python -m benchmarks.bench_facing_smoothing``; docs/RESULTS.md section facing-smoothing).
     - ``heading_fusion_min_speed_mps``: speed above which the heading is fused, m/s.
     - ``heading_fusion_weight``: weight in [0, 1] of the heading against the measured facing.
     """
@@ -63,7 +65,7 @@ class TrackerParams:
     max_age_s: float = 1.5
     max_time_jump_s: float = 2.0
     orientation_time_constant_s: float = 0.2
-    fuse_heading: bool = False
+    fuse_heading: bool = True
     heading_fusion_min_speed_mps: float = 0.5
     heading_fusion_weight: float = 0.5
 
