@@ -10,6 +10,7 @@ the role allowed to send it, so a test passes because of the policy, not because
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import os
 import signal
@@ -131,7 +132,7 @@ def split(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Split]:
     router = start_logged(["-m", "common.router", "--listen", endpoint], router_env, tmp / "router.log")
     wait_for(lambda: "router listening" in (tmp / "router.log").read_text() or router.poll() is not None, 20, "the router")
     assert router.poll() is None, (tmp / "router.log").read_text()
-    grouper_env = {**env, "GROWL_SECURITY": str(folders[GROUPER]), "GROWL_ZENOH_MODE": "client"}
+    grouper_env = {**env, "GROWL_SECURITY": str(folders[GROUPER])}  # the service's default mode: peer, run as client
     grouper = start_logged(["-m", "services.grouper", "--method", "proximity"], grouper_env, tmp / "grouper.log")
     s = Split(folders, other_ca, keys, endpoint, env, router, grouper, tmp)
     try:
@@ -199,7 +200,8 @@ def test_secure_settings_refuse_plain_endpoints_and_the_wrong_folder(tmp_path: P
     with pytest.raises(SecurityError, match="does not exist"):
         build_config(ZenohSettings(mode="client", connect=("tls/127.0.0.1:7447",), security=str(tmp_path / "none")))
     peer = build_config(ZenohSettings(mode="peer", connect=("tls/127.0.0.1:7447",), security=str(folders[ROBOT])))
-    assert peer.get_json("listen/endpoints") == "[]"  # a secure peer opens no listener that bypasses the router
+    # a secure "peer" is the router's client: no listener of its own that would bypass the router
+    assert json.loads(peer.get_json("mode")) == "client" and json.loads(peer.get_json("listen/endpoints")) == []
 
 
 def test_router_refuses_a_non_loopback_plain_listener_unless_insecure() -> None:
@@ -234,8 +236,6 @@ def _open_fails(cfg: Any) -> bool:
 
 
 def test_clients_without_the_deployments_credentials_are_refused(split: Split) -> None:
-    import json
-
     import zenoh
 
     plain = zenoh.Config()

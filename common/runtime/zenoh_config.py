@@ -19,7 +19,9 @@ flag                   environment                 default
 With ``--security`` (a folder written by ``python -m common.security init``) every link is TLS with
 a certificate of the deployment's private CA on both sides, the client also logs in with its role's
 password, and a router enforces the role policy (common/security/policy.py). Endpoints must then be
-``tls/HOST:PORT`` and a peer opens no listener of its own, so all traffic passes the router's checks.
+``tls/HOST:PORT``, and a service asked to be a ``peer`` runs as a ``client`` instead: a peer listener
+would let traffic bypass the router's checks, and a router does not forward between peers without
+listeners (tried here: 0 of 10 samples arrived), so with security every process is the router's client.
 """
 
 from __future__ import annotations
@@ -157,7 +159,8 @@ def build_config(settings: ZenohSettings) -> zenoh.Config:
     def put(path: str, value: object) -> None:
         cfg.insert_json5(path, json.dumps(value))  # insert_json5 takes JSON5 *text*
 
-    put("mode", settings.mode)
+    mode = "client" if settings.security and settings.mode == "peer" else settings.mode
+    put("mode", mode)
     put("scouting/multicast/enabled", False)
     put("transport/shared_memory/transport_optimization/messages", ["put"])
     if settings.mode == "router":
@@ -165,8 +168,7 @@ def build_config(settings: ZenohSettings) -> zenoh.Config:
         put("connect/endpoints", list(settings.connect))
     else:
         put("connect/endpoints", list(settings.connect))
-        own_listener = settings.mode == "peer" and not settings.security  # a secure peer: only via the router
-        listen = settings.listen if settings.listen is not None else (("tcp/127.0.0.1:0",) if own_listener else ())
+        listen = settings.listen if settings.listen is not None else (("tcp/127.0.0.1:0",) if mode == "peer" else ())
         put("listen/endpoints", list(listen))
     if settings.security:
         apply_security(put, settings)
