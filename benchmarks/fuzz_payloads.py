@@ -156,12 +156,12 @@ class Mutator:
                 out.append((f"camera fx {fx:g}", self._with(("camera", "fx"), fx)))
             out.append(("png bomb 8000x8000", self._png_bomb()))
         if self.key in ("detections", "people"):
-            out.append((f"{self.list_field[0]} x10000", self._grown(10_000)))
+            out.append((f"{self.list_field[0]} x10000", self.grown(10_000)))
         if self.key == "detections":
             for fx in (5e-324, 1e-9):
                 out.append((f"camera fx {fx:g}", self._with(("camera", "fx"), fx)))
             for n in (100, 1000):
-                out.append((f"detections x{n}", self._grown(n)))
+                out.append((f"detections x{n}", self.grown(n)))
         return out
 
     def __iter__(self) -> Iterator[tuple[str, bytes]]:
@@ -192,7 +192,7 @@ class Mutator:
                 data = data[: self.rng.randrange(len(data))]
             return "bytes corrupted", bytes(data) or b"\x00"
         if r < 0.90:
-            return "oversized list", self._grown(self.rng.choice([33, 64, 257, 1000, 5000, 10_000]))
+            return "oversized list", self.grown(self.rng.choice([33, 64, 257, 1000, 5000, 10_000]))
         if r < 0.93:
             return "deep nesting", _nested(self.rng.choice([100, 1000, 5000, 100_000]))
         if r < 0.96:
@@ -205,7 +205,8 @@ class Mutator:
     def _with(self, path: tuple[Any, ...], value: Any) -> bytes:
         return _pack(_set(copy.deepcopy(self.obj), path, value))
 
-    def _grown(self, n: int) -> bytes:
+    def grown(self, n: int) -> bytes:
+        """The valid payload with its main list (boxes, people, truth people) grown to ``n`` entries."""
         obj = copy.deepcopy(self.obj)
         items = _get(obj, self.list_field) if self.key != "camera" or obj.get("truth") else None
         if not isinstance(items, list) or not items:
