@@ -72,6 +72,7 @@ SECTIONS: dict[str, Section] = {
     "secure-split": Section(
         "benchmarks.bench_secure_split:secure_split_data", "benchmarks.bench_secure_split:secure_split_section"
     ),
+    "many-robots": Section("benchmarks.bench_many_robots:many_robots_data", "benchmarks.bench_many_robots:many_robots_section"),
 }
 
 HEADER = """# Results
