@@ -61,7 +61,10 @@ DECODERS: dict[str, Callable[[bytes], object]] = {
     "detections": detections.decode,
     "people": people.decode,
 }
-READERS = {"camera": ("detector", "orientation"), "detections": ("orientation",), "people": ("grouper",)}
+    "camera": camera_frame.decode,
+    "detections": detections.decode,
+    "people": people.decode,
+}
 
 
 def templates(robot: str, demo: Any) -> dict[str, bytes]:
