@@ -61,10 +61,6 @@ DECODERS: dict[str, Callable[[bytes], object]] = {
     "detections": detections.decode,
     "people": people.decode,
 }
-    "camera": camera_frame.decode,
-    "detections": detections.decode,
-    "people": people.decode,
-}
 
 
 def templates(robot: str, demo: Any) -> dict[str, bytes]:
