@@ -139,10 +139,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     add_service_arguments(parser)
     for action in parser._actions:
-        if action.dest == "robot":
+        if action.dest == "robot":  # GROWL_GROUPER_ROBOTS: the grouper's robots, GROWL_ROBOT staying one id for the rest
+            action.default = os.environ.get("GROWL_GROUPER_ROBOTS") or action.default
             action.help = (
                 "robot id, a comma list of ids, or '*' for every robot of the namespace: one grouper for many "
-                "robots (env GROWL_ROBOT; default %(default)s)"
+                "robots (env GROWL_GROUPER_ROBOTS, else GROWL_ROBOT; default %(default)s)"
             )
 
 
