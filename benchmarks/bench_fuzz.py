@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import os
 import shlex
 import statistics
 import sys
@@ -88,14 +89,60 @@ def decode_times(payloads: list[tuple[str, str, bytes]]) -> list[tuple[str, str,
     out = []
     for key, category, data in payloads:
         decode = DECODERS[key]
-        t0 = time.perf_counter()
-        try:
-            decode(data)
-        except LimitError:
-            out.append((key, category, (time.perf_counter() - t0) * 1e3))
-        except MessageError:
-            pass
+        times = []
+        for _ in range(3):  # the median of three: one preemption of this process is not the decoder's time
+            t0 = time.perf_counter()
+            try:
+                decode(data)
+            except LimitError:
+                times.append((time.perf_counter() - t0) * 1e3)
+            except MessageError:
+                break
+        if times:
+            out.append((key, category, statistics.median(times)))
     return out
+
+
+def step_at_limits(demo: Any, repeats: int = 5) -> dict[str, float]:
+    """Median ms of the orientation step on ``LIMITS.detections`` boxes and of the grouper step on
+    ``LIMITS.people`` people (one thread each, as the services run): the longest one payload within
+    the limits can keep each service busy."""
+    import numpy as np
+    import torch
+
+    from common.messages.limits import LIMITS
+    from services.grouper.service import default_method, load_method
+    from services.grouper.step_payload import GrouperStep
+    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.step_payload import OrientationStep
+
+    torch.set_num_threads(1)
+    rng = np.random.default_rng(0)
+    camera = DEFAULT_CAMERA.to_dict()
+    boxes = []
+    for _ in range(LIMITS.detections):
+        x, y = float(rng.uniform(0, 560)), float(rng.uniform(0, 200))
+        boxes.append(Detection((x, y, x + 80.0, y + 260.0), 0.9, None))
+    orientation = OrientationStep(OrientationEstimator.load(None))
+    method = default_method()
+    grouper = GrouperStep(method, load_method(method, {}, None), "bench")
+    spread = [PersonEntry(f"p{i}", float(rng.uniform(0, 30)), float(rng.uniform(0, 30)), 0.0) for i in range(LIMITS.people)]
+    ori_ms, grp_ms = [], []
+    for k in range(repeats + 1):
+        stamp = 10**18 + k * 10**8
+        dets = Detections("r", k, stamp, camera, tuple(boxes))
+        t0 = time.perf_counter()
+        orientation(dets, CameraFrame("r", k, stamp, camera, demo.depth_mm), 0)
+        t1 = time.perf_counter()
+        grouper(People("r", k, stamp, tuple(spread)), 0)
+        t2 = time.perf_counter()
+        if k:  # the first call warms up
+            ori_ms.append((t1 - t0) * 1e3)
+            grp_ms.append((t2 - t1) * 1e3)
+    return {
+        f"orientation, {LIMITS.detections} boxes": round(statistics.median(ori_ms), 1),
+        f"grouper ({method}), {LIMITS.people} people": round(statistics.median(grp_ms), 1),
+    }
 
 
 def _rejected(session: Any, keys: Any, service: str) -> int | None:
@@ -108,6 +155,7 @@ def _rejected(session: Any, keys: Any, service: str) -> int | None:
 def run(per_key: int, fuzz_rate: float, seed: int, log_dir: Path, e2e_sample: int = 30) -> dict:
     import zenoh
 
+    load_start = round(os.getloadavg()[0], 1)
     demo = next(DemoScenario(seed=seed, rate_hz=10.0, hold_s=1000.0).frames())
     truth_groups = sorted(sorted(g) for g in demo.truth.groups)
     lp = LocalPipeline(log_dir, prefix="fuzz")
@@ -240,11 +288,15 @@ def run(per_key: int, fuzz_rate: float, seed: int, log_dir: Path, e2e_sample: in
         for s, ms in inside.items():
             inside_max[s] = max(inside_max.get(s, 0.0), ms)
     timed = decode_times(all_sent)
+    at_limits = step_at_limits(demo)
     reject_ms = [ms for _, _, ms in timed]
     slowest = max(timed, key=lambda t: t[2]) if timed else None
     gaps = _gaps([r for r, _, _ in got if t_fuzz <= r <= t_after], t_fuzz, t_after)
     return {
         "per_key": per_key,
+        "load_average_1min": {"start": load_start, "end": round(os.getloadavg()[0], 1)},
+        "cpu_cores": os.cpu_count(),
+        "step_at_limits_ms": at_limits,
         "fuzz_rate_per_key": fuzz_rate,
         "sent": sent,
         "categories": categories,
@@ -305,6 +357,9 @@ def print_report(r: dict) -> None:
     )
     print(f"  longest time inside a service (ms): {r['max_time_inside_service_ms']}")
     print(f"  peak RSS (MB): {r['peak_rss_mb']}")
+    print(f"  one step at the limits, in this process (median ms): {r['step_at_limits_ms']}")
+    load = r["load_average_1min"]
+    print(f"  load average (1 min) at start / end: {load['start']} / {load['end']} on {r['cpu_cores']} cores")
     for n, c in r["counters"].items():
         print(f"  {n:12s} {c}")
     d, z = r["oversized_decoder_reject_ms"], r["oversized_zenoh_put_to_counted_ms"]
