@@ -305,7 +305,8 @@ def tracking_section(data: dict[str, Any]) -> str:
         ]
     for r in turning:
         targets.append(
-            f"- seed {r['seed']}, robot {r['motion']} (deg/s): person IDF1 >= 0.8 — {_verdict(r['idf1'] >= 0.8)} ({r['idf1']:.3f})"
+            f"- seed {r['seed']}, robot {r['motion']} (deg/s): person IDF1 >= 0.8 — "
+            f"{_verdict(r['idf1'] >= 0.8)} ({r['idf1']:.3f})"
         )
     if 18 in speed and 200 in speed:
         targets.append(

@@ -67,7 +67,14 @@ def test_the_section_states_each_target_with_its_figure():
         "results": [_row("per-frame"), _row("tracking"), _row("tracking", motion="turn:20", idf1=0.7)],
         "speed": {
             "rows": [
-                {"people": 18, "person_tracker_ms": 0.5, "group_tracker_ms": 0.1, "both_ms": 0.6, "both_cpu_ms": 0.6, "growl_ms": 0.8},
+                {
+                    "people": 18,
+                    "person_tracker_ms": 0.5,
+                    "group_tracker_ms": 0.1,
+                    "both_ms": 0.6,
+                    "both_cpu_ms": 0.6,
+                    "growl_ms": 0.8,
+                },
                 {"people": 200, "person_tracker_ms": 9, "group_tracker_ms": 2, "both_ms": 11.0, "both_cpu_ms": 11, "growl_ms": 5},
             ],
             "frames": 300,
