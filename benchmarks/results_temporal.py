@@ -5,13 +5,19 @@ the grouping table: each fitted model is scored per frame (the single-frame meth
 temporal mode (``services/grouper/temporal``: its filter factor chosen on the split's validation
 streams, each test stream processed in time order), so both figures of a row pair come from the same
 trained model in the same run. ``temporal_section`` renders the table and the issue's targets.
+
+    python -m benchmarks.results_temporal          # fill the run store (one evaluation at a time)
+    python -m benchmarks.make_results --section temporal-grouping
 """
 
 from __future__ import annotations
 
+import json
+import os
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from benchmarks.results_common import cell, command_line, frames
@@ -31,6 +37,8 @@ METHODS: list[tuple[str, str]] = [("GROWL best", "growl"), ("GCFF", "gcff")]
 SEEDS = 1  # GROWL training seeds per split (one: ~110 s per split on one shared core)
 # The issue's Cocktail Party figures: today's single-frame best (5 seeds), DANTE's single-frame, the goal.
 CP_TODAY, CP_DANTE, CP_GOAL = 0.832, 0.883, 0.90
+# Run store: one evaluation per (setting, method), written as each finishes (see fill_store).
+STORE = Path(__file__).resolve().parent / "results" / "temporal_runs.json"
 
 
 def setting_name(data: str, protocol: str, train: Sequence[str]) -> str:
@@ -47,42 +55,70 @@ def _scores(summary: dict[str, Any], runs: int) -> dict[str, Any]:
     return {t: {k: st(summary[t][k]) for k in ("precision", "recall", "f1")} for t in ("T=2/3", "T=1")}
 
 
-def temporal_data() -> dict[str, Any]:
-    """Every (setting, method) pair, single-frame and temporal, from one ``evaluate`` call each
-    (about 25 min of one core, nearly all of it GROWL training)."""
-    rows = []
-    for data, protocol, train in SETTINGS:
+def run_key(data: str, protocol: str, train: Sequence[str], method: str) -> str:
+    return json.dumps([data, protocol, list(train), method, SEEDS])
+
+
+def row_of(result: dict[str, Any], data: str, protocol: str, train: Sequence[str], label: str, seconds: float) -> dict[str, Any]:
+    """One table row from an ``evaluate(..., temporal=True)`` result (or ``evaluate --temporal --json``)."""
+    n = result["summary"]["runs"]
+    method = result["method"]
+    return {
+        "setting": setting_name(data, protocol, train),
+        "method": label,
+        "runs": n,
+        "single": _scores(result["summary"], n),
+        "temporal": _scores(result["temporal_summary"], n),
+        "memories": [r["temporal"]["memory"] for r in result["runs"]],
+        "filtered": result["runs"][0]["temporal"]["filtered"],
+        "per_run_f1_23": [[r["scores"]["T=2/3"]["f1"], r["temporal"]["scores"]["T=2/3"]["f1"]] for r in result["runs"]],
+        "command": command(method, {}, SEEDS if method == "growl" else None, data, protocol, train, "head") + " --temporal",
+        "seconds": seconds,
+    }
+
+
+def _store() -> dict[str, Any]:
+    return json.loads(STORE.read_text(encoding="utf-8")) if STORE.is_file() else {}
+
+
+def fill_store(log: Any = print) -> None:
+    """Run every (setting, method) not in the store yet, one at a time, writing the store after each
+    (an interrupted study resumes where it stopped)."""
+    jobs = [(setting, m) for m in METHODS[::-1] for setting in SETTINGS]  # GCFF first (seconds), then GROWL
+    jobs.sort(key=lambda job: job[1][1] == "growl" and job[0][1] == "folds5" and job[0][0] != "cocktail_party")
+    for (data, protocol, train), (label, method) in jobs:  # GROWL's five-split CoffeeBreak (the longest) last
+        key = run_key(data, protocol, train, method)
+        if key in _store():
+            continue
         train_frames = [f for name in train for f in frames(name)] or None
+        t0 = time.perf_counter()
+        result = evaluate(method, frames(data), protocol, {}, train_frames, SEEDS, temporal=True)
+        row = row_of(result, data, protocol, train, label, time.perf_counter() - t0)
+        stored = _store()
+        stored[key] = row
+        STORE.write_text(json.dumps(stored, indent=1) + "\n", encoding="utf-8")
+        log(
+            f"{row['setting']} {label}: single {row['single']['T=2/3']['f1']['mean']:.3f} "
+            f"temporal {row['temporal']['T=2/3']['f1']['mean']:.3f} memories {row['memories']} ({row['seconds']:.0f} s)"
+        )
+
+
+def temporal_data() -> dict[str, Any]:
+    """Every (setting, method) pair, single-frame and temporal, from one ``evaluate`` call each (about
+    25 min of one free core, nearly all GROWL training), through the run store. With
+    TEMPORAL_STORED_ONLY=1 nothing is run: the rows stored so far, the rest listed as not measured."""
+    if os.environ.get("TEMPORAL_STORED_ONLY") != "1":
+        fill_store(lambda msg: print(msg, file=sys.stderr, flush=True))
+    stored = _store()
+    rows, missing = [], []
+    for data, protocol, train in SETTINGS:
         for label, method in METHODS:
-            t0 = time.perf_counter()
-            result = evaluate(method, frames(data), protocol, {}, train_frames, SEEDS, temporal=True)
-            seconds = time.perf_counter() - t0
-            n = result["summary"]["runs"]
-            rows.append(
-                {
-                    "setting": setting_name(data, protocol, train),
-                    "method": label,
-                    "runs": n,
-                    "single": _scores(result["summary"], n),
-                    "temporal": _scores(result["temporal_summary"], n),
-                    "memories": [r["temporal"]["memory"] for r in result["runs"]],
-                    "filtered": result["runs"][0]["temporal"]["filtered"],
-                    "per_run_f1_23": [
-                        [r["scores"]["T=2/3"]["f1"], r["temporal"]["scores"]["T=2/3"]["f1"]] for r in result["runs"]
-                    ],
-                    "command": command(method, {}, SEEDS if method == "growl" else None, data, protocol, train, "head")
-                    + " --temporal",
-                    "seconds": seconds,
-                }
-            )
-            t = rows[-1]
-            print(
-                f"{t['setting']} {label}: single {t['single']['T=2/3']['f1']['mean']:.3f} "
-                f"temporal {t['temporal']['T=2/3']['f1']['mean']:.3f} memories {t['memories']} ({seconds:.0f} s)",
-                file=sys.stderr,
-                flush=True,
-            )
-    return {"seeds": SEEDS, "rows": rows}
+            key = run_key(data, protocol, train, method)
+            if key in stored:
+                rows.append(stored[key])
+            else:
+                missing.append(f"{setting_name(data, protocol, train)} {label}")
+    return {"seeds": SEEDS, "rows": rows, "missing": missing}
 
 
 def _targets(rows: list[dict[str, Any]]) -> list[str]:
@@ -143,6 +179,7 @@ def temporal_section(data: dict[str, Any]) -> str:
             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
             *rows,
             "",
+            *(["Not measured yet: " + "; ".join(data["missing"]) + ".", ""] if data.get("missing") else []),
             "Targets of issue 17:",
             "",
             *_targets(data["rows"]),
@@ -153,3 +190,7 @@ def temporal_section(data: dict[str, Any]) -> str:
             *commands,
         ]
     )
+
+
+if __name__ == "__main__":
+    fill_store()

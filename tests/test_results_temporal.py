@@ -1,0 +1,39 @@
+"""The temporal-grouping section renders from its data alone, targets included."""
+
+from benchmarks.results_temporal import temporal_section
+
+
+def _row(setting, method, single, temporal):
+    def scores(f):
+        stat = {"mean": f, "std": 0.01}
+        return {t: {k: stat for k in ("precision", "recall", "f1")} for t in ("T=2/3", "T=1")}
+
+    return {
+        "setting": setting,
+        "method": method,
+        "runs": 5,
+        "single": scores(single),
+        "temporal": scores(temporal),
+        "memories": [0.5, 0.0, 0.7, 0.5, 0.6],
+        "filtered": "link probabilities",
+        "per_run_f1_23": [[single, temporal]] * 5,
+        "command": f"python -m services.grouper evaluate --method x --data {setting} --temporal",
+        "seconds": 12.0,
+    }
+
+
+def test_section_renders_rows_and_targets():
+    data = {
+        "seeds": 1,
+        "rows": [
+            _row("cocktail_party (folds5)", "GROWL best", 0.84, 0.86),
+            _row("coffeebreak (folds5)", "GROWL best", 0.82, 0.81),
+            _row("coffeebreak (folds5)", "GCFF", 0.87, 0.86),
+        ],
+    }
+    text = temporal_section(data)
+    assert "| cocktail_party (folds5) | GROWL best | temporal | 0.860 ± 0.010 |" in text
+    assert "| 0.5, 0, 0.7, 0.5, 0.6 | 5 |" in text
+    assert "0.860 against 0.840: **met**" in text and "DANTE's 0.883 not passed" in text
+    assert "**not met**: loses on coffeebreak (folds5) at T=2/3 (0.810 against 0.820)" in text
+    assert "--temporal   # 12 s" in text
