@@ -6,7 +6,7 @@ from benchmarks.results_temporal import temporal_section
 def _row(setting, method, single, temporal):
     def scores(f):
         stat = {"mean": f, "std": 0.01}
-        return {t: {k: stat for k in ("precision", "recall", "f1")} for t in ("T=2/3", "T=1")}
+        return {t: dict.fromkeys(("precision", "recall", "f1"), stat) for t in ("T=2/3", "T=1")}
 
     return {
         "setting": setting,
