@@ -376,6 +376,62 @@ def print_report(r: dict) -> None:
     )
 
 
+def fuzz_data() -> dict:
+    """Builder of the ``fuzz`` section: the run last saved by ``--save`` (benchmarks/results/fuzz_runs.json;
+    the live benchmark takes minutes and loads every core, so it is run on its own)."""
+    if not RESULT_FILE.is_file():
+        return {"run": None}
+    run_ = json.loads(RESULT_FILE.read_text(encoding="utf-8"))
+    if not isinstance(run_, dict):
+        raise ValueError(f"{RESULT_FILE}: expected one run (a map), got {type(run_).__name__}")
+    return {"run": run_}
+
+
+def fuzz_section(data: dict) -> str:
+    """The ``fuzz`` section of docs/RESULTS.md, from the saved run of :func:`fuzz_data`."""
+    r = data["run"]
+    title = "## Fuzz over Zenoh (malformed input on every key)"
+    if r is None:
+        return f"{title}\n\nNot measured yet: run `python -m benchmarks.bench_fuzz --save`."
+    d, z, load = r["oversized_decoder_reject_ms"], r["oversized_zenoh_put_to_counted_ms"], r["load_average_1min"]
+    gaps = r["max_gap_between_groups_s"]
+    lines = [
+        title,
+        "",
+        f"Measured by `{r['command']}`: router and the three services as separate processes on the loopback,",
+        "valid 640x480 frames of one static scene at 10 fps throughout, and malformed payloads",
+        f"({r['fuzz_rate_per_key']:g}/s per key, {r['fuzz_s']} s) on the camera, detections and people keys",
+        "(benchmarks/fuzz_payloads.py, issue 15's cases included). The machine's 1-minute load average was",
+        f"{load['start']} at the start and {load['end']} at the end on {r['cpu_cores']} cores (other jobs ran beside it).",
+        "",
+        "| | |",
+        "|---|---|",
+        "| malformed payloads sent (camera / detections / people) | "
+        + " / ".join(str(r["sent"][k]) for k in ("camera", "detections", "people"))
+        + " |",
+        f"| services crashed / restarted | {', '.join(r['crashed']) or 'none'} / {', '.join(r['restarted']) or 'none'} |",
+        f"| longest gap between groups payloads, while fuzzing / after (s) | {gaps['fuzz']} / {gaps['after']} |",
+        f"| gaps over 1 s (s after the start, length s) | {r['gaps_over_1s'] or 'none'} |",
+        "| longest time one payload spent inside a service (ms) | "
+        + ", ".join(f"{k} {v}" for k, v in r["max_time_inside_service_ms"].items())
+        + " |",
+        "| peak RSS (MB) | " + ", ".join(f"{k} {v}" for k, v in r["peak_rss_mb"].items()) + " |",
+        f"| oversized payloads: decoder rejection, median / max (ms) | {d['median']} / {d['max']} ({d['n']} payloads; "
+        f"slowest: {d['slowest']}; over 50 ms: {d['over_50ms']}) |",
+        f"| oversized, over Zenoh: put to counted, median / max (ms) | {z['median']} / {z['max']} "
+        f"({z['n']} sent one at a time) |",
+        "| one step at the limits, median (ms) | " + ", ".join(f"{k}: {v}" for k, v in r["step_at_limits_ms"].items()) + " |",
+        f"| groups after the fuzz as before it (last 3 s, {r['groups_after_payloads']} payloads) "
+        f"| {r['groups_after_as_before']} |",
+        "",
+        "Counters at the end (received / rejected / processed / dropped / unmatched):",
+        "",
+    ]
+    for n, c in sorted(r["counters"].items()):
+        lines.append(f"* {n}: {c['received']} / {c['rejected']} / {c['processed']} / {c['dropped']} / {c['unmatched']}")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_fuzz", description=__doc__.splitlines()[0])
     parser.add_argument("--per-key", type=int, default=10_000, help="malformed payloads per input key (default %(default)s)")
