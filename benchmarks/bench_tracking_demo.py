@@ -63,36 +63,49 @@ def _default_flags(module: Any) -> argparse.Namespace:
     return parser.parse_args([])
 
 
-def build_variants(method: str = "growl") -> dict[str, Any]:
-    """The chains of the three variants; the tracked ones share a perception chain."""
+def load_models(method: str = "growl") -> dict[str, Any]:
+    """The bundled orientation network and grouping method, and the services' default tracking
+    settings (loaded once; ``make_chains`` builds fresh steps from them for each world)."""
     import torch
 
-    from services.detector.backends import make_backend
     from services.grouper.cli import serve as grouper_serve
     from services.grouper.methods import make_method
-    from services.grouper.step_payload import GrouperStep
     from services.orientation.cli import serve as orientation_serve
     from services.orientation.estimator import OrientationEstimator
-    from services.pipeline.chain import build_chain
 
     torch.set_num_threads(1)
-    orientation = OrientationEstimator.load()
-    grouping = make_method(method)
     person_tracking = orientation_serve.tracking_from_args(_default_flags(orientation_serve))
     if person_tracking is None:
         raise RuntimeError("the orientation service's default is --tracking off: nothing to compare")
     options = grouper_serve.step_options(_default_flags(grouper_serve))
     temporal_options = {**options, "temporal_time_constant_s": grouper_serve.DEFAULT_TIME_CONSTANT_S}
     return {
-        "per-frame": build_chain(make_backend("depth"), orientation, method, grouping),
-        "tracked": build_chain(make_backend("depth"), orientation, tracking=person_tracking),
-        "tracking": GrouperStep(method, grouping, **options),
-        "tracking+temporal": GrouperStep(method, grouping, **temporal_options),
+        "method": method,
+        "orientation": OrientationEstimator.load(),
+        "grouping": make_method(method),
+        "person_tracking": person_tracking,
+        "options": options,
+        "temporal_options": temporal_options,
         "settings": {
             "person_tracking": {k: v for k, v in vars(person_tracking).items() if not k.startswith("_")},
             "group_tracking": {k: v for k, v in vars(options["tracking"]).items() if not k.startswith("_")},
             "temporal_time_constant_s": temporal_options["temporal_time_constant_s"],
         },
+    }
+
+
+def make_chains(models: dict[str, Any]) -> dict[str, Any]:
+    """Fresh steps (no tracks yet) of the three variants; the tracked ones share a perception chain."""
+    from services.detector.backends import make_backend
+    from services.grouper.step_payload import GrouperStep
+    from services.pipeline.chain import build_chain
+
+    method, orientation, grouping = models["method"], models["orientation"], models["grouping"]
+    return {
+        "per-frame": build_chain(make_backend("depth"), orientation, method, grouping),
+        "tracked": build_chain(make_backend("depth"), orientation, tracking=models["person_tracking"]),
+        "tracking": GrouperStep(method, grouping, **models["options"]),
+        "tracking+temporal": GrouperStep(method, grouping, **models["temporal_options"]),
     }
 
 
@@ -126,8 +139,9 @@ class VariantRun:
     step_ms: list[float] = field(default_factory=list)
 
 
-def run_world(seed: int, motion: str, seconds: float, rate: float, chains: dict[str, Any]) -> dict[str, VariantRun]:
+def run_world(seed: int, motion: str, seconds: float, rate: float, models: dict[str, Any]) -> dict[str, VariantRun]:
     """One demo world through the three variants, frame by frame (tracked variants see the stream in order)."""
+    chains = make_chains(models)
     world = DemoWorld(seed, rate, DEFAULT_CAMERA, motion=parse_robot_motion(motion))
     runs = {v: VariantRun() for v in VARIANTS}
     n = int(round(seconds * rate))
@@ -218,19 +232,19 @@ def tracking_data(
     seeds: Sequence[int] = (0,), motions: Sequence[str] = ("none", "turn:20"), seconds: float = 60.0, rate: float = 10.0
 ) -> dict[str, Any]:
     """The whole measurement: every seed x motion x variant, then the speed table."""
-    chains = build_variants()
+    models = load_models()
     results = []
     for seed in seeds:
         for motion in motions:
             t0 = time.perf_counter()
-            runs = run_world(seed, motion, seconds, rate, chains)
+            runs = run_world(seed, motion, seconds, rate, models)
             for variant, run in runs.items():
                 results.append({"seed": seed, "motion": motion, "variant": variant, **score_run(run)})
             print(f"seed {seed} motion {motion}: {time.perf_counter() - t0:.0f} s", flush=True)
     return {
         "seconds": seconds,
         "rate": rate,
-        "settings": chains["settings"],
+        "settings": models["settings"],
         "results": results,
         "speed": speed_data(),
     }
@@ -326,13 +340,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--no-speed", action="store_true", help="leave out the tracker/GROWL cost table")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    chains = build_variants()
+    models = load_models()
     results = []
     for seed in args.seeds:
         for motion in args.motions:
-            runs = run_world(seed, motion, args.seconds, args.rate, chains)
+            runs = run_world(seed, motion, args.seconds, args.rate, models)
             results += [{"seed": seed, "motion": motion, "variant": v, **score_run(r)} for v, r in runs.items()]
-    data = {"seconds": args.seconds, "rate": args.rate, "settings": chains["settings"], "results": results}
+    data = {"seconds": args.seconds, "rate": args.rate, "settings": models["settings"], "results": results}
     data["speed"] = (
         {"rows": [], "frames": 0, "warmup": 0, "growl_frames": 0, "growl_model": "-"} if args.no_speed else speed_data()
     )
