@@ -139,11 +139,12 @@ def decode_odom(value: Any, where: str) -> OdomPose | None:
     non-empty ``frame_id`` string, each named when wrong."""
     if value is None:
         return None
-    m = codec.as_map(value, where)
-    frame_id = codec.as_str(codec.field(m, "frame_id", where), f"{where}.frame_id")
+    m = codec.as_map(value, where, LIMITS.camera_entries)
+    frame_id = codec.as_id(codec.field(m, "frame_id", where), f"{where}.frame_id")
     if not frame_id:
         raise MessageError(f"{where}.frame_id: must be a non-empty frame name, e.g. 'odom'")
-    x, y, yaw = (codec.as_float(codec.field(m, k, where), f"{where}.{k}") for k in ("x", "y", "yaw"))
+    x, y = (codec.as_float(codec.field(m, k, where), f"{where}.{k}", LIMITS.position_abs_m) for k in ("x", "y"))
+    yaw = codec.as_float(codec.field(m, "yaw", where), f"{where}.yaw", LIMITS.angle_abs_rad)
     return OdomPose(x, y, yaw, frame_id)
 
 

@@ -109,15 +109,16 @@ def decode_track(value: Any, where: str) -> TrackInfo | None:
     """A person's optional ``track`` map: age >= 0 s, hits >= 1, a finite [vx, vy] velocity."""
     if value is None:
         return None
-    m = codec.as_map(value, where)
-    age = codec.as_float(codec.field(m, "age_s", where), f"{where}.age_s")
+    m = codec.as_map(value, where, LIMITS.camera_entries)
+    age = codec.as_float(codec.field(m, "age_s", where), f"{where}.age_s", LIMITS.position_abs_m)
     if age < 0:
         raise MessageError(f"{where}.age_s: must be >= 0, got {age}")
     hits = codec.as_int(codec.field(m, "hits", where), f"{where}.hits", 1)
-    v = codec.as_list(codec.field(m, "velocity", where), f"{where}.velocity")
+    v = codec.as_list(codec.field(m, "velocity", where), f"{where}.velocity", 2)
     if len(v) != 2:
         raise MessageError(f"{where}.velocity: must be [vx, vy], got {len(v)} numbers")
-    return TrackInfo(age, hits, codec.as_float(v[0], f"{where}.velocity[0]"), codec.as_float(v[1], f"{where}.velocity[1]"))
+    vx, vy = (codec.as_float(v[i], f"{where}.velocity[{i}]", LIMITS.position_abs_m) for i in range(2))
+    return TrackInfo(age, hits, vx, vy)
 
 
 def decode_people_list(value: Any, where: str) -> tuple[PersonEntry, ...]:
