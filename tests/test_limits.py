@@ -323,3 +323,30 @@ def test_a_rejected_payload_is_counted_with_its_limit_reason():
     assert loop.run_once() is None
     assert rt.counters["rejected"] == 1
     assert f"people: 1000 entries > limit {LIMITS.people}" in (rt.last_rejection or "")
+
+
+# -- the documentation -----------------------------------------------------------------------------
+
+
+def test_protocol_limits_table_states_the_values_in_force():
+    from common.paths import code_root
+
+    text = (code_root() / "docs" / "PROTOCOL.md").read_text(encoding="utf-8")
+    section = text.split("## Limits", 1)[1].split("\n## ", 1)[0]
+    rows = {line.split("|")[1].strip(): line for line in section.splitlines() if line.startswith("| ") and "---" not in line}
+
+    def row(label: str) -> str:
+        return next(v for k, v in rows.items() if k.startswith(label))
+
+    assert f"| {LIMITS.detections} (" in row("detections per frame")
+    assert f"| {LIMITS.people} (" in row("people per frame")
+    assert f"| {LIMITS.groups} |" in row("groups per frame")
+    assert f"| {LIMITS.trace_stages} |" in row("trace stages")
+    assert f"{LIMITS.wire_total_entries:,} entries" in row("all arrays and maps")
+    assert f"{LIMITS.wire_container_len:,} entries" in row("one msgpack array")
+    assert f"| {LIMITS.image_side_px}, {LIMITS.image_pixels:,} " in row("image width and height")
+    assert f"camera_frame {LIMITS.camera_frame_bytes // 2**20} MiB" in row("whole payload")
+    assert f"detections {LIMITS.detections_bytes // 2**10} KiB, people {LIMITS.people_bytes // 2**10} KiB" in row("whole payload")
+    assert f"+ {LIMITS.stamp_future_s:g} s" in row("`stamp_ns`")
+    assert f"| {LIMITS.id_chars} characters |" in row("ids:")
+    assert f"{LIMITS.focal_px[0]:g} to {LIMITS.focal_px[1]:,g} pixels" in row("camera `fx`")
