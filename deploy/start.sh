@@ -18,6 +18,8 @@
 #   GROWL_DEMO_RATE [10]     demo camera frames per second
 #   GROWL_RUN_DIR [${TMPDIR:-/tmp}/growl-$USER]   logs, pid files and the grouper's ?last=N history file
 #   GROWL_STOP_TIMEOUT [5]   seconds the supervisor gives each process after SIGTERM before SIGKILL
+#   GROWL_SPARES [1]         1: a warm standby spare of each service takes over at once when it dies
+#                            (twice the memory); 0: a dead service is restarted cold (seconds of imports)
 #   GROWL_PYTHON [.venv/bin/python, created by deploy/ensure_venv.sh when missing]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -55,7 +57,9 @@ fi
 IFS=',' read -r -a SERVICES <<<"$ONLY"
 for svc in "${SERVICES[@]}"; do
   case "$svc" in
-    detector|orientation|grouper) PROGRAMS+=(--program "$svc=$(q "$PY" -m "services.$svc")" --ready "$svc=$svc ready") ;;
+    detector|orientation|grouper)
+      PROGRAMS+=(--program "$svc=$(q "$PY" -m "services.$svc")" --ready "$svc=$svc ready")
+      [ "${GROWL_SPARES:-1}" = 1 ] && PROGRAMS+=(--standby "$svc") ;;
     *) echo "start.sh: unknown service '$svc'" >&2; exit 2 ;;
   esac
   [ "$ROUTER" = 1 ] && PROGRAMS+=(--after "$svc=router")

@@ -206,3 +206,71 @@ def test_poll_is_safe_from_another_thread(tmp_path):
     t.join(5)
     assert not t.is_alive()
     assert sup.stop_all()[0].code == 0
+
+
+# a service-like child: "loads", waits for activation when it is a spare, then runs until SIGTERM
+SERVICE_LIKE = (
+    "import logging, os, signal, sys, time\n"
+    "from common.runtime.standby import await_activation\n"
+    "logging.basicConfig(level=logging.INFO)\n"
+    "time.sleep(0.3)  # loading its model\n"
+    "await_activation('svc', logging.getLogger('svc'))\n"
+    "signal.signal(signal.SIGTERM, lambda *a: sys.exit(0))\n"
+    f"print('svc ready, run', os.environ['{RESTARTS_ENV}'], 'after', repr(os.environ['{LAST_EXIT_ENV}']), flush=True)\n"
+    "time.sleep(60)\n"
+)
+
+
+def spare_loaded(sup: Supervisor, name: str) -> bool:
+    spare = sup.children[name].spare
+    return spare is not None and f"standby spare (pid {spare.pid}) loaded" in (sup.run_dir / f"{name}.log").read_text()
+
+
+def test_a_warm_spare_takes_over_at_once_and_is_replaced(tmp_path, caplog):
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    program = Program("svc", py(SERVICE_LIKE), ready_text="svc ready", standby=True)
+    sup = Supervisor([program], tmp_path, env=env, backoff=Backoff(first_s=5.0))
+    try:
+        run_until(sup, lambda: spare_loaded(sup, "svc"), 20)
+        first, spare = sup.children["svc"].proc, sup.children["svc"].spare
+        assert first is not None and spare is not None
+        with caplog.at_level(logging.INFO, logger="growl.supervisor"):
+            os.kill(first.pid, signal.SIGKILL)
+            took = run_until(sup, lambda: sup.children["svc"].ready and sup.children["svc"].proc is spare, 10)
+        assert took < 2.0  # not the 5 s back-off, not the 0.3 s load: the spare was waiting
+        assert "its standby spare takes over" in caplog.text and (tmp_path / "svc.pid").read_text().strip() == str(spare.pid)
+        assert "svc ready, run 1 after 'killed by SIGKILL (signal 9) after" in (tmp_path / "svc.log").read_text()
+        run_until(sup, lambda: spare_loaded(sup, "svc"), 20)  # and a new spare is loaded
+        assert sup.children["svc"].spare is not spare
+    finally:
+        results = sup.stop_all()
+    assert [(r.name, r.code) for r in results] == [("svc-spare", 0), ("svc", 0)]
+
+
+def test_a_second_failure_in_a_row_backs_off_even_with_a_spare(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    program = Program("svc", py(SERVICE_LIKE), ready_text="svc ready", standby=True)
+    sup = Supervisor([program], tmp_path, env=env, backoff=Backoff(first_s=1.0))
+    try:
+        for failures in (1, 2):
+            run_until(sup, lambda: spare_loaded(sup, "svc") and sup.children["svc"].ready, 20)
+            os.kill(sup.children["svc"].proc.pid, signal.SIGKILL)
+            run_until(sup, lambda n=failures: sup.children["svc"].failures == n, 5)
+        child = sup.children["svc"]
+        assert child.proc is None and child.spare is not None  # the spare waits out the back-off
+        assert child.next_start - time.monotonic() > 0.5  # 1 s for a second failure in a row, spare or not
+    finally:
+        sup.stop_all()
+
+
+def test_a_spare_is_stopped_with_status_0_even_while_loading(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    slow = SERVICE_LIKE.replace("time.sleep(0.3)", "time.sleep(30)")
+    sup = Supervisor([Program("svc", py(SERVICE_LIKE), ready_text="svc ready", standby=True)], tmp_path, env=env)
+    run_until(sup, lambda: sup.children["svc"].ready, 20)
+    sup.children["svc"].program = Program("svc", py(slow), ready_text="svc ready", standby=True)
+    run_until(sup, lambda: sup.children["svc"].spare is not None, 5)
+    time.sleep(1.0)  # the spare is inside its 30 s "load", past its imports
+    results = sup.stop_all()
+    assert [(r.name, r.code) for r in results] == [("svc-spare", 0), ("svc", 0)]
+    assert all(r.seconds < 2.0 for r in results)

@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     import zenoh
 
 SERVICES = ("detector", "orientation", "grouper")
-STOP_LINE = re.compile(r"^\s*(\w+) \(pid \d+\): (.+) in ([0-9.]+) s$")  # a line of deploy/stop.sh's report
+STOP_LINE = re.compile(r"^\s*([\w-]+) \(pid \d+\): (.+) in ([0-9.]+) s$")  # a line of deploy/stop.sh's report
 
 
 def code_path() -> str:

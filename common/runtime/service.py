@@ -40,6 +40,7 @@ from common.messages import ENCODINGS, service_info
 from common.messages.service_info import COUNTERS, ServiceInfo
 from common.runtime.inbox import Inbox, Item
 from common.runtime.rate_log import RateLimitedLog
+from common.runtime.standby import leave_on_signals as _spare_signals  # noqa: F401  (a spare's SIGTERM: exit 0)
 from common.runtime.supervisor import LAST_EXIT_ENV, RESTARTS_ENV
 from common.runtime.versions import software_versions
 from common.runtime.zenoh_config import ZenohSettings, open_session

@@ -13,6 +13,10 @@ an exit the moment it happens (and reaps it: no zombie that looks alive to ``kil
   lines of its log, and when it starts again;
 * passes each run how many times it was restarted and why the previous run ended
   (``GROWL_RESTARTS``, ``GROWL_LAST_EXIT``; the services show them in their info, service.py);
+* for a ``standby`` program keeps one warm spare (standby.py): a second process that has loaded its
+  model and waits; when the active one fails, the spare takes over at once (the back-off applies
+  from the second failure in a row) and a new spare is started, so a restart costs a session open
+  instead of seconds of imports and model loading;
 * on SIGTERM/SIGINT stops everything in reverse start order (sources first, router last): SIGTERM,
   then SIGKILL only after ``stop_timeout_s``; each child's exit code and stop time are logged and
   written to ``<run dir>/supervisor.stopped`` for deploy/stop.sh to print.
@@ -30,6 +34,7 @@ a service's ``<name> ready``).
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import os
 import shlex
@@ -46,6 +51,7 @@ log = logging.getLogger("growl.supervisor")
 # a standard-library-only process (no numpy, no Zenoh), so it is small and starts at once
 RESTARTS_ENV = "GROWL_RESTARTS"  # how many times this program was restarted
 LAST_EXIT_ENV = "GROWL_LAST_EXIT"  # how its previous run ended
+STANDBY_ENV = "GROWL_STANDBY"  # "1": a warm spare, to wait for activation once loaded (standby.py)
 STOP_REPORT = "supervisor.stopped"
 LOG_TAIL_LINES = 8
 LOG_TAIL_BYTES = 4096
@@ -60,6 +66,7 @@ class Program:
     argv: tuple[str, ...]
     ready_text: str | None = None
     after: tuple[str, ...] = ()
+    standby: bool = False  # keep a warm spare to take over when it fails
 
 
 @dataclass(frozen=True)
@@ -115,6 +122,9 @@ class Child:
     next_start: float | None = 0.0  # monotonic; None: not to be started (done or stopping)
     last_exit: str = ""
     history: list[str] = field(default_factory=list)  # one line per exit, for tests and the report
+    spare: subprocess.Popen[bytes] | None = None  # the warm standby process, waiting for activation
+    spare_failures: int = 0  # spares that died while waiting, in a row
+    spare_next: float = 0.0  # monotonic time before which no new spare is started
 
 
 @dataclass(frozen=True)
@@ -172,9 +182,24 @@ class Supervisor:
             for child in self.children.values():
                 if child.proc is not None:
                     self._check_running(child, now)
+                if child.spare is not None:
+                    self._check_spare(child, now)
             for child in self.children.values():
-                if child.proc is None and child.next_start is not None and now >= child.next_start and self._deps_ready(child):
-                    self._start(child)
+                if child.next_start is None:
+                    continue
+                if child.proc is None and now >= child.next_start and self._deps_ready(child):
+                    if child.spare is not None:
+                        self._activate(child)
+                    else:
+                        self._start(child)
+                elif (
+                    child.program.standby
+                    and child.proc is not None
+                    and child.ready
+                    and child.spare is None
+                    and now >= child.spare_next
+                ):
+                    self._start_spare(child)
 
     def _deps_ready(self, child: Child) -> bool:
         return all(self.children[a].ready for a in child.program.after)
@@ -198,21 +223,97 @@ class Supervisor:
         if code == 0:
             child.next_start = None
             log.info("%s (pid %d) exited with status 0 after %.1f s: left stopped", child.program.name, pid, ran)
+            if child.spare is not None:  # stopped on purpose: its spare must not take over later
+                self.stop_spare(child)
             return
         child.failures = 1 if ran >= self.backoff.stable_s else child.failures + 1
-        delay = self.backoff.delay(child.failures)
+        warm = child.spare is not None
+        delay = 0.0 if warm and child.failures == 1 else self.backoff.delay(child.failures)
         child.next_start = now + delay
         log.warning(
-            "%s (pid %d) died: %s after %.1f s; restart %d in %.1f s. Last lines of %s:\n%s",
+            "%s (pid %d) died: %s after %.1f s; restart %d in %.1f s (%s). Last lines of %s:\n%s",
             child.program.name,
             pid,
             cause,
             ran,
             child.restarts + 1,
             delay,
+            "its standby spare takes over" if warm else "a fresh process",
             self.log_path(child.program.name),
             tail or "    | (empty)",
         )
+
+    def _check_spare(self, child: Child, now: float) -> None:
+        assert child.spare is not None
+        code = child.spare.poll()
+        if code is None:
+            return
+        pid, child.spare = child.spare.pid, None
+        child.spare_failures += 1
+        child.spare_next = now + self.backoff.delay(child.spare_failures)
+        log.warning(
+            "the standby spare of %s (pid %d) died while waiting: %s; next spare in %.1f s",
+            child.program.name,
+            pid,
+            describe_exit(code),
+            child.spare_next - now,
+        )
+
+    def _start_spare(self, child: Child) -> None:
+        name = child.program.name
+        with self.log_path(name).open("ab") as out:
+            env = {**self.env, STANDBY_ENV: "1", RESTARTS_ENV: "0", LAST_EXIT_ENV: ""}
+            try:
+                child.spare = subprocess.Popen(
+                    list(child.program.argv),
+                    stdin=subprocess.PIPE,
+                    stdout=out,
+                    stderr=subprocess.STDOUT,
+                    env=env,
+                    start_new_session=True,
+                )
+            except OSError as exc:
+                child.spare_failures += 1
+                child.spare_next = time.monotonic() + self.backoff.delay(child.spare_failures)
+                log.error("%s: could not start a standby spare: %s", name, exc)
+                return
+        log.info("started a standby spare of %s (pid %d)", name, child.spare.pid)
+
+    def _activate(self, child: Child) -> None:
+        """The spare becomes the program's process; a cold start if it cannot be told."""
+        spare, child.spare = child.spare, None
+        assert spare is not None and spare.stdin is not None
+        name = child.program.name
+        path = self.log_path(name)
+        with path.open("ab") as out:
+            out.write(f"--- supervisor: restart {child.restarts + 1} after {child.last_exit}: spare {spare.pid} ---\n".encode())
+            child.log_offset = out.tell()
+        order = json.dumps({"restarts": child.restarts + 1, "last_exit": child.last_exit}) + "\n"
+        try:
+            spare.stdin.write(order.encode())
+            spare.stdin.close()
+        except OSError as exc:  # it died a moment ago: start a fresh one instead
+            log.warning(
+                "%s: the standby spare (pid %d) could not be activated (%s); starting a fresh process", name, spare.pid, exc
+            )
+            spare.kill()
+            spare.wait()
+            self._start(child)
+            return
+        child.restarts += 1
+        child.proc = spare
+        child.started = time.monotonic()
+        child.next_start = 0.0
+        child.spare_failures = 0
+        self.pid_path(name).write_text(f"{spare.pid}\n")
+        log.info("activated the standby spare of %s (pid %d, run %d)", name, spare.pid, child.restarts + 1)
+
+    def stop_spare(self, child: Child) -> StopResult | None:
+        """Stop the spare of ``child`` (SIGTERM; SIGKILL after ``stop_timeout_s``)."""
+        spare, child.spare = child.spare, None
+        if spare is None:
+            return None
+        return self._end(f"{child.program.name}-spare", spare)
 
     def _shows_ready(self, child: Child) -> bool:
         text = child.program.ready_text
@@ -229,17 +330,27 @@ class Supervisor:
         name = child.program.name
         first = child.proc is None and not child.history
         path = self.log_path(name)
-        with path.open("wb" if first else "ab") as out:
+        if first:
+            path.write_bytes(b"")
+        # append mode (O_APPEND) for every writer: the process and its spare share the file, and a
+        # plain write at a private offset would overwrite the other's lines
+        with path.open("ab") as out:
             if not first:
                 out.write(f"--- supervisor: restart {child.restarts + 1} after {child.last_exit} ---\n".encode())
                 child.restarts += 1
             out.flush()
             child.log_offset = out.tell()
             env = {**self.env, RESTARTS_ENV: str(child.restarts), LAST_EXIT_ENV: child.last_exit}
+            env.pop(STANDBY_ENV, None)
             try:
                 # its own session: a Ctrl-C in the terminal reaches the supervisor, which stops it in order
                 child.proc = subprocess.Popen(
-                    list(child.program.argv), stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True
+                    list(child.program.argv),
+                    stdin=subprocess.DEVNULL,
+                    stdout=out,
+                    stderr=subprocess.STDOUT,
+                    env=env,
+                    start_new_session=True,
                 )
             except OSError as exc:  # a missing executable: count it as a failed run and back off
                 child.last_exit = f"could not start: {exc}"
@@ -267,6 +378,9 @@ class Supervisor:
             for child in self.children.values():
                 child.next_start = None
             for child in reversed(list(self.children.values())):
+                spare = self.stop_spare(child)
+                if spare is not None:
+                    results.append(spare)
                 results.append(self._stop(child))
         for r in results:
             log.info("stopped %s", r.line())
@@ -279,6 +393,11 @@ class Supervisor:
         proc, child.proc = child.proc, None
         if proc is None:
             return StopResult(name, 0, None, 0.0, False)
+        result = self._end(name, proc)
+        self.pid_path(name).unlink(missing_ok=True)
+        return result
+
+    def _end(self, name: str, proc: subprocess.Popen[bytes]) -> StopResult:
         t0 = time.monotonic()
         killed = False
         if proc.poll() is None:
@@ -289,7 +408,6 @@ class Supervisor:
                 proc.kill()
                 proc.wait()
                 killed = True
-        self.pid_path(name).unlink(missing_ok=True)
         code = proc.returncode
         return StopResult(name, proc.pid, code, time.monotonic() - t0, killed)
 
@@ -309,14 +427,17 @@ def programs_from_args(args: argparse.Namespace) -> list[Program]:
     commands = parse_pairs(args.program, "program")
     ready = parse_pairs(args.ready, "ready")
     after = parse_pairs(args.after, "after")
-    for option, names in (("ready", ready), ("after", after)):
+    standby = set(args.standby)
+    for option, names in (("ready", ready), ("after", after), ("standby", dict.fromkeys(standby))):
         unknown = sorted(set(names) - set(commands))
         if unknown:
             raise ValueError(f"--{option} names programs that have no --program: {unknown}")
     if not commands:
         raise ValueError("nothing to supervise: give at least one --program NAME=COMMAND")
     return [
-        Program(name, tuple(shlex.split(cmd)), ready.get(name), tuple(a for a in after.get(name, "").split(",") if a))
+        Program(
+            name, tuple(shlex.split(cmd)), ready.get(name), tuple(a for a in after.get(name, "").split(",") if a), name in standby
+        )
         for name, cmd in commands.items()
     ]
 
@@ -327,6 +448,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--program", action="append", default=[], metavar="NAME=COMMAND", help="repeatable, in start order")
     parser.add_argument("--ready", action="append", default=[], metavar="NAME=TEXT", help="log text that means NAME is ready")
     parser.add_argument("--after", action="append", default=[], metavar="NAME=A,B", help="start NAME once A and B are ready")
+    parser.add_argument("--standby", action="append", default=[], metavar="NAME", help="keep a warm spare of NAME (repeatable)")
     parser.add_argument("--stop-timeout", type=float, default=5.0, help="seconds before SIGKILL at stop (default %(default)s)")
     parser.add_argument("--backoff-first", type=float, default=Backoff.first_s, help="first restart delay, s (%(default)s)")
     parser.add_argument("--backoff-max", type=float, default=Backoff.max_s, help="longest restart delay, s (%(default)s)")

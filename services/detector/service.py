@@ -14,6 +14,7 @@ from common.messages import camera_frame, detections
 from common.messages.camera_frame import CameraFrame
 from common.messages.detections import Detections
 from common.runtime.service import ServiceRuntime
+from common.runtime.standby import await_activation
 from common.runtime.step_loop import StepLoop
 from common.runtime.zenoh_config import ZenohSettings
 from services.detector.backends import make_backend
@@ -27,6 +28,7 @@ def run_detector(
     keys: Keys, settings: ZenohSettings, backend_name: str, options: dict[str, Any], camera_pose: dict[str, float] | None = None
 ) -> int:
     backend = make_backend(backend_name, **options)
+    await_activation("detector", log)  # a supervisor's warm spare waits here, loaded (standby.py)
     config = {
         "backend": backend_name,
         **{f"option.{k}": v for k, v in options.items()},

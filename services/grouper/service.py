@@ -29,6 +29,7 @@ from common.messages.people import People
 from common.runtime.keyed_inbox import DEFAULT_MAX_KEYS, KeyedInbox
 from common.runtime.robot_presence import RobotPresence
 from common.runtime.service import ServiceRuntime
+from common.runtime.standby import await_activation
 from common.runtime.step_loop import StepLoop
 from common.runtime.zenoh_config import ZenohSettings
 from common.scene import Frame, Person
@@ -91,6 +92,7 @@ def run_grouper(
     """Serve ``robots`` (default: ``keys.robot`` alone) in ``keys.namespace`` until a signal."""
     selection = robots or RobotSelection((keys.robot,))
     estimator = load_method(method, params, model)
+    await_activation("grouper", log)  # a supervisor's warm spare waits here, loaded (standby.py)
     config: dict[str, Any] = {
         "method": method,
         "model_path": model or "",

@@ -14,6 +14,7 @@ import numpy as np
 from common.keys import Keys
 from common.messages import camera_frame, detections, people
 from common.runtime.service import ServiceRuntime
+from common.runtime.standby import await_activation
 from common.runtime.step_loop import guarded
 from common.runtime.zenoh_config import ZenohSettings
 from services.orientation.step_payload import Joiner, OrientationStep, TrackerParams
@@ -40,6 +41,7 @@ def run_orientation(
     estimator = OrientationEstimator.load(model, runtime=runtime)
     # warm up (first torch call allocates and picks kernels: ~5x slower) before declaring ready
     estimator.predict(np.full((480, 640), 2500, np.uint16), [(200.0, 60.0, 280.0, 420.0)])
+    await_activation("orientation", log)  # a supervisor's warm spare waits here, loaded (standby.py)
     config = {
         "model_path": model or "",
         "mode": mode,
