@@ -288,7 +288,8 @@ def many_robots_section(data: dict[str, Any]) -> str:
         "Latency: groups arrival at a listener minus the frame's capture stamp, per robot; p50 of the median",
         "robot, p95 of the worst robot. Lost: frames sent in the window without groups. Growth: worst robot's",
         "median latency over the last third of the window minus the first third (a growing backlog shows here).",
-        "CPU in cores (1.0 = one core busy), RSS summed over the grouper processes.",
+        "CPU in cores (1.0 = one core busy), RSS summed over the grouper processes. Lost frames are the",
+        "groupers' latest-only drops (`dropped`): a robot's next frame came before its grouper took the last one.",
         "",
         "| robots | groupers | groups/s (sent/s) | p50 / p95 worst (ms) | max (ms) | growth (ms) | lost / sent | dropped "
         "| grouper CPU (cores) | grouper RSS (MB) | router CPU | machine busy (cores) |",
@@ -302,6 +303,16 @@ def many_robots_section(data: dict[str, Any]) -> str:
             f"{r['dropped']} | {r['grouper_cpu_cores']} | {r['grouper_rss_mb']} | {r['router_cpu_cores']} | "
             f"{r['machine_busy_cores']} |"
         )
+    sizes = [r["mean_bytes"] for r in data["runs"] if r.get("mean_bytes", {}).get("groups")]
+    if sizes:
+        people_b, groups_b = max(x["people"] for x in sizes), max(x["groups"] for x in sizes)
+        top = max(r["robots"] for r in data["runs"])
+        lines += [
+            "",
+            f"Payloads: {people_b} bytes per people frame, {groups_b} bytes per groups payload (means); at {top} "
+            f"robots x {data['rate_hz']:g} fps that is {top * data['rate_hz'] * people_b / 1e3:.0f} kB/s into the "
+            f"router and {top * data['rate_hz'] * groups_b / 1e3:.0f} kB/s out to each groups subscriber.",
+        ]
     verdict = "met" if v["met"] else "not met"
     lines += [
         "",
