@@ -217,8 +217,8 @@ def system(tmp_path: Path):
         p.stop_all()
 
 
-def _start_grouper(p: LocalPipeline, robot_spec: str, robots_to_wait: list[str]) -> None:
-    p.start("grouper", "-m", "services.grouper", "--method", "proximity", "--robot", robot_spec)
+def _start_grouper(p: LocalPipeline, robot_spec: str, robots_to_wait: list[str], *more: str) -> None:
+    p.start("grouper", "-m", "services.grouper", "--method", "proximity", "--robot", robot_spec, *more)
     for robot in robots_to_wait:
         assert p.session is not None
         keys = Keys(p.keys.namespace, robot)
@@ -231,7 +231,9 @@ def _start_grouper(p: LocalPipeline, robot_spec: str, robots_to_wait: list[str])
 def test_one_grouper_serves_every_robot_of_the_replay_tool(system: LocalPipeline, tmp_path: Path):
     p = system
     assert p.session is not None
-    _start_grouper(p, "*", ["robot0", "robot2"])  # one wildcard token: alive for any robot
+    history_dir = tmp_path / "history"
+    history_dir.mkdir()
+    _start_grouper(p, "*", ["robot0", "robot2"], "--history-dir", str(history_dir))  # one wildcard token: alive for any robot
     collector = Collector()
     sub = p.session.declare_subscriber(EveryRobotKeys(p.keys.namespace).groups, collector)
     data = tmp_path / "sim" / "frames.jsonl"  # replayed as frame_id "sim"
@@ -280,6 +282,16 @@ def test_one_grouper_serves_every_robot_of_the_replay_tool(system: LocalPipeline
     assert info.config["robots"] == "*" and set(str(info.config["robots_seen"]).split(",")) == set(robots)
     assert 999 not in collector.seqs("robot2") + collector.seqs("robot0")
     sub.undeclare()
+    assert p.stop("grouper") == 0
+
+    # restarted, it answers every robot's history at once, before any robot sends again
+    _start_grouper(p, "*", ["robot1"], "--history-dir", str(history_dir))
+    replies = [
+        groups.decode(r.ok.payload.to_bytes())
+        for r in p.session.get("groups/*?last=3", timeout=3.0, consolidation=zenoh.ConsolidationMode.NONE)
+        if r.ok is not None
+    ]
+    assert sorted((g.robot, g.seq) for g in replies) == sorted((r, s) for r in robots for s in collector.seqs(r)[-3:])
     assert p.stop("grouper") == 0
 
 

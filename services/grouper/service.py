@@ -35,7 +35,7 @@ from common.runtime.zenoh_config import ZenohSettings
 from common.scene import Frame, Person
 from services.grouper.estimator import GroupEstimator
 from services.grouper.history import GroupsHistory
-from services.grouper.history_store import robot_history
+from services.grouper.history_store import history_path, robot_history
 from services.grouper.methods import make_method
 from services.grouper.robot_outputs import RobotOutputs
 from services.grouper.step_payload import GrouperStep
@@ -75,6 +75,14 @@ def robot_checked_decode(inbox: KeyedInbox) -> Callable[[bytes], People]:
         return msg
 
     return decode
+
+
+def saved_robots(history_dir: Path) -> list[str]:
+    """The robots whose history files are in ``history_dir`` (for a grouper serving every robot,
+    which otherwise would only reload a robot's history once that robot sends again)."""
+    prefix, suffix = history_path(history_dir, "*").name.split("*")
+    names = sorted(path.name for path in Path(history_dir).glob(f"{prefix}*{suffix}"))
+    return [name[len(prefix) : len(name) - len(suffix)] for name in names]
 
 
 def run_grouper(
@@ -122,6 +130,12 @@ def run_grouper(
             return rt.publisher(robot_keys.groups, groups.SCHEMA, "INTERACTIVE_HIGH")
 
         outputs = RobotOutputs(keys.namespace, selection, make_publisher, make_history, history_size, max_robots)
+        if selection.every and history_dir is not None:
+            for robot in saved_robots(history_dir):  # ?last=N of every robot answers at once after a restart
+                try:
+                    outputs.get(robot)
+                except ValueError as exc:
+                    log.warning("history of robot %r in %s not loaded: %s", robot, history_dir, exc)
         if selection.every:
             rt.subscribe(own_keys.people, capacity=3)  # only the newest valid one per robot is processed
             rt.serve_queries(own_keys.groups, outputs.answer)
