@@ -1,12 +1,15 @@
 """Clean stops and supervision of the deployed pipeline: stop time of every process, and how long a
 killed service takes to come back and groups to flow again.
 
-    python -m benchmarks.bench_supervision [--rounds 3] [--json out.json]
+    python -m benchmarks.bench_supervision [--rounds 3] [--cold-rounds 2] [--json out.json]
     python -m benchmarks.make_results --section supervision     # the same with the defaults, into RESULTS.md
 
 Each round runs ``deploy/start.sh --demo`` in a fresh run folder on a free loopback port and a
 private namespace (router, detector, orientation, grouper and the demo camera under the supervisor),
 plus a dataset replay source (``python -m services.sources replay``, another robot id) started here.
+``--rounds`` run with the default warm standby spares (``GROWL_SPARES=1``: before each kill the
+benchmark waits until that service's spare has loaded, the steady state of a running robot), then
+``--cold-rounds`` with ``GROWL_SPARES=0`` (a fresh process per restart), side by side.
 Once groups arrive it kills the detector, the orientation service and the grouper in turn with
 SIGKILL and measures, for each, the seconds from the kill to
 
@@ -28,6 +31,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import signal
 import statistics
 import subprocess
@@ -45,15 +49,29 @@ STOP_TARGET_S = 2.0
 RESTART_TARGET_S = 5.0
 
 
-def one_round(run_dir: Path) -> dict[str, Any]:
+def loaded_spares(run_dir: Path, name: str) -> int:
+    """How many standby spares of ``name`` have loaded so far (their log line)."""
+    return len(re.findall(r"standby spare \(pid \d+\) loaded", (run_dir / f"{name}.log").read_text()))
+
+
+def wait_spares(run_dir: Path, wanted: dict[str, int], timeout_s: float = 180) -> None:
+    deadline = time.monotonic() + timeout_s
+    while any(loaded_spares(run_dir, n) < k for n, k in wanted.items()):
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"spares not loaded after {timeout_s} s: {wanted}; logs in {run_dir}")
+        time.sleep(0.2)
+
+
+def one_round(run_dir: Path, spares: bool = True) -> dict[str, Any]:
     from common.health import service_infos, wait_alive
     from common.keys import Keys
     from common.runtime.zenoh_config import ZenohSettings, open_session
 
     d = Deployment(run_dir)
+    d.env["GROWL_SPARES"] = "1" if spares else "0"
     d.start()
     keys = Keys(d.namespace, d.robot)
-    result: dict[str, Any] = {"restarts": {}, "stops": {}}
+    result: dict[str, Any] = {"restarts": {}, "stops": {}, "load_1min": [os.getloadavg()[0]]}
     replay = None
     session = open_session(ZenohSettings(mode="client", connect=(d.endpoint,)), timeout_s=20)
     try:
@@ -66,6 +84,8 @@ def one_round(run_dir: Path) -> dict[str, Any]:
                 [*replay_cmd, "--robot", f"{d.robot}x", "--wait-subscriber", "0"], env=d.env, stdout=log, stderr=subprocess.STDOUT
             )
         for service in SERVICES:
+            if spares:
+                wait_spares(run_dir, {service: 1})
             time.sleep(2.0)  # a steady flow before each kill
             with watch.lock:
                 before = incarnation(watch.items[-1][1], service)
@@ -100,6 +120,9 @@ def one_round(run_dir: Path) -> dict[str, Any]:
                 entry["history_after_restart"] = len(stamps)
                 entry["history_from_before_kill"] = sum(incarnation(m, "grouper") == before for m in stamps)
             result["restarts"][service] = entry
+            result["load_1min"].append(os.getloadavg()[0])
+        if spares:  # stop in the steady state too (every spare loaded, the grouper's second one included)
+            wait_spares(run_dir, {"detector": 2, "orientation": 2, "grouper": 2})
         t0 = time.monotonic()
         replay.send_signal(signal.SIGTERM)
         code = replay.wait(30)
@@ -115,13 +138,14 @@ def one_round(run_dir: Path) -> dict[str, Any]:
     return result
 
 
-def supervision_data(rounds: int = 3) -> dict[str, Any]:
-    runs = []
-    for i in range(rounds):
-        with tempfile.TemporaryDirectory(prefix=f"growl-sv{i}-") as tmp:
-            runs.append(one_round(Path(tmp)))
-            print(f"round {i + 1}/{rounds}: {summary_line(runs[-1])}", flush=True)
-    return {"rounds": rounds, "runs": runs}
+def supervision_data(rounds: int = 3, cold_rounds: int = 2) -> dict[str, Any]:
+    modes: dict[str, list[dict[str, Any]]] = {"spares": [], "cold": []}
+    for mode, n in (("spares", rounds), ("cold", cold_rounds)):
+        for i in range(n):
+            with tempfile.TemporaryDirectory(prefix=f"growl-sv-{mode}{i}-") as tmp:
+                modes[mode].append(one_round(Path(tmp), spares=mode == "spares"))
+                print(f"{mode} round {i + 1}/{n}: {summary_line(modes[mode][-1])}", flush=True)
+    return {"rounds": rounds, "cold_rounds": cold_rounds, "modes": modes}
 
 
 def summary_line(run: dict[str, Any]) -> str:
@@ -140,38 +164,55 @@ def _fmt(values: list[float | None]) -> str:
 
 
 def supervision_section(data: dict[str, Any]) -> str:
-    runs = data["runs"]
-    names = [n for n in ("demo", "replay", "grouper", "orientation", "detector", "router") if any(n in r["stops"] for r in runs)]
+    modes = data["modes"]
+    spares, cold = modes["spares"], modes["cold"]
+    every = spares + cold
+    order = ("demo", "replay", "grouper-spare", "grouper", "orientation-spare", "orientation", "detector-spare", "detector")
+    names = [n for n in (*order, "router") if any(n in r["stops"] for r in every)]
     lines = [
         "## Clean stops and supervision",
         "",
-        f"`python -m benchmarks.bench_supervision --rounds {data['rounds']}`: each round runs `deploy/start.sh --demo`",
-        "(every process under the supervisor) plus a dataset replay source on a free loopback port, kills each",
-        "service once with SIGKILL while the demo camera runs, then stops everything with `deploy/stop.sh`.",
-        "Seconds, median over the rounds (max); targets: exit within 2 s of SIGTERM with status 0, no SIGKILL;",
-        "a killed service alive again and groups flowing through its new process within 5 s.",
+        f"`python -m benchmarks.bench_supervision --rounds {data['rounds']} --cold-rounds {data['cold_rounds']}`: each round",
+        "runs `deploy/start.sh --demo` (every process under the supervisor) plus a dataset replay source on a free",
+        "loopback port, kills each service once with SIGKILL while the demo camera runs, then stops everything with",
+        f"`deploy/stop.sh`. {len(spares)} rounds with warm standby spares (the default; each kill once that service's",
+        f"spare has loaded), {len(cold)} with `GROWL_SPARES=0` (a fresh process per restart). Seconds, median over the",
+        "rounds (max); targets: exit within 2 s of SIGTERM with status 0, no SIGKILL; a killed service alive again and",
+        "groups flowing through its new process within 5 s.",
         "",
         "| process | SIGTERM to exit, s | exit statuses |",
         "| --- | --- | --- |",
     ]
     for n in names:
-        stops = [r["stops"][n] for r in runs if n in r["stops"]]
+        stops = [r["stops"][n] for r in every if n in r["stops"]]
         hows = sorted({s["how"] for s in stops})
         lines.append(f"| {n} | {_fmt([s['seconds'] for s in stops])} | {', '.join(hows)} |")
-    sigkills = sum(r["stop_sh"]["sigkill"] for r in runs)
+    sigkills = sum(r["stop_sh"]["sigkill"] for r in every)
     lines += [
         "",
-        f"`deploy/stop.sh` exit status {sorted({r['stop_sh']['rc'] for r in runs})}, SIGKILL needed in {sigkills} of "
-        f"{len(runs)} rounds, {_fmt([r['stop_sh']['seconds'] for r in runs])} s in all.",
+        f"`deploy/stop.sh` exit status {sorted({r['stop_sh']['rc'] for r in every})}, SIGKILL needed in {sigkills} of "
+        f"{len(every)} rounds, {_fmt([r['stop_sh']['seconds'] for r in every])} s in all.",
         "",
-        "| killed with SIGKILL | back alive, s | groups through the new process, s | info `restarts` |",
-        "| --- | --- | --- | --- |",
+        "| killed (SIGKILL) | alive again, spare | groups again, spare | alive again, cold | groups again, cold | `restarts` |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     for n in SERVICES:
-        rs = [r["restarts"][n] for r in runs if n in r["restarts"]]
-        counts = sorted({str(x["restarts"]) for x in rs})
-        lines.append(f"| {n} | {_fmt([x['alive_s'] for x in rs])} | {_fmt([x['groups_s'] for x in rs])} | {', '.join(counts)} |")
-    grouper = [r["restarts"]["grouper"] for r in runs if "grouper" in r["restarts"]]
+        warm = [r["restarts"][n] for r in spares if n in r["restarts"]]
+        fresh = [r["restarts"][n] for r in cold if n in r["restarts"]]
+        counts = sorted({str(x["restarts"]) for x in warm + fresh})
+        lines.append(
+            f"| {n} | {_fmt([x['alive_s'] for x in warm])} | {_fmt([x['groups_s'] for x in warm])} "
+            f"| {_fmt([x['alive_s'] for x in fresh])} | {_fmt([x['groups_s'] for x in fresh])} | {', '.join(counts)} |"
+        )
+    loads = [x for r in every for x in r.get("load_1min", [])]
+    if loads:
+        lines += [
+            "",
+            f"The machine (2 cores, shared with other jobs) had a 1-minute load average of {min(loads):.1f}-{max(loads):.1f} "
+            "during these rounds. A cold restart is mostly Python imports and model loading (torch, and scikit-learn with "
+            "scipy for the grouper), so its time grows with the load; a spare has done all that before the kill.",
+        ]
+    grouper = [r["restarts"]["grouper"] for r in every if "grouper" in r["restarts"]]
     if grouper:
         before = [g.get("history_from_before_kill", 0) for g in grouper]
         total = [g.get("history_after_restart", 0) for g in grouper]
@@ -185,10 +226,11 @@ def supervision_section(data: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_supervision", description=__doc__.splitlines()[0])
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--rounds", type=int, default=3, help="rounds with warm standby spares (default %(default)s)")
+    parser.add_argument("--cold-rounds", type=int, default=2, help="rounds with GROWL_SPARES=0 (default %(default)s)")
     parser.add_argument("--json", type=Path, default=None, help="write the measurements here")
     args = parser.parse_args(argv)
-    data = supervision_data(args.rounds)
+    data = supervision_data(args.rounds, args.cold_rounds)
     if args.json:
         args.json.write_text(json.dumps(data, indent=1))
     print(supervision_section(data))
