@@ -104,13 +104,16 @@ def decode_times(payloads: list[tuple[str, str, bytes]]) -> list[tuple[str, str,
 
 
 def step_at_limits(demo: Any, repeats: int = 5) -> dict[str, float]:
-    """Median ms of the orientation step on ``LIMITS.detections`` boxes and of the grouper step on
-    ``LIMITS.people`` people (one thread each, as the services run): the longest one payload within
-    the limits can keep each service busy."""
+    """Median ms of the detector's decode and step (depth backend) on a noisy frame at the image
+    limit (raw depth and RGB, ``LIMITS.image_pixels`` square), of the orientation step on
+    ``LIMITS.detections`` boxes and of the grouper step on ``LIMITS.people`` people (one thread
+    each, as the services run): the longest one payload within the limits keeps each service busy."""
     import numpy as np
     import torch
 
     from common.messages.limits import LIMITS
+    from services.detector.backends import make_backend
+    from services.detector.step_payload import DetectorStep
     from services.grouper.service import default_method, load_method
     from services.grouper.step_payload import GrouperStep
     from services.orientation.estimator import OrientationEstimator
@@ -127,7 +130,13 @@ def step_at_limits(demo: Any, repeats: int = 5) -> dict[str, float]:
     method = default_method()
     grouper = GrouperStep(method, load_method(method, {}, None), "bench")
     spread = [PersonEntry(f"p{i}", float(rng.uniform(0, 30)), float(rng.uniform(0, 30)), 0.0) for i in range(LIMITS.people)]
-    ori_ms, grp_ms = [], []
+    side = int(LIMITS.image_pixels**0.5)
+    big_camera = camera | {"width": side, "height": side, "cx": side / 2 - 0.5, "cy": side / 2 - 0.5, "fx": 1680.0, "fy": 1680.0}
+    big_depth = rng.integers(500, 7000, (side, side)).astype(np.uint16)
+    big_rgb = rng.integers(0, 255, (side, side, 3)).astype(np.uint8)
+    big = camera_frame.encode(CameraFrame("r", 1, 1, big_camera, big_depth, big_rgb, "bench"), rgb_format="raw")
+    detector = DetectorStep(make_backend("depth"))
+    ori_ms, grp_ms, det_ms = [], [], []
     for k in range(repeats + 1):
         stamp = 10**18 + k * 10**8
         dets = Detections("r", k, stamp, camera, tuple(boxes))
@@ -136,10 +145,14 @@ def step_at_limits(demo: Any, repeats: int = 5) -> dict[str, float]:
         t1 = time.perf_counter()
         grouper(People("r", k, stamp, tuple(spread)), 0)
         t2 = time.perf_counter()
+        detector(camera_frame.decode(big, with_rgb=False), 0)
+        t3 = time.perf_counter()
         if k:  # the first call warms up
             ori_ms.append((t1 - t0) * 1e3)
             grp_ms.append((t2 - t1) * 1e3)
+            det_ms.append((t3 - t2) * 1e3)
     return {
+        f"detector (depth), {side}x{side} frame of {len(big) / 2**20:.0f} MiB": round(statistics.median(det_ms), 1),
         f"orientation, {LIMITS.detections} boxes": round(statistics.median(ori_ms), 1),
         f"grouper ({method}), {LIMITS.people} people": round(statistics.median(grp_ms), 1),
     }
