@@ -10,8 +10,10 @@ what it got and the limit, e.g. ``growl.detections.detections: 10000 entries > l
 
 The values are chosen to be far above what the pipeline meets in use (a Kinect-class camera:
 640x480 at up to a few tens of people in view; trackers reporting a room of people) and low
-enough that a payload at every limit at once is still processed in well under a second and a few
-hundred MB; docs/PROTOCOL.md ("Limits") lists them for other implementations.
+enough that one payload at the limits keeps a service busy for less than a second
+(``python -m benchmarks.bench_fuzz`` measures the detector on a 2048x2048 frame, the orientation
+step on 32 boxes and the grouper on 256 people; docs/RESULTS.md, "Fuzz"). docs/PROTOCOL.md
+("Limits") lists them for other implementations.
 """
 
 from __future__ import annotations
@@ -46,9 +48,9 @@ class Limits:
     pitch_abs_rad: float = 1.5  # |pitch_rad| (just short of straight down/up, pi/2)
     camera_entries: int = 32  # entries of a camera map (the eight fields plus extensions)
     # -- per-frame counts ----------------------------------------------------------------------
-    # boxes of one frame: each costs the orientation service a depth crop through its network and a
-    # placement (about 7 ms each on one core: 32 boxes stay far below a 1 s stall; see
-    # benchmarks/bench_fuzz.py, "step at the limit"); a Kinect-class view holds ~20 people at most
+    # boxes of one frame: each costs the orientation service a depth crop through its network, a
+    # placement and a track update (32 boxes: see bench_fuzz's "step at the limits", about 0.2 s on
+    # one core); a Kinect-class view holds ~20 people at most
     detections: int = 32
     people: int = 256  # people of one frame: the grouper's cost grows with their pairs
     groups: int = 128  # groups of one frame (at least two people each)
