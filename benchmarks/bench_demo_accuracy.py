@@ -72,12 +72,21 @@ def demo_chain(method: str = "growl") -> OfflineChain:
     return build_chain(make_backend("depth"), OrientationEstimator.load(), method, make_method(method))
 
 
-def demo_accuracy_section() -> str:
-    """The docs/RESULTS.md section: seeds 7, 0, 1, 2, with and without true orientations."""
+SECTION_SEEDS, SECTION_ORACLES = [7, 0, 1, 2], ["none", "theta"]
+
+
+def demo_accuracy_data() -> dict:
+    """Builder of the ``demo-accuracy`` section: seeds 7, 0, 1, 2, with the network's and with true
+    orientations (about two minutes of one core)."""
     torch.set_num_threads(1)
     chain = demo_chain("growl")
-    seeds = [7, 0, 1, 2]
-    rows = [run_seed(s, o, chain) for o in ("none", "theta") for s in seeds]
+    rows = [run_seed(s, o, chain) for o in SECTION_ORACLES for s in SECTION_SEEDS]
+    return {"window": [WINDOW.start, WINDOW.stop], "seeds": SECTION_SEEDS, "oracles": SECTION_ORACLES, "rows": rows}
+
+
+def demo_accuracy_section(data: dict) -> str:
+    """The docs/RESULTS.md section, rendered from :func:`demo_accuracy_data`'s dict only."""
+    rows, (first, stop) = data["rows"], data["window"]
     f1_seed7 = next(r["f1"] for r in rows if r["oracle"] == "none" and r["seed"] == 7)
     mean_network = float(np.mean([r["f1"] for r in rows if r["oracle"] == "none"]))
     target_word = "met" if f1_seed7 >= 0.8 else "**not met**"
@@ -85,7 +94,7 @@ def demo_accuracy_section() -> str:
         "## End to end on the demo scenario (offline chain = what the services compute)",
         "",
         "Depth detector -> bundled orientation network + placement -> bundled GROWL model, on the frames the",
-        f"demo camera publishes (`DemoScenario`, scenes held 0.5 s at 10 fps), frames {WINDOW.start}..{WINDOW.stop - 1}",
+        f"demo camera publishes (`DemoScenario`, scenes held 0.5 s at 10 fps), frames {first}..{stop - 1}",
         "(the integration test's window; seed 7 is the integration test's). 'true orientation' swaps in",
         "each matched person's true facing direction. Setti F1 at T=2/3. Target of the distributed-system",
         f"issue: >= 0.8 on the integration test's seed 7 — {target_word} ({f1_seed7:.3f}); the mean over the four seeds",
@@ -101,7 +110,8 @@ def demo_accuracy_section() -> str:
     for o, label in (("none", "network"), ("theta", "true")):
         f1s = [r["f1"] for r in rows if r["oracle"] == o]
         lines.append(f"\nMean F1 with {label} orientation: {np.mean(f1s):.3f}.")
-    lines += ["", "    python -m benchmarks.bench_demo_accuracy --seeds 7 0 1 2 --oracle none theta", ""]
+    seeds, oracles = " ".join(str(s) for s in data["seeds"]), " ".join(data["oracles"])
+    lines += ["", f"    python -m benchmarks.bench_demo_accuracy --seeds {seeds} --oracle {oracles}", ""]
     return "\n".join(lines)
 
 

@@ -343,9 +343,17 @@ def findings(report: dict) -> list[str]:
     return lines
 
 
-def demo_losses_section() -> str:
-    """The docs/RESULTS.md section: seeds 7, 0, 1, 2, depth and truth detectors."""
-    report = measure([7, 0, 1, 2], ["depth", "truth"])
+SECTION_SEEDS, SECTION_DETECTORS = [7, 0, 1, 2], ["depth", "truth"]
+
+
+def demo_losses_data() -> dict:
+    """Builder of the ``demo-losses`` section: seeds 7, 0, 1, 2, depth and truth detectors."""
+    return measure(SECTION_SEEDS, SECTION_DETECTORS)
+
+
+def demo_losses_section(data: dict) -> str:
+    """The docs/RESULTS.md section, rendered from :func:`demo_losses_data`'s report only."""
+    seeds, detectors = " ".join(str(s) for s in data["seeds"]), " ".join(data["detectors"])
     return "\n".join([
         "## Demo scenario: where the F1 is lost (counterfactuals) and flip persistence",
         "",
@@ -356,11 +364,11 @@ def demo_losses_section() -> str:
         "cannot remove them. `pair-ema` / `partition-vote` are the grouper remembering earlier frames (true",
         "identities too).",
         "",
-        *findings(report),
+        *findings(data),
         "",
-        *as_markdown(report),
+        *as_markdown(data),
         "",
-        "    python -m benchmarks.bench_demo_losses --seeds 7 0 1 2 --detector depth truth",
+        f"    python -m benchmarks.bench_demo_losses --seeds {seeds} --detector {detectors}",
         "",
     ])
 

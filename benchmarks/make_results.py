@@ -58,9 +58,10 @@ SECTIONS: dict[str, Section] = {
     "growl-paper": Section("benchmarks.results_growl:paper_data", "benchmarks.results_growl:paper_section"),
     "pipeline": Section("benchmarks.bench_pipeline:pipeline_data", "benchmarks.bench_pipeline:pipeline_section"),
     "perception": Section("benchmarks.results_perception:perception_data", "benchmarks.results_perception:perception_section"),
-    # markdown carried over until bench_demo_accuracy / bench_demo_losses split their section functions
-    "demo-accuracy": Section(None, TEXT_RENDERER),
-    "demo-losses": Section(None, TEXT_RENDERER),
+    "demo-accuracy": Section(
+        "benchmarks.bench_demo_accuracy:demo_accuracy_data", "benchmarks.bench_demo_accuracy:demo_accuracy_section"
+    ),
+    "demo-losses": Section("benchmarks.bench_demo_losses:demo_losses_data", "benchmarks.bench_demo_losses:demo_losses_section"),
     "growl-auxiliary": Section("benchmarks.results_auxiliary:auxiliary_data", "benchmarks.results_auxiliary:auxiliary_section"),
     "growl-synthetic": Section("benchmarks.results_synthetic:synthetic_data", "benchmarks.results_synthetic:synthetic_section"),
     "growl-variants": Section("benchmarks.results_variants:variants_data", "benchmarks.results_variants:variants_section"),
