@@ -12,6 +12,11 @@ person it found (false positives get fresh ids). Two scorings, as the GROWL pape
 
 The grouping method is fitted (where it tunes anything) on frames produced the same way from
 validation scenes with other seeds, never on the scenes scored (``services.pipeline.cli.evaluate``).
+
+Each scene is one independent frame, so the chain runs without person tracking (``build_chain``'s
+default, per-frame people ``p0, p1, ...``): a tracker would publish nobody on a scene's only frame
+(tracks are published once confirmed). The matching above works on any payload ids, track ids
+included, for a chain given ``tracking=``.
 """
 
 from __future__ import annotations

@@ -30,14 +30,19 @@ def measurement_weight(dt_s: np.ndarray, time_constant_s: float) -> np.ndarray:
     return -np.expm1(-dt_s / time_constant_s)
 
 
-def fuse_heading(measured: np.ndarray, velocity: np.ndarray, min_speed_mps: float, weight: float) -> np.ndarray:
-    """Measured facing vectors (n, 2) blended with the direction of motion where speed > min_speed_mps.
+def fuse_heading(
+    measured: np.ndarray, velocity: np.ndarray, min_speed_mps: float, weight: float, max_speed_mps: float = np.inf
+) -> np.ndarray:
+    """Measured facing vectors (n, 2) blended with the direction of motion where min_speed_mps < speed <= max_speed_mps.
+
+    A speed no walker reaches (above ``max_speed_mps``) is a track that jumped to another person, not
+    a heading: it is not fused.
 
     A blend of two opposite vectors (someone walking backwards) can vanish; there the measurement is
     kept as it was, so the fusion never invents a facing.
     """
     speed = np.linalg.norm(velocity, axis=1)
-    moving = speed > min_speed_mps
+    moving = (speed > min_speed_mps) & (speed <= max_speed_mps)
     if not moving.any():
         return measured
     out = measured.copy()

@@ -46,12 +46,16 @@ class TrackerParams:
     - ``orientation_time_constant_s``: time constant of the exponential smoothing of each track's
       facing on the unit circle, s; the weight of a new measurement is ``1 - exp(-dt / tau)``
       (times its confidence), so the smoothing does not depend on the frame rate. 0 disables it.
+      0.1 s: the lowest mean facing error on validation streams of the demo (docs/RESULTS.md
+      section facing-smoothing).
     - ``fuse_heading``: also pull the facing toward the track's direction of motion while it
       walks (above ``heading_fusion_min_speed_mps``; people sometimes walk sideways or backwards,
-      and the velocity of a slow track is mostly noise). On: on the demo stream it was chosen on
-      validation seeds and lowers the facing error of walkers on the test seeds
-      (``python -m benchmarks.bench_facing_smoothing``; docs/RESULTS.md section facing-smoothing).
+      and the velocity of a young track is mostly noise). Off: on the demo it lowers the walkers'
+      facing error but costs Setti F1 on a validation stream of short scenes (docs/RESULTS.md
+      section facing-smoothing, ``python -m benchmarks.make_results --section facing-smoothing``).
     - ``heading_fusion_min_speed_mps``: speed above which the heading is fused, m/s.
+    - ``heading_fusion_max_speed_mps``: speed above which it is not (no walker is that fast: the
+      track took another person's measurement), m/s.
     - ``heading_fusion_weight``: weight in [0, 1] of the heading against the measured facing.
     """
 
@@ -64,9 +68,10 @@ class TrackerParams:
     tentative_max_misses: int = 0
     max_age_s: float = 1.5
     max_time_jump_s: float = 2.0
-    orientation_time_constant_s: float = 0.2
-    fuse_heading: bool = True
+    orientation_time_constant_s: float = 0.1
+    fuse_heading: bool = False
     heading_fusion_min_speed_mps: float = 0.5
+    heading_fusion_max_speed_mps: float = 2.0
     heading_fusion_weight: float = 0.5
 
     def __post_init__(self) -> None:
@@ -85,7 +90,12 @@ class TrackerParams:
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"TrackerParams.{name}: must be > 0, got {getattr(self, name)!r}")
-        for name in ("acceleration_psd", "orientation_time_constant_s", "heading_fusion_min_speed_mps"):
+        for name in (
+            "acceleration_psd",
+            "orientation_time_constant_s",
+            "heading_fusion_min_speed_mps",
+            "heading_fusion_max_speed_mps",
+        ):
             if getattr(self, name) < 0:
                 raise ValueError(f"TrackerParams.{name}: must be >= 0, got {getattr(self, name)!r}")
         if not isinstance(self.min_hits, int) or self.min_hits < 1:

@@ -69,7 +69,13 @@ class TrackTable:
         prm = self.params
         measured = unit_vectors(theta)
         if prm.fuse_heading:
-            measured = fuse_heading(measured, self.state[rows, 2:], prm.heading_fusion_min_speed_mps, prm.heading_fusion_weight)
+            measured = fuse_heading(
+                measured,
+                self.state[rows, 2:],
+                prm.heading_fusion_min_speed_mps,
+                prm.heading_fusion_weight,
+                prm.heading_fusion_max_speed_mps,
+            )
         dt = (stamp_ns - self.facing_ns[rows]) / NS_PER_S
         weight = measurement_weight(dt, prm.orientation_time_constant_s) * confidence
         self.facing[rows] = smooth(self.facing[rows], self.has_facing[rows], measured, weight)
