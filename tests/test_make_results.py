@@ -119,7 +119,11 @@ def test_section_builds_its_json_then_renders_from_it(fake_registry, capsys):
     assert make_results.main(["--section", "one", *args]) == 0 and module.calls == ["one"]
     doc = json.loads((data_dir / "one.json").read_text())
     assert doc["section"] == "one" and doc["data"] == {"value": 0.5}
-    assert doc["command"] == "python -m benchmarks.make_results --section one" and len(doc["commit"]) == 40 and doc["date"]
+    assert (
+        doc["command"] == "python -m benchmarks.make_results --section one"
+        and doc["commit"] == make_results._git("rev-parse", "HEAD")
+        and doc["date"]
+    )
     assert out.read_text() == (
         make_results.HEADER + "\n<!-- BEGIN one -->\n## One\n\nvalue 0.50\n<!-- END one -->\n\n"
         "<!-- BEGIN log -->\n## Research log\n\n- a note\n<!-- END log -->\n"
