@@ -14,13 +14,12 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from benchmarks.growl_seed_runs import seed_runs
-from benchmarks.make_results import load_data
+from benchmarks.make_results import ROOT, load_data
 from benchmarks.results_common import SEEDS, cell, command_line, frames, per_seed_means, setting_label, stat_of, values_cell
 from benchmarks.results_grouping import SETTINGS, command, f1_table
 from services.grouper.evaluation import evaluate, score_predictions
@@ -29,7 +28,7 @@ from services.grouper.methods import make_method
 from services.grouper.plots.drawing import draw_frame_comparison, draw_summary, write_png
 from services.grouper.protocols import paper_splits, temporal_holdout
 
-FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"  # the benchmarks write into a checkout
+FIGURES = ROOT / "docs" / "figures"  # the benchmarks write into a checkout
 PAPER_REPEATS = int(os.environ.get("GROWL_PAPER_REPEATS", "30"))
 # The published repository's own CSV (REFERENCES.md §1.8): 5 runs, salsa_ps random 40 % test, leaky
 # test-time graph, lenient scorer, mean of per-frame F1. The paper's PDF table was not in our sources.
