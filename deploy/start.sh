@@ -36,7 +36,7 @@ while [ $# -gt 0 ]; do
     --no-router) ROUTER=0 ;;
     --only) ONLY="$2"; shift ;;
     --) shift; DEMO_ARGS=("$@"); break ;;
-    -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
     *) echo "start.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift
