@@ -41,7 +41,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from benchmarks.tracking_metrics import TrackedFrame, group_scores, match_people, person_scores
+from benchmarks.tracking_metrics import TrackedFrame, group_scores, match_people, person_scores, visible_run_ceiling
 from common.camera import DEFAULT_CAMERA
 from common.group_metric import score_frames
 from common.messages.camera_frame import OdomPose
@@ -51,6 +51,8 @@ from common.synthetic.robot_motion import parse_robot_motion
 from services.sources.demo_camera import DemoFrame, DemoWorld, camera_frame_message
 
 SPEED_SIZES = (6, 18, 50, 200)
+# still; turning round and round (the issue's 20 deg/s); looking around +-15 deg at 20 deg/s
+MOTIONS = ("none", "turn:20", "sweep:20:15")
 VARIANTS = ("per-frame", "tracking", "tracking+temporal")
 NS_PER_S = 1_000_000_000
 COMMAND = "python -m benchmarks.make_results --section tracking"
@@ -176,7 +178,7 @@ def setti(frames: Sequence[TrackedFrame], threshold: float) -> float:
     return score_frames(truths, found, threshold).f1
 
 
-def score_run(run: VariantRun) -> dict[str, Any]:
+def score_run(run: VariantRun, max_age_s: float) -> dict[str, Any]:
     p = person_scores(run.frames)
     g = group_scores(run.frames)
     delays = sorted(g.formation_delays_s)
@@ -185,6 +187,7 @@ def score_run(run: VariantRun) -> dict[str, Any]:
         "id_switches": p.id_switches,
         "mota": round(p.mota, 3),
         "kept_id_fraction": round(p.kept_id_fraction, 3),
+        "kept_id_ceiling": round(visible_run_ceiling(run.frames, max_age_s), 3),
         "actors": p.actors,
         "actor_frames": p.actor_frames,
         "partition_changes_per_min": round(g.partition_changes / g.minutes, 1),
@@ -229,7 +232,7 @@ def speed_data(sizes: Sequence[int] = SPEED_SIZES, frames: int = 300, warmup: in
 
 
 def tracking_data(
-    seeds: Sequence[int] = (0,), motions: Sequence[str] = ("none", "turn:20"), seconds: float = 60.0, rate: float = 10.0
+    seeds: Sequence[int] = (0,), motions: Sequence[str] = MOTIONS, seconds: float = 60.0, rate: float = 10.0
 ) -> dict[str, Any]:
     """The whole measurement: every seed x motion x variant, then the speed table."""
     models = load_models()
@@ -239,7 +242,9 @@ def tracking_data(
             t0 = time.perf_counter()
             runs = run_world(seed, motion, seconds, rate, models)
             for variant, run in runs.items():
-                results.append({"seed": seed, "motion": motion, "variant": variant, **score_run(run)})
+                results.append(
+                    {"seed": seed, "motion": motion, "variant": variant, **score_run(run, models["person_tracking"].max_age_s)}
+                )
             print(f"seed {seed} motion {motion}: {time.perf_counter() - t0:.0f} s", flush=True)
     return {
         "seconds": seconds,
@@ -272,7 +277,7 @@ def tracking_section(data: dict[str, Any]) -> str:
         + ", ".join(f"{k}={v}" for k, v in data["settings"]["group_tracking"].items())
         + f"; temporal time constant {data['settings']['temporal_time_constant_s']} s.",
         "",
-        "| seed | robot | variant | IDF1 | ID sw. | MOTA | kept id | partition changes /min (truth) "
+        "| seed | robot | variant | IDF1 | ID sw. | MOTA | kept id (ceiling) | partition changes /min (truth) "
         "| group-id sw. median (max) | formation delay median s (never) | false group births /min | F1 @2/3 | F1 @1 |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
@@ -280,7 +285,8 @@ def tracking_section(data: dict[str, Any]) -> str:
         delay = "-" if r["median_formation_delay_s"] is None else f"{r['median_formation_delay_s']:.2f}"
         lines.append(
             f"| {r['seed']} | {r['motion']} | {r['variant']} | {r['idf1']:.3f} | {r['id_switches']} | {r['mota']:.3f} "
-            f"| {r['kept_id_fraction']:.2f} | {r['partition_changes_per_min']:.1f} ({r['truth_partition_changes_per_min']:.1f}) "
+            f"| {r['kept_id_fraction']:.2f} ({r['kept_id_ceiling']:.2f}) "
+            f"| {r['partition_changes_per_min']:.1f} ({r['truth_partition_changes_per_min']:.1f}) "
             f"| {r['median_group_id_switches']:g} ({r['max_group_id_switches']}) "
             f"| {delay} ({r['formed_never_published']} of {r['groups_formed']}) "
             f"| {r['false_group_births_per_min']:.1f} | {r['f1_two_thirds']:.3f} | {r['f1_one']:.3f} |"
@@ -303,6 +309,7 @@ def tracking_section(data: dict[str, Any]) -> str:
     still = [r for r in res if r["motion"] == "none" and r["variant"] == "tracking"]
     turning = [r for r in res if r["motion"].startswith("turn") and r["variant"] == "tracking"]
     speed = {s["people"]: s["both_ms"] for s in data["speed"]["rows"]}
+    cpu = {s["people"]: s["both_cpu_ms"] for s in data["speed"]["rows"]}
     targets = []
     for r in still:
         seed = r["seed"]
@@ -324,8 +331,9 @@ def tracking_section(data: dict[str, Any]) -> str:
         )
     if 18 in speed and 200 in speed:
         targets.append(
-            f"- tracking + group tracking <= 2 ms per frame at 18 people and <= 10 ms at 200 — "
-            f"{_verdict(speed[18] <= 2 and speed[200] <= 10)} ({speed[18]:.3f} and {speed[200]:.3f} ms)"
+            f"- tracking + group tracking <= 2 ms per frame at 18 people and <= 10 ms at 200 — wall time "
+            f"{_verdict(speed[18] <= 2 and speed[200] <= 10)} ({speed[18]:.3f} and {speed[200]:.3f} ms), "
+            f"thread CPU time {_verdict(cpu[18] <= 2 and cpu[200] <= 10)} ({cpu[18]:.3f} and {cpu[200]:.3f} ms)"
         )
     lines += ["", "Targets of the tracking issue (the `tracking` rows):", "", *targets, "", f"    {COMMAND}", ""]
     return "\n".join(lines)
@@ -336,7 +344,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--rate", type=float, default=10.0)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
-    ap.add_argument("--motions", nargs="+", default=["none", "turn:20"])
+    ap.add_argument("--motions", nargs="+", default=list(MOTIONS))
     ap.add_argument("--no-speed", action="store_true", help="leave out the tracker/GROWL cost table")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
@@ -345,7 +353,10 @@ def main(argv: list[str] | None = None) -> None:
     for seed in args.seeds:
         for motion in args.motions:
             runs = run_world(seed, motion, args.seconds, args.rate, models)
-            results += [{"seed": seed, "motion": motion, "variant": v, **score_run(r)} for v, r in runs.items()]
+            results += [
+                {"seed": seed, "motion": motion, "variant": v, **score_run(r, models["person_tracking"].max_age_s)}
+                for v, r in runs.items()
+            ]
     data = {"seconds": args.seconds, "rate": args.rate, "settings": models["settings"], "results": results}
     data["speed"] = (
         {"rows": [], "frames": 0, "warmup": 0, "growl_frames": 0, "growl_model": "-"} if args.no_speed else speed_data()

@@ -123,6 +123,25 @@ def person_scores(frames: Sequence[TrackedFrame], max_m: float = MATCH_M) -> Per
     )
 
 
+def visible_run_ceiling(frames: Sequence[TrackedFrame], max_gap_s: float) -> float:
+    """The kept-id fraction a tracker without re-identification could reach at best: each actor's
+    visible frames split where it is out of view for more than ``max_gap_s`` (a track cannot
+    survive that), the longest piece counted, over all actor-frames."""
+    seen: dict[str, list[float]] = {}
+    for f in frames:
+        for a in f.truth:
+            seen.setdefault(a, []).append(f.t_s)
+    best = total = 0
+    for times in seen.values():
+        longest = run = 1
+        for before, after in itertools.pairwise(times):
+            run = run + 1 if after - before <= max_gap_s + 1e-9 else 1
+            longest = max(longest, run)
+        best += longest
+        total += len(times)
+    return best / total if total else 1.0
+
+
 def partition_changes(partitions: Sequence[Sequence[Sequence[str]]]) -> int:
     """How many frames' groups (of two or more, as sets of ids) differ from the previous frame's."""
     sets = [frozenset(frozenset(g) for g in groups if len(g) >= 2) for groups in partitions]
@@ -209,4 +228,5 @@ __all__ = [
     "match_people",
     "partition_changes",
     "person_scores",
+    "visible_run_ceiling",
 ]

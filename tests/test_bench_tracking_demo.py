@@ -49,7 +49,7 @@ def test_a_tracked_frame_carries_the_published_groups_and_the_truth_keys():
 def _row(variant, motion="none", **over):
     row = {
         "seed": 0, "motion": motion, "variant": variant, "idf1": 0.9, "id_switches": 1, "mota": 0.8,
-        "kept_id_fraction": 0.9, "actors": 5, "actor_frames": 100, "partition_changes_per_min": 20.0,
+        "kept_id_fraction": 0.9, "kept_id_ceiling": 0.95, "actors": 5, "actor_frames": 100, "partition_changes_per_min": 20.0,
         "truth_partition_changes_per_min": 18.0, "true_groups": 3, "true_groups_matched": 3,
         "median_group_id_switches": 0, "max_group_id_switches": 1, "groups_formed": 2, "formed_never_published": 0,
         "median_formation_delay_s": 1.2, "formation_delays_s": [1.0, 1.4], "false_group_births_per_min": 0.5,
@@ -86,5 +86,7 @@ def test_the_section_states_each_target_with_its_figure():
     text = tracking_section(data)
     assert "partition changes <= 1.5x the truth's — met (20.0 against 18.0 per minute, 1.11x)" in text
     assert "robot turn:20 (deg/s): person IDF1 >= 0.8 — **not met** (0.700)" in text
-    assert "<= 10 ms at 200 — **not met** (0.600 and 11.000 ms)" in text
+    assert (
+        "<= 10 ms at 200 — wall time **not met** (0.600 and 11.000 ms), thread CPU time **not met** (0.600 and 11.000 ms)" in text
+    )
     assert text.count("\n| 0 | ") == 3 and "python -m benchmarks.make_results --section tracking" in text

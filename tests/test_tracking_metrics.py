@@ -2,7 +2,14 @@
 
 import pytest
 
-from benchmarks.tracking_metrics import TrackedFrame, group_scores, match_people, partition_changes, person_scores
+from benchmarks.tracking_metrics import (
+    TrackedFrame,
+    group_scores,
+    match_people,
+    partition_changes,
+    person_scores,
+    visible_run_ceiling,
+)
 
 
 def _frame(t, truth, people, truth_groups=(), keys=(), groups=None):
@@ -82,3 +89,13 @@ def test_frames_must_key_every_true_group():
         TrackedFrame(0.0, {}, [["a", "b"], ["c", "d"]], ["g"], {})
     with pytest.raises(ValueError, match="no frames"):
         group_scores([])
+
+
+def test_the_kept_id_ceiling_splits_an_actor_where_it_is_out_of_view_too_long():
+    here = {"a": (0.0, 0.0), "b": (1.0, 0.0)}
+    only_b = {"b": (1.0, 0.0)}
+    # a: seen at 0.0, 0.1, then out of view until 2.0 (a 1.9 s gap > 1.5 s), seen 2.0 and 2.1 again
+    frames = [_frame(t, here if t in (0.0, 0.1, 2.0, 2.1) else only_b, {}) for t in (0.0, 0.1, 1.0, 2.0, 2.1)]
+    # b: 5 frames, gaps <= 1.0 s -> one piece of 5; a: pieces of 2 and 2 -> best 2; (5 + 2) / (5 + 4)
+    assert visible_run_ceiling(frames, 1.5) == pytest.approx(7 / 9)
+    assert visible_run_ceiling(frames, 2.0) == 1.0
