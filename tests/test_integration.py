@@ -37,7 +37,8 @@ class Pipeline(LocalPipeline):
         super().__init__(tmp, prefix="it")
         self.groups: list = []  # decoded groups payloads, in arrival order
         self.truth: dict[int, object] = {}  # seq -> FrameTruth seen on the camera key
-        self.camera: dict[int, object] = {}  # seq -> decoded camera frame, for the scored window only
+        self.camera: dict[int, object] = {}  # seq -> decoded camera frame (depth only), up to the scored window's end
+        self.tracked: set[int] = set()  # seqs the orientation service published people for (its tracker saw them)
         self.lock = threading.Lock()
 
 
@@ -46,16 +47,23 @@ def _collect(p: Pipeline, stop: threading.Event) -> None:
     while not stop.is_set():
         for item in p.inbox.wait(0.2):
             try:
-                decoded = (groups.decode if item.key == p.keys.groups else camera_frame.decode)(item.data)
+                if item.key == p.keys.groups:
+                    decoded = groups.decode(item.data)
+                elif item.key == p.keys.people:
+                    decoded = people.decode(item.data)
+                else:
+                    decoded = camera_frame.decode(item.data, with_rgb=False)  # the depth detector needs no colour
             except MessageError:  # the malformed-payload test puts garbage on the camera key too
                 continue
-            if item.key == p.keys.groups:
-                with p.lock:
+            with p.lock:
+                if item.key == p.keys.groups:
                     p.groups.append(decoded)
-            else:
-                with p.lock:
+                elif item.key == p.keys.people:
+                    if decoded.source == "orientation":
+                        p.tracked.add(decoded.seq)
+                else:
                     p.truth[decoded.seq] = decoded.truth
-                    if decoded.seq in SCORED:
+                    if decoded.seq < REPLAYED.stop:  # the offline chain replays the stream from its start
                         p.camera[decoded.seq] = decoded
 
 
@@ -68,12 +76,13 @@ def pipeline(tmp_path_factory):
         p.start_router()
         p.start("detector", "-m", "services.detector", "--backend", "depth")
         p.start("orientation", "-m", "services.orientation")
-        p.start("grouper", "-m", "services.grouper", "--method", "growl")
+        p.start("grouper", "-m", "services.grouper", "--method", "growl", "--confirm-s", "0")  # as the per-frame chain
         wait_services(p, set(SERVICES), 90)
         p.inbox = Inbox()
         p.subs = [
             p.session.declare_subscriber(p.keys.groups, p.inbox.add(p.keys.groups, 64)),
             p.session.declare_subscriber(p.keys.camera_frame, p.inbox.add(p.keys.camera_frame, 64)),
+            p.session.declare_subscriber(p.keys.people, p.inbox.add(p.keys.people, 64)),
         ]
         collector = threading.Thread(target=_collect, args=(p, stop), daemon=True)
         collector.start()
@@ -129,6 +138,9 @@ def test_groups_arrive_on_the_key_and_through_a_query(pipeline):
 # Scored window, fixed before looking at results: skip the first 10 frames (links still forming),
 # then 100 frames = 20 scenes of 5 frames (groups of 2-4, singletons, walkers in changing layouts).
 SCORED = range(10, 110)
+# The frames the test keeps for the offline chain's replay (the comparison window may start later than
+# SCORED when the test missed one of the stream's first frames, see below).
+REPLAYED = range(140)
 
 
 def _scored_pairs(p: Pipeline) -> list:
@@ -146,20 +158,58 @@ def _in_truth_ids(g, truth) -> set[frozenset[str]]:
 def test_the_services_group_exactly_as_the_offline_chain(pipeline):
     """Zenoh, the codecs, the joiner and the queues lose nothing: every groups payload equals what the
     offline chain of the three services' payload steps (services.pipeline.chain) gives on the same
-    camera frame in this process."""
+    camera frame in this process.
+
+    The orientation step tracks people, so the chain tracks too and replays the stream: its tracker
+    is given exactly the frames the service's tracker was given (those it published people for; a
+    latest-only queue may have dropped others). When this test's subscriber missed one of those (the
+    very first frame can race the subscription), the replay starts after it, and frames are compared
+    once every track the missed frame could have touched has ended or been confirmed in both
+    (``HISTORY`` frames: a coasting track's lifetime plus its confirmation)."""
+    import math
+
     from services.detector.backends import make_backend
+    from services.grouper.group_tracking import GroupTrackerParams
     from services.grouper.methods import make_method
     from services.orientation.estimator import OrientationEstimator
+    from services.orientation.tracking import TrackerParams
     from services.pipeline.chain import build_chain
 
-    chain = build_chain(make_backend("depth"), OrientationEstimator.load(), "growl", make_method("growl"))
-    differing = []
-    for g, frame in _scored_pairs(pipeline):
-        offline = chain(frame)
-        if _in_truth_ids(offline, frame.truth) != _in_truth_ids(g, frame.truth):
-            differing.append(g.seq)
-        elif [(p.box, p.score) for p in offline.people] != [(p.box, p.score) for p in g.people]:
-            differing.append(g.seq)  # same groups, but a box or score changed on the way
+    tracking = TrackerParams()  # the orientation service's defaults; the grouper's as started above (--confirm-s 0)
+    history = math.ceil(tracking.max_age_s * 10) + tracking.min_hits  # frames at the demo's 10 fps
+    parts = (make_backend("depth"), OrientationEstimator.load(), "growl", make_method("growl"))
+    chain = build_chain(*parts, tracking=tracking, group_tracking=GroupTrackerParams(confirm_s=0.0))
+    p = pipeline
+    wait_for(lambda: any(g.seq >= REPLAYED[-1] for g in robot_groups(p)), 60, f"the groups of frame {REPLAYED[-1]}", p)
+    with p.lock:
+        tracked = sorted(s for s in p.tracked if s in REPLAYED)
+        frames = dict(p.camera)
+        grouped = {g.seq: g for g in p.groups if g.frame_id == "robot" and g.seq in REPLAYED}
+    missing = [s for s in tracked if s not in frames]
+    replay_from = missing[-1] + 1 if missing else 0
+    compared_window = range(max(SCORED.start, replay_from + history if missing else 0), REPLAYED.stop)
+    assert len(compared_window) >= 100, f"this test missed tracked frames {missing}: too few left to compare"
+    differing, compared = [], 0
+    same_track: dict[str, str] = {}  # service track id -> offline track id (the id counters differ)
+    for seq in (s for s in tracked if s >= replay_from):
+        frame = frames[seq]
+        offline_people = chain.perceive(frame)
+        if seq not in grouped:
+            continue  # the grouper's latest-only queue dropped it
+        g, offline = grouped[seq], chain.group_people(offline_people)
+        if seq not in compared_window:
+            continue
+        compared += 1
+        if [(x.box, x.score) for x in offline.people] != [(x.box, x.score) for x in g.people]:
+            differing.append((g.seq, "people: a box or score, or who is published"))
+        elif any(same_track.setdefault(x.id, y.id) != y.id for x, y in zip(g.people, offline.people)):
+            differing.append((g.seq, "a person's track id is not the one it had in the earlier frames"))
+        elif _in_truth_ids(offline, frame.truth) != _in_truth_ids(g, frame.truth):
+            service_groups = sorted(map(sorted, _in_truth_ids(g, frame.truth)))
+            offline_groups = sorted(map(sorted, _in_truth_ids(offline, frame.truth)))
+            differing.append((g.seq, f"groups: service {service_groups}, offline {offline_groups}"))
+    assert compared >= 0.9 * len(compared_window), f"only {compared} of {len(compared_window)} frames compared"
+    assert len(set(same_track.values())) == len(same_track), "two service tracks are one offline track"
     assert not differing, f"frames whose groups or detections differ from the offline chain: {differing}"
 
 
