@@ -261,3 +261,25 @@ def test_the_default_report_logs_one_line_per_cause_and_interval(caplog):
             step(dets, cam, 0)
     lines = [r.getMessage() for r in caplog.records if "time jump" in r.getMessage()]
     assert len(lines) == 1 and "max_time_jump_s" in lines[0]
+
+
+def test_serve_flags_and_env_overrides_make_the_tracker_params(monkeypatch):
+    import argparse
+
+    from common.cli import UserError
+    from services.orientation.cli.serve import add_arguments, tracking_from_args
+
+    def parse(*argv: str):
+        parser = argparse.ArgumentParser()
+        add_arguments(parser)
+        return tracking_from_args(parser.parse_args(list(argv)))
+
+    assert parse() == TrackerParams()
+    assert parse("--tracking", "off") is None
+    got = parse("--min-hits", "2", "--max-age-s", "3", "--facing-time-constant-s", "0", "--fuse-heading", "on")
+    assert (got.min_hits, got.max_age_s, got.orientation_time_constant_s, got.fuse_heading) == (2, 3.0, 0.0, True)
+    monkeypatch.setenv("GROWL_TRACK_MIN_HITS", "1")
+    monkeypatch.setenv("GROWL_TRACKING", "on")
+    assert parse().min_hits == 1
+    with pytest.raises(UserError, match="min_hits: must be an integer >= 1"):
+        parse("--min-hits", "0")
