@@ -1,6 +1,6 @@
 """Identity over time on the continuous demo world: the pipeline with and without tracking, side by side.
 
-    python -m benchmarks.bench_tracking_demo [--seconds 60] [--rate 10] [--seeds 0] [--motions none turn:20] [--json]
+    python -m benchmarks.bench_tracking_demo [--seconds 60] [--rate 10] [--seeds 0 1] [--motions none turn:20] [--json]
     python -m benchmarks.make_results --section tracking      # the RESULTS.md section (the defaults above)
 
 For each seed and robot motion, the demo camera's frames (``services.sources.demo_camera.DemoWorld``,
@@ -232,7 +232,7 @@ def speed_data(sizes: Sequence[int] = SPEED_SIZES, frames: int = 300, warmup: in
 
 
 def tracking_data(
-    seeds: Sequence[int] = (0,), motions: Sequence[str] = MOTIONS, seconds: float = 60.0, rate: float = 10.0
+    seeds: Sequence[int] = (0, 1), motions: Sequence[str] = MOTIONS, seconds: float = 60.0, rate: float = 10.0
 ) -> dict[str, Any]:
     """The whole measurement: every seed x motion x variant, then the speed table."""
     models = load_models()
@@ -343,7 +343,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--rate", type=float, default=10.0)
-    ap.add_argument("--seeds", type=int, nargs="+", default=[0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     ap.add_argument("--motions", nargs="+", default=list(MOTIONS))
     ap.add_argument("--no-speed", action="store_true", help="leave out the tracker/GROWL cost table")
     ap.add_argument("--json", action="store_true")
