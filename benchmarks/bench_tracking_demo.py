@@ -1,6 +1,6 @@
 """Identity over time on the continuous demo world: the pipeline with and without tracking, side by side.
 
-    python -m benchmarks.bench_tracking_demo [--seconds 60] [--rate 10] [--seeds 0 1] [--motions none turn:20 sweep:20:15] [--json]
+    python -m benchmarks.bench_tracking_demo [--seconds 60] [--rate 10] [--seeds 0 1] [--motions ...] [--json]
     python -m benchmarks.make_results --section tracking      # the RESULTS.md section (the defaults above)
 
 For each seed and robot motion, the demo camera's frames (``services.sources.demo_camera.DemoWorld``,
