@@ -3,10 +3,16 @@
 ``grouping_data`` measures (benchmarks/results/grouping.json), ``grouping_section`` renders it and
 ``f1_table`` (from the summary plot's module) is what other sections and the plot read from it.
 Extend ``GROUPING_METHODS`` to add rows (e.g. GROWL); ``SETTINGS`` lists the data and protocols.
+
+``GROWL_GROUPING_ONLY=gcff,reform,...`` (method names) rebuilds only those methods' rows and carries the
+others over from the committed JSON, each such row keeping the commit it was measured at
+(``carried_over``); the section lists them. It is how a change to the baselines is re-measured without
+retraining every GROWL model (about 15 min of one core).
 """
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -72,9 +78,32 @@ def _stat(summary_stat: dict[str, float], runs: int) -> dict[str, float | None]:
     return {"mean": float(summary_stat["mean"]), "std": None if runs == 1 else float(summary_stat["std"])}
 
 
+ONLY_ENV = "GROWL_GROUPING_ONLY"
+
+
+def _carried_rows(only: set[str]) -> dict[tuple[str, str], dict[str, Any]]:
+    """The committed rows of the methods not rebuilt, keyed by (setting, row label), each marked with the
+    commit (or migration) its figures come from."""
+    from benchmarks.make_results import load_document  # the registry imports this module
+
+    doc = load_document("grouping")
+    origin = doc["migrated"]["from"] if doc.get("migrated") else f"commit {doc['commit'][:7]}"
+    labels = {label for label, method, _, _ in GROUPING_METHODS if method not in only}
+    out = {}
+    for row in doc["data"]["rows"]:
+        if row["method"] in labels:
+            out[(row["setting"], row["method"])] = {**row, "carried_over": row.get("carried_over", origin)}
+    return out
+
+
 def grouping_data() -> dict[str, Any]:
     """Every method of ``GROUPING_METHODS`` on every setting of ``SETTINGS`` (minutes for the baselines,
-    about 15 min of one core for the GROWL best rows)."""
+    about 15 min of one core for the GROWL best rows); see ``GROWL_GROUPING_ONLY`` above."""
+    only = {m.strip() for m in os.environ.get(ONLY_ENV, "").split(",") if m.strip()}
+    unknown = only - {method for _, method, _, _ in GROUPING_METHODS}
+    if unknown:
+        raise ValueError(f"{ONLY_ENV}: unknown method(s) {sorted(unknown)}")
+    carried = _carried_rows(only) if only else {}
     rows = []
     cache: dict[tuple[str, str], list] = {}
 
@@ -85,6 +114,12 @@ def grouping_data() -> dict[str, Any]:
 
     for data, protocol, train, orientation in SETTINGS:
         for label, method, params, seeds in GROUPING_METHODS:
+            if only and method not in only:
+                key = (setting_label(data, protocol, train), label)
+                if key not in carried:
+                    raise ValueError(f"{ONLY_ENV}: no committed row {key} to carry over; rebuild it too")
+                rows.append(carried[key])
+                continue
             t0 = time.perf_counter()
             result = evaluate(
                 method,
@@ -118,6 +153,7 @@ def grouping_data() -> dict[str, Any]:
 
 def grouping_section(data: dict[str, Any]) -> str:
     rows, details, commands = [], [], []
+    carried = [f"{r['setting']} / {r['method']} ({r['carried_over']})" for r in data["rows"] if r.get("carried_over")]
     for r in data["rows"]:
         s, d = r["scores"], r["degenerate"]
         cells = [cell(s[t][k]) for t in ("T=2/3", "T=1") for k in ("precision", "recall", "f1")]
@@ -161,6 +197,14 @@ def grouping_section(data: dict[str, Any]) -> str:
             "| --- | --- | --- | --- | --- | --- | --- |",
             *details,
             "",
+            *(
+                [
+                    "Rows carried over from an earlier build, not re-measured in this one: " + "; ".join(carried) + ".",
+                    "",
+                ]
+                if carried
+                else []
+            ),
             "Reproduce the whole table with `python -m benchmarks.make_results --section grouping`, or one row with",
             "(from the repository root; the time each took here on one shared core is noted):",
             "",
