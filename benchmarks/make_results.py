@@ -74,6 +74,12 @@ SECTIONS: dict[str, Section] = {
         "benchmarks.bench_secure_split:secure_split_data", "benchmarks.bench_secure_split:secure_split_section"
     ),
     "many-robots": Section("benchmarks.bench_many_robots:many_robots_data", "benchmarks.bench_many_robots:many_robots_section"),
+    "facing-smoothing": Section(
+        "benchmarks.bench_facing_smoothing:facing_smoothing_data", "benchmarks.bench_facing_smoothing:facing_smoothing_section"
+    ),
+    "temporal-grouping": Section("benchmarks.results_temporal:temporal_data", "benchmarks.results_temporal:temporal_section"),
+    "tracking": Section("benchmarks.bench_tracking_demo:tracking_data", "benchmarks.bench_tracking_demo:tracking_section"),
+    "fuzz": Section("benchmarks.bench_fuzz:fuzz_data", "benchmarks.bench_fuzz:fuzz_section"),
 }
 
 HEADER = """# Results

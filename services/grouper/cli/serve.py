@@ -26,8 +26,10 @@ from services.grouper.methods import method_names
 # Group tracks: a group is published once seen for CONFIRM_S, dissolves after DROPOUT_S unseen, and
 # continues a track when its members overlap it by MIN_JACCARD (services/grouper/group_tracking.py).
 DEFAULT_TRACKING = GroupTrackerParams()
-# Temporal mode: off by default (on the grouping table it did not beat single frames everywhere,
-# docs/RESULTS.md "temporal-grouping"); its memory per second when on.
+# Temporal mode: off by default. On the grouping table (docs/RESULTS.md "temporal-grouping") it helps
+# GROWL on Cocktail Party folds5 and salsa_cpp but loses from SALSA to Cocktail Party, and the datasets'
+# frames are 3-5 s apart while the service sees tracks at 10 fps, so no measured setting carries over;
+# the time constant below is a starting point, not a measured choice.
 DEFAULT_TEMPORAL = False
 DEFAULT_TIME_CONSTANT_S = 2.0
 
