@@ -80,6 +80,8 @@ SECTIONS: dict[str, Section] = {
     "temporal-grouping": Section("benchmarks.results_temporal:temporal_data", "benchmarks.results_temporal:temporal_section"),
     "tracking": Section("benchmarks.bench_tracking_demo:tracking_data", "benchmarks.bench_tracking_demo:tracking_section"),
     "fuzz": Section("benchmarks.bench_fuzz:fuzz_data", "benchmarks.bench_fuzz:fuzz_section"),
+    # what was tried and learnt, moved from the README (hand-written: --section research-log --text FILE)
+    "research-log": Section(None, TEXT_RENDERER),
 }
 
 HEADER = """# Results

@@ -148,7 +148,7 @@ def grouping_data() -> dict[str, Any]:
                     "seconds": elapsed,
                 }
             )
-    return {"rows": rows}
+    return {"rows": rows, "rebuilt_methods": sorted(only) if only else "all"}
 
 
 def grouping_section(data: dict[str, Any]) -> str:
@@ -199,7 +199,8 @@ def grouping_section(data: dict[str, Any]) -> str:
             "",
             *(
                 [
-                    "Rows carried over from an earlier build, not re-measured in this one: " + "; ".join(carried) + ".",
+                    f"This build ({ONLY_ENV}={','.join(data['rebuilt_methods'])}) re-measured only those methods; "
+                    "rows carried over from an earlier build: " + "; ".join(carried) + ".",
                     "",
                 ]
                 if carried
