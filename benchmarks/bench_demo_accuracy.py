@@ -26,7 +26,7 @@ from common.group_metric import score_frames
 from common.truth_match import match_boxes, relabel
 from services.detector.backends import make_backend
 from services.grouper.methods import make_method
-from services.orientation.estimator import OrientationEstimator
+from services.orientation.orientation_model import OrientationModel
 from services.pipeline.chain import OfflineChain, build_chain
 from services.sources.demo_camera import DemoScenario, camera_frame_message
 
@@ -69,7 +69,7 @@ def run_seed(seed: int, oracle: str, chain: OfflineChain) -> dict:
 
 def demo_chain(method: str = "growl") -> OfflineChain:
     """The services' default chain: depth detector, bundled orientation model, ``method`` (bundled GROWL)."""
-    return build_chain(make_backend("depth"), OrientationEstimator.load(), method, make_method(method))
+    return build_chain(make_backend("depth"), OrientationModel.load(), method, make_method(method))
 
 
 SECTION_SEEDS, SECTION_ORACLES = [7, 0, 1, 2], ["none", "theta"]

@@ -35,8 +35,8 @@ import argparse
 import itertools
 import json
 from collections import defaultdict
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import numpy as np
 import torch
@@ -51,7 +51,7 @@ from common.scene import Frame, Person
 from common.truth_match import match_boxes, relabel
 from services.detector.backends import make_backend
 from services.grouper.methods import make_method
-from services.orientation.estimator import OrientationEstimator
+from services.orientation.orientation_model import OrientationModel
 from services.orientation.preprocess import crop_depth
 from services.pipeline.chain import OfflineChain, build_chain
 from services.sources.demo_camera import DemoScenario, camera_frame_message
@@ -100,7 +100,7 @@ def perceive_seed(seed: int, chain: OfflineChain) -> list[SeenFrame]:
         if i not in WINDOW:
             continue
         placed = chain.perceive(camera_frame_message(fr, "demo", i, i, DEFAULT_CAMERA)).people
-        disagreement = tta_disagreement(chain.orient.estimator, fr.depth_mm, [p.box for p in placed])
+        disagreement = tta_disagreement(chain.orient.model, fr.depth_mm, [p.box for p in placed])
         matched = match_boxes({p.id: p.box for p in placed}, fr.truth.boxes, 0.5)
         truth = {d["id"]: d for d in fr.truth.people}
         people = []
@@ -281,7 +281,7 @@ def detection_summary(frames: Sequence[SeenFrame]) -> dict:
 
 def measure(seeds: Sequence[int], detectors: Sequence[str]) -> dict:
     torch.set_num_threads(1)
-    estimator, grouper = OrientationEstimator.load(), make_method("growl")
+    estimator, grouper = OrientationModel.load(), make_method("growl")
     report: dict = {"seeds": list(seeds), "detectors": {}}
     for det in detectors:
         chain = build_chain(make_backend(det), estimator, "growl", grouper)

@@ -55,11 +55,11 @@ class PerceivedDemoFrame:
 def perceive_demo(seed: int, frames: int) -> list[PerceivedDemoFrame]:
     """``frames`` demo frames of ``seed`` through the depth detector, the bundled network and placement."""
     from services.detector.backends import make_backend
-    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.orientation_model import OrientationModel
     from services.pipeline.chain import build_chain
     from services.sources.demo_camera import DemoScenario, camera_frame_message
 
-    chain = build_chain(make_backend("depth"), OrientationEstimator.load())  # per-frame people (no tracking)
+    chain = build_chain(make_backend("depth"), OrientationModel.load())  # per-frame people (no tracking)
     scenario = DemoScenario(seed=seed, rate_hz=10.0)
     out = []
     previous: dict[str, tuple[float, float]] = {}
@@ -149,11 +149,11 @@ def confirmation_cost(seed: int, tau_s: float, hold_s: float = 0.5, window: rang
     from common.truth_match import relabel
     from services.detector.backends import make_backend
     from services.grouper.methods import make_method
-    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.orientation_model import OrientationModel
     from services.pipeline.chain import build_chain
     from services.sources.demo_camera import DemoScenario, camera_frame_message
 
-    estimator, growl = OrientationEstimator.load(), make_method("growl")
+    estimator, growl = OrientationModel.load(), make_method("growl")
     frames = list(itertools.islice(DemoScenario(seed=seed, rate_hz=10.0, hold_s=hold_s).frames(), window.stop))
     msgs = [camera_frame_message(fr, "bench", i, 10**18 + i * FRAME_NS, DEFAULT_CAMERA) for i, fr in enumerate(frames)]
     settings: list[tuple[str, TrackerParams | None]] = [("per-frame people (no tracking)", None)]

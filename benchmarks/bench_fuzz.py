@@ -116,7 +116,7 @@ def step_at_limits(demo: Any, repeats: int = 5) -> dict[str, float]:
     from services.detector.step_payload import DetectorStep
     from services.grouper.service import default_method, load_method
     from services.grouper.step_payload import GrouperStep
-    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.orientation_model import OrientationModel
     from services.orientation.step_payload import OrientationStep
 
     torch.set_num_threads(1)
@@ -126,7 +126,7 @@ def step_at_limits(demo: Any, repeats: int = 5) -> dict[str, float]:
     for _ in range(LIMITS.detections):
         x, y = float(rng.uniform(0, 560)), float(rng.uniform(0, 200))
         boxes.append(Detection((x, y, x + 80.0, y + 260.0), 0.9, None))
-    orientation = OrientationStep(OrientationEstimator.load(None))
+    orientation = OrientationStep(OrientationModel.load(None))
     method = default_method()
     grouper = GrouperStep(method, load_method(method, {}, None), "bench")
     spread = [PersonEntry(f"p{i}", float(rng.uniform(0, 30)), float(rng.uniform(0, 30)), 0.0) for i in range(LIMITS.people)]

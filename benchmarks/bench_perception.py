@@ -31,7 +31,7 @@ def _median_ms(fn, repeats: int) -> float:
 def measure(repeats: int = 20, backends: tuple[str, ...] = ("depth", "truth", "hog"), threads: int = 1) -> dict:
     from common.synthetic import synthetic_scene
     from services.detector.backends import make_backend
-    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.orientation_model import OrientationModel
     from services.orientation.placement import place
     from services.orientation.preprocess import crop_depth
 
@@ -50,7 +50,7 @@ def measure(repeats: int = 20, backends: tuple[str, ...] = ("depth", "truth", "h
             f = next(it)
             b.detect(f.rgb, f.depth_mm, f.camera, truth_boxes=f.boxes)
         out[f"detect_{name}_ms_per_frame"] = _median_ms(run_once, min(repeats, len(frames) * 3 - 1))
-    est = OrientationEstimator.load()
+    est = OrientationModel.load()
     f = frames[0]
     boxes = list(f.boxes.values())
     crops = np.stack([crop_depth(f.depth_mm, b, mode=est.crop_mode) for b in boxes])
@@ -63,7 +63,7 @@ def measure(repeats: int = 20, backends: tuple[str, ...] = ("depth", "truth", "h
     out["orientation_batch_size"] = len(crops)
     out["orientation_predict_frame_ms"] = _median_ms(lambda: est.predict(f.depth_mm, boxes), repeats * 2)
     try:
-        fast = OrientationEstimator.load(runtime="cv2")
+        fast = OrientationModel.load(runtime="cv2")
     except (FileNotFoundError, ValueError):
         fast = None
     if fast is not None:

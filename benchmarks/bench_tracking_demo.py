@@ -73,7 +73,7 @@ def load_models(method: str = "growl") -> dict[str, Any]:
     from services.grouper.cli import serve as grouper_serve
     from services.grouper.methods import make_method
     from services.orientation.cli import serve as orientation_serve
-    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.orientation_model import OrientationModel
 
     torch.set_num_threads(1)
     person_tracking = orientation_serve.tracking_from_args(_default_flags(orientation_serve))
@@ -83,7 +83,7 @@ def load_models(method: str = "growl") -> dict[str, Any]:
     temporal_options = {**options, "temporal_time_constant_s": grouper_serve.DEFAULT_TIME_CONSTANT_S}
     return {
         "method": method,
-        "orientation": OrientationEstimator.load(),
+        "orientation": OrientationModel.load(),
         "grouping": make_method(method),
         "person_tracking": person_tracking,
         "options": options,

@@ -54,10 +54,10 @@ def _detectors() -> list[dict[str, Any]]:
 
 def _orientation() -> dict[str, Any]:
     from services.orientation.dataset import load_crop_folder, make_synthetic_crops
-    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.orientation_model import OrientationModel
     from services.orientation.metrics import orientation_scores
 
-    est = OrientationEstimator.load()
+    est = OrientationModel.load()
     rows = []
     x, y = make_synthetic_crops(SYNTH_CROPS, SYNTH_SEED, mode=est.crop_mode)
     rows.append(
@@ -103,11 +103,11 @@ def _speed() -> dict[str, Any]:
 def _pipeline() -> dict[str, Any]:
     from services.detector.backends import make_backend
     from services.grouper.methods import make_method
-    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.orientation_model import OrientationModel
     from services.pipeline.cli.evaluate import should_fit
     from services.pipeline.scoring import perceive_scenes, score_pipeline
 
-    est = OrientationEstimator.load()
+    est = OrientationModel.load()
     rows, cmds = [], []
     test = range(PIPELINE_SEED, PIPELINE_SEED + PIPELINE_SCENES)
     val = range(VAL_SEED, VAL_SEED + VAL_SCENES)

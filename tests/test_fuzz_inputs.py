@@ -143,10 +143,10 @@ def test_camera_fuzz_through_the_detector(demo):
 
 
 def test_detections_fuzz_through_the_orientation_step(demo):
-    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.orientation_model import OrientationModel
     from services.orientation.step_payload import OrientationStep
 
-    estimator = OrientationEstimator.load(None)
+    estimator = OrientationModel.load(None)
     step = OrientationStep(estimator)
     camera = DEFAULT_CAMERA.to_dict()
     boxes = tuple(Detection(tuple(map(float, b)), 0.9, None) for b in demo.truth.boxes.values())  # type: ignore[arg-type]

@@ -171,13 +171,13 @@ def test_the_services_group_exactly_as_the_offline_chain(pipeline):
     from services.detector.backends import make_backend
     from services.grouper.group_tracking import GroupTrackerParams
     from services.grouper.methods import make_method
-    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.orientation_model import OrientationModel
     from services.orientation.tracking import TrackerParams
     from services.pipeline.chain import build_chain
 
     tracking = TrackerParams()  # the orientation service's defaults; the grouper's as started above (--confirm-s 0)
     history = math.ceil(tracking.max_age_s * 10) + tracking.min_hits  # frames at the demo's 10 fps
-    parts = (make_backend("depth"), OrientationEstimator.load(), "growl", make_method("growl"))
+    parts = (make_backend("depth"), OrientationModel.load(), "growl", make_method("growl"))
     chain = build_chain(*parts, tracking=tracking, group_tracking=GroupTrackerParams(confirm_s=0.0))
     p = pipeline
     wait_for(lambda: any(g.seq >= REPLAYED[-1] for g in robot_groups(p)), 60, f"the groups of frame {REPLAYED[-1]}", p)

@@ -10,9 +10,9 @@ import torch
 
 from common.cli import dispatch
 from services.orientation.dataset import load_crop_folder, make_synthetic_crops, sample_training_crop
-from services.orientation.estimator import DEFAULT_MODEL_DIR, MANIFEST_NAME, WEIGHTS_NAME, OrientationEstimator
 from services.orientation.metrics import angular_errors_deg, orientation_scores
 from services.orientation.network import BiternionNet, biternion, von_mises_loss
+from services.orientation.orientation_model import DEFAULT_MODEL_DIR, MANIFEST_NAME, WEIGHTS_NAME, OrientationModel
 from services.orientation.preprocess import CROP_SIZE, crop_depth, crop_grid, net_input
 from services.orientation.training import Recipe, train_network
 from tests.conftest import shared_fixture
@@ -71,21 +71,21 @@ def test_training_smoke_step():
 
 def test_load_errors(tmp_path):
     with pytest.raises(FileNotFoundError, match="manifest"):
-        OrientationEstimator.load(str(tmp_path))
+        OrientationModel.load(str(tmp_path))
     (tmp_path / MANIFEST_NAME).write_text(json.dumps({"weights": WEIGHTS_NAME}))
     with pytest.raises(FileNotFoundError, match="weights"):
-        OrientationEstimator.load(str(tmp_path))
+        OrientationModel.load(str(tmp_path))
     (tmp_path / WEIGHTS_NAME).write_bytes(b"garbage")
     with pytest.raises(ValueError, match="state dict"):
-        OrientationEstimator.load(str(tmp_path))
+        OrientationModel.load(str(tmp_path))
     (tmp_path / MANIFEST_NAME).write_text(json.dumps({"weights": WEIGHTS_NAME, "sha256": "0" * 64}))
     with pytest.raises(ValueError, match="sha256"):
-        OrientationEstimator.load(str(tmp_path))
+        OrientationModel.load(str(tmp_path))
 
 
 @pytest.fixture(scope="module")
 def bundled():
-    return OrientationEstimator.load()
+    return OrientationModel.load()
 
 
 def test_bundled_model_is_small_and_documented(bundled):
@@ -141,18 +141,18 @@ def test_evaluate_cli_prints_scores(capsys):
 
 def test_cv2_runtime_matches_torch(bundled):
     """The committed ONNX export, run by cv2.dnn without torch, gives the same angles."""
-    cv2_est = OrientationEstimator.load(runtime="cv2")
+    cv2_est = OrientationModel.load(runtime="cv2")
     crops, _ = make_synthetic_crops(8, seed=77, mode=bundled.crop_mode)
     np.testing.assert_allclose(cv2_est.predict_crops(crops), bundled.predict_crops(crops), atol=1e-3)
     with pytest.raises(ValueError, match="runtime"):
-        OrientationEstimator.load(runtime="tpu")
+        OrientationModel.load(runtime="tpu")
 
 
 def test_orientation_service_flags_choose_the_runtime(monkeypatch):
     import argparse
 
     from services.orientation.cli import serve
-    from services.orientation.estimator import RUNTIMES
+    from services.orientation.orientation_model import RUNTIMES
 
     assert serve.RUNTIMES == RUNTIMES
     parser = argparse.ArgumentParser()

@@ -118,7 +118,7 @@ def test_ensemble_cli_joins_members(tmp_path, capsys):
     from its ONNX export, in cv2.dnn; bad member folders are named."""
     from common.cli import dispatch
     from services.orientation.__main__ import COMMANDS
-    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.orientation_model import OrientationModel
 
     folders = []
     for seed in (0, 1):
@@ -153,10 +153,10 @@ def test_ensemble_cli_joins_members(tmp_path, capsys):
     argv = ["ensemble", "--members", *folders, "--out", str(ens_dir), "--plain-val", "8", "--workers", "1", "--threads", "1"]
     assert dispatch("orientation", COMMANDS, None, argv) == 0
     capsys.readouterr()
-    ens = OrientationEstimator.load(str(ens_dir))
+    ens = OrientationModel.load(str(ens_dir))
     assert ens.manifest["recipe"]["members"] == 2 and len(ens.manifest["members"]) == 2
     assert {"synthetic_val", "synthetic_val_plain", "nicr_real"} <= set(ens.manifest["scores"])
-    members = [OrientationEstimator.load(f) for f in folders]
+    members = [OrientationModel.load(f) for f in folders]
     crops, _ = make_synthetic_crops(5, seed=77, mode=ens.crop_mode)
     mean = sum(
         np.stack([np.cos(m.predict_crops(crops, flip_tta=False)), np.sin(m.predict_crops(crops, flip_tta=False))])
@@ -166,7 +166,7 @@ def test_ensemble_cli_joins_members(tmp_path, capsys):
     got = ens.predict_crops(crops, flip_tta=False)
     np.testing.assert_allclose(np.cos(got - expected), 1.0, atol=1e-3)  # fp16 weights in both
     if ens.manifest.get("onnx"):
-        fast = OrientationEstimator.load(str(ens_dir), runtime="cv2")
+        fast = OrientationModel.load(str(ens_dir), runtime="cv2")
         np.testing.assert_allclose(np.cos(fast.predict_crops(crops, flip_tta=False) - got), 1.0, atol=1e-4)
     assert dispatch("orientation", COMMANDS, None, ["ensemble", "--members", folders[0], "--out", str(tmp_path / "x")]) == 2
     assert (

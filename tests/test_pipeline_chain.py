@@ -12,16 +12,16 @@ from common.synthetic import synthetic_scene
 from services.detector.backends import make_backend
 from services.grouper.estimator import GroupEstimator
 from services.grouper.methods import make_method
-from services.orientation.estimator import OrientationEstimator
 from services.orientation.network import BiternionNet
+from services.orientation.orientation_model import OrientationModel
 from services.pipeline.chain import build_chain
 from services.pipeline.frames import camera_frame_of
 from services.pipeline.scoring import perceive_scenes, score_pipeline
 
 
-def _untrained() -> OrientationEstimator:
+def _untrained() -> OrientationModel:
     torch.manual_seed(0)
-    return OrientationEstimator(BiternionNet(), "0" * 64)
+    return OrientationModel(BiternionNet(), "0" * 64)
 
 
 class FacingCamera:

@@ -36,11 +36,11 @@ def run_orientation(
     import torch
 
     torch.set_num_threads(threads)
-    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.orientation_model import OrientationModel
 
-    estimator = OrientationEstimator.load(model, runtime=runtime)
+    orientation_model = OrientationModel.load(model, runtime=runtime)
     # warm up (first torch call allocates and picks kernels: ~5x slower) before declaring ready
-    estimator.predict(np.full((480, 640), 2500, np.uint16), [(200.0, 60.0, 280.0, 420.0)])
+    orientation_model.predict(np.full((480, 640), 2500, np.uint16), [(200.0, 60.0, 280.0, 420.0)])
     await_activation("orientation", log)  # a supervisor's warm spare waits here, loaded (standby.py)
     config = {
         "model_path": model or "",
@@ -53,7 +53,7 @@ def run_orientation(
     with ServiceRuntime("orientation", keys, settings, config, logger=log) as rt:
         report = lambda cause, line: rt.reject_input(keys.detections, cause, ValueError(line))  # noqa: E731  tracking events
         pose = dict(camera_pose or {})
-        step = OrientationStep(estimator, mode, rt.incarnation, camera_pose=pose, tracking=tracking, report=report)
+        step = OrientationStep(orientation_model, mode, rt.incarnation, camera_pose=pose, tracking=tracking, report=report)
         joiner = Joiner(buffer_size)
         rt.subscribe(keys.camera_frame, capacity=4)
         rt.subscribe(keys.detections, capacity=3)  # only the newest valid one is processed

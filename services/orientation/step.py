@@ -12,10 +12,10 @@ from services.orientation.placement import PlacedPerson, place
 
 
 def orient_and_place(
-    depth_mm: np.ndarray, detections: Sequence[Detection], camera: CameraModel, estimator, mode: str = "metric"
+    depth_mm: np.ndarray, detections: Sequence[Detection], camera: CameraModel, model, mode: str = "metric"
 ) -> list[PlacedPerson]:
-    """Estimate each detection's ray-relative orientation from its depth crop (``estimator``:
-    an ``OrientationEstimator``) and place it (``placement.place``); each placed person holds its
+    """Estimate each detection's ray-relative orientation from its depth crop (``model``:
+    an ``OrientationModel``) and place it (``placement.place``); each placed person holds its
     detection unchanged."""
     if not isinstance(depth_mm, np.ndarray) or depth_mm.shape != (camera.height, camera.width):
         shape = getattr(depth_mm, "shape", None)
@@ -24,5 +24,5 @@ def orient_and_place(
         raise ValueError(f"depth image must be uint16 millimetres, got {depth_mm.dtype}")
     if not detections:
         return []
-    phis = estimator.predict(depth_mm, [d.box for d in detections])
+    phis = model.predict(depth_mm, [d.box for d in detections])
     return place(depth_mm, detections, camera, phis, mode=mode)

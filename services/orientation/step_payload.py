@@ -63,7 +63,7 @@ def _log_event(cause: str, line: str) -> None:
 
 @dataclass
 class OrientationStep:
-    estimator: Any  # services.orientation.estimator.OrientationEstimator (or anything with .predict)
+    model: Any  # services.orientation.orientation_model.OrientationModel (or anything with .predict)
     mode: str = "metric"
     incarnation: str = ""
     clock: Callable[[], int] = time.time_ns
@@ -73,8 +73,8 @@ class OrientationStep:
     report: Callable[[str, str], None] = _log_event  # (cause, line) of each tracking event
 
     def __post_init__(self) -> None:
-        self.model_id = str(getattr(self.estimator, "model_id", type(self.estimator).__name__))
-        self.sha256 = str(getattr(self.estimator, "sha256", ""))
+        self.model_id = str(getattr(self.model, "model_id", type(self.model).__name__))
+        self.sha256 = str(getattr(self.model, "sha256", ""))
         self._robots: OrderedDict[str, RobotTracks] = OrderedDict()
 
     def tracks_of(self, robot: str) -> RobotTracks:
@@ -98,7 +98,7 @@ class OrientationStep:
             raise StaleFrame(state.update(dets.stamp_ns, ()).events[0].message)
         camera = CameraModel.from_dict({**depth.camera, **self.camera_pose})
         found = list(dets.detections)
-        placed = orient_and_place(depth.depth_mm, found, camera, self.estimator, mode=self.mode) if found else []
+        placed = orient_and_place(depth.depth_mm, found, camera, self.model, mode=self.mode) if found else []
         if state is None:
             people, frame_id = _untracked(placed), ROBOT_FRAME
         else:

@@ -86,7 +86,7 @@ def build_chain(
     group_tracking: GroupTrackerParams | None = None,
 ) -> OfflineChain:
     """A chain from its three parts: a detector backend (``services.detector.backends``), an
-    orientation estimator (``OrientationEstimator`` or anything with ``predict(depth_mm, boxes)``)
+    orientation model (``OrientationModel`` or anything with ``predict(depth_mm, boxes)``)
     and, optionally, a grouping method with its name (``services.grouper.methods``). ``tracking``:
     the person tracker's parameters, or None for per-frame people; ``group_tracking``: the group
     tracker's, or None for per-frame groups (see the module docstring)."""

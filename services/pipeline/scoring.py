@@ -87,10 +87,12 @@ def perceive(scene: SyntheticFrame, chain: OfflineChain, seq: int, name: str = "
     return PerceivedFrame(msg, ids, perceived, truth, fps, o_err, p_err)
 
 
-def perceive_scenes(seeds: Iterable[int], backend: DetectorBackend, estimator: Any, mode: str = "metric") -> list[PerceivedFrame]:
+def perceive_scenes(
+    seeds: Iterable[int], backend: DetectorBackend, orientation_model: Any, mode: str = "metric"
+) -> list[PerceivedFrame]:
     """The synthetic scenes of ``seeds`` through a perception chain of ``backend`` and the
-    orientation ``estimator``; each scene's sequence number is its seed, its name ``seed<S>``."""
-    chain = build_chain(backend, estimator, mode=mode)
+    ``orientation_model``; each scene's sequence number is its seed, its name ``seed<S>``."""
+    chain = build_chain(backend, orientation_model, mode=mode)
     return [perceive(synthetic_scene(s), chain, seq=s, name=f"seed{s}") for s in seeds]
 
 

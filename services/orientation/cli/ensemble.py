@@ -19,14 +19,14 @@ import torch
 
 from common.cli import UserError
 from services.orientation.cli.train import NICR_DEFAULT
-from services.orientation.estimator import (
+from services.orientation.metrics import orientation_scores
+from services.orientation.orientation_model import (
     MANIFEST_NAME,
-    OrientationEstimator,
+    OrientationModel,
     build_network,
     model_files_manifest,
     save_half_weights,
 )
-from services.orientation.metrics import orientation_scores
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -39,11 +39,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--nicr", default=str(NICR_DEFAULT), help="NICR-layout crop folder to report on (not used for selection)")
 
 
-def _load_member(folder: str) -> tuple[OrientationEstimator, dict]:
+def _load_member(folder: str) -> tuple[OrientationModel, dict]:
     path = Path(folder)
     if not (path / MANIFEST_NAME).is_file():
         raise UserError(f"--members: {path} has no {MANIFEST_NAME} (a 'train --out' folder is expected)")
-    est = OrientationEstimator.load(str(path))
+    est = OrientationModel.load(str(path))
     if int(est.manifest.get("recipe", {}).get("members", 1)) != 1:
         raise UserError(f"--members: {path} is an ensemble already; give its single members")
     return est, est.manifest
@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     model.load_state_dict(state)
     out = Path(args.out)
     weights = save_half_weights(model, out)
-    est = OrientationEstimator.load(str(weights), manifest={"recipe": recipe, "data": {"crop_mode": crop_mode}})
+    est = OrientationModel.load(str(weights), manifest={"recipe": recipe, "data": {"crop_mode": crop_mode}})
 
     scores: dict[str, dict] = {}
     for name, e in [("ensemble", est)] + [(f"member_{i}", m) for i, (m, _) in enumerate(members)]:

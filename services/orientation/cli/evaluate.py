@@ -25,9 +25,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.orientation_model import OrientationModel
 
-    est = OrientationEstimator.load(args.model)
+    est = OrientationModel.load(args.model)
     if args.crops:
         from services.orientation.dataset import load_crop_folder
 

@@ -21,7 +21,7 @@ from common.runtime.service_args import add_camera_pose_arguments, add_service_a
 from common.runtime.zenoh_config import settings_from_args
 from services.orientation.tracking.params import TrackerParams
 
-RUNTIMES = ("torch", "cv2")  # as services.orientation.estimator.RUNTIMES, without importing torch to parse flags
+RUNTIMES = ("torch", "cv2")  # as services.orientation.orientation_model.RUNTIMES, without importing torch to parse flags
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -18,8 +18,8 @@ import torch
 
 from common.cli import UserError
 from common.paths import fixtures_dir
-from services.orientation.estimator import MANIFEST_NAME, model_files_manifest, save_half_weights
 from services.orientation.metrics import orientation_scores
+from services.orientation.orientation_model import MANIFEST_NAME, model_files_manifest, save_half_weights
 from services.orientation.training import Recipe, progress_bar, train_network
 
 NICR_DEFAULT = fixtures_dir() / "nicr_orientation_examples"
@@ -119,9 +119,9 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     weights = save_half_weights(result.model, out)
 
-    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.orientation_model import OrientationModel
 
-    est = OrientationEstimator.load(
+    est = OrientationModel.load(
         str(weights), manifest={"recipe": {"width": recipe.width, "hidden": recipe.hidden}, "data": {"crop_mode": args.crop_mode}}
     )
     scores = {

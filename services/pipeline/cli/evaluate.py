@@ -44,7 +44,7 @@ def should_fit(method: str, policy: str) -> bool:
 def run(args: argparse.Namespace) -> int:
     from services.grouper.methods import make_method
     from services.grouper.step_payload import GrouperStep
-    from services.orientation.estimator import OrientationEstimator
+    from services.orientation.orientation_model import OrientationModel
     from services.pipeline.scoring import perceive_scenes, score_pipeline
 
     if args.scenes < 1 or args.val_scenes < 0:
@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     backends = [b.strip() for b in args.backends.split(",") if b.strip()]
     if not backends:
         raise UserError("--backends is empty")
-    estimator = OrientationEstimator.load(args.model)
+    orientation_model = OrientationModel.load(args.model)
     results = {
         "method": args.method,
         "mode": args.mode,
@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "val_scenes": args.val_scenes,
         "val_seed": args.val_seed,
-        "orientation_model": estimator.model_id,
+        "orientation_model": orientation_model.model_id,
         "backends": {},
     }
     for name in backends:
@@ -72,9 +72,9 @@ def run(args: argparse.Namespace) -> int:
         backend = make_backend(name, **options)
         method = make_method(args.method)
         if should_fit(args.method, args.fit) and args.val_scenes:
-            val = [f.perceived for f in perceive_scenes(val_seeds, backend, estimator, args.mode)]
+            val = [f.perceived for f in perceive_scenes(val_seeds, backend, orientation_model, args.mode)]
             method.fit(val, validation=val)
-        frames = perceive_scenes(test_seeds, backend, estimator, args.mode)
+        frames = perceive_scenes(test_seeds, backend, orientation_model, args.mode)
         results["backends"][name] = score_pipeline(frames, GrouperStep(args.method, method))
         if not args.json:
             r = results["backends"][name]

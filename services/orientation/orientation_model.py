@@ -1,6 +1,6 @@
-"""``OrientationEstimator``: the trained biternion network behind a numpy interface.
+"""``OrientationModel``: the trained biternion network behind a numpy interface.
 
-``OrientationEstimator.load()`` loads the bundled model (``models/orientation/``: weights +
+``OrientationModel.load()`` loads the bundled model (``models/orientation/``: weights +
 manifest); ``.predict(depth_mm, boxes)`` returns one ray-relative orientation (radians, NICR
 convention, see ``common.camera``) per box.
 """
@@ -117,7 +117,7 @@ class _Cv2Net:
         return np.asarray(self.net.forward(), dtype=np.float64).reshape(len(x), 2)
 
 
-class OrientationEstimator:
+class OrientationModel:
     """Body orientation from depth crops.
 
     Attributes:
@@ -146,9 +146,7 @@ class OrientationEstimator:
         self.manifest = manifest or {}
 
     @classmethod
-    def load(
-        cls, path: str | None = None, manifest: dict[str, Any] | None = None, runtime: str = "torch"
-    ) -> OrientationEstimator:
+    def load(cls, path: str | None = None, manifest: dict[str, Any] | None = None, runtime: str = "torch") -> OrientationModel:
         """Load weights from ``path`` (a folder with a manifest, or a weights file); ``None`` =
         the bundled default. ``runtime="cv2"`` runs the ONNX export beside the weights through
         ``cv2.dnn`` instead of torch. ``FileNotFoundError``/``ValueError`` say what is missing or
