@@ -1,8 +1,8 @@
 """Accuracy of the whole perception + grouping chain on the demo camera's scenario, offline.
 
 The offline chain of the services' payload steps (``services.pipeline.chain``: depth detector ->
-orientation network + placement -> grouper), on the frames the demo source publishes (``DemoScenario``), scored with Setti's F1 against
-the scenario's true groups over the integration test's window (frames 10..109, scenes held 0.5 s at
+orientation network + placement -> grouper), on the frames the demo source publishes (``DemoScenario``),
+scored with Setti's F1 against the scenario's true groups over the integration test's window (frames 10..109, scenes held 0.5 s at
 10 fps). ``--oracle`` swaps in the true orientation and/or position of each matched person, to show
 which stage the error comes from. The integration test checks that the services over Zenoh give
 exactly what this chain gives.
@@ -22,6 +22,7 @@ import torch
 
 from common.angles import angle_difference
 from common.camera import DEFAULT_CAMERA
+from common.detection import BoxXYXY
 from common.group_metric import score_frames
 from common.truth_match import match_boxes, relabel
 from services.detector.backends import make_backend
@@ -43,14 +44,21 @@ def run_seed(seed: int, oracle: str, chain: OfflineChain) -> dict:
         if i not in WINDOW:
             continue
         msg = chain.perceive(camera_frame_message(fr, "demo", i, i, DEFAULT_CAMERA))
-        boxes = {p.id: p.box for p in msg.people}
+        boxes: dict[str, BoxXYXY] = {}
+        for p in msg.people:
+            if p.box is None:
+                raise ValueError(
+                    f"demo seed {seed}, frame {i}: person {p.id!r} has no box, but every person the chain places is detected"
+                )
+            boxes[p.id] = p.box
         matched = match_boxes(boxes, fr.truth.boxes, 0.5)
-        truth_people = {d["id"]: d for d in fr.truth.people}
+        truth_people = {str(d["id"]): d for d in fr.truth.people}
         people = []
         for p in msg.people:
-            t = truth_people.get(matched.get(p.id))
+            truth_id = matched.get(p.id)
+            t = None if truth_id is None else truth_people.get(truth_id)
             if t is not None:
-                errors.append(abs(float(angle_difference(p.theta, t["theta"]))))
+                errors.append(abs(float(angle_difference(p.theta, float(t["theta"])))))
                 if oracle == "theta":
                     p = replace(p, theta=float(t["theta"]))
                 elif oracle == "pos":
@@ -61,10 +69,16 @@ def run_seed(seed: int, oracle: str, chain: OfflineChain) -> dict:
         found.append(relabel(groups, boxes, fr.truth.boxes))
     score = score_frames(truths, found)
     deg = np.degrees(np.asarray(errors)) if errors else np.zeros(0)
-    return {"seed": seed, "oracle": oracle, "f1": round(score.f1, 3), "precision": round(score.precision, 3),
-            "recall": round(score.recall, 3), "frames": score.frames,
-            "orientation_mae_deg": round(float(deg.mean()), 1) if len(deg) else None,
-            "orientation_flip_rate": round(float((deg > 90).mean()), 3) if len(deg) else None}
+    return {
+        "seed": seed,
+        "oracle": oracle,
+        "f1": round(score.f1, 3),
+        "precision": round(score.precision, 3),
+        "recall": round(score.recall, 3),
+        "frames": score.frames,
+        "orientation_mae_deg": round(float(deg.mean()), 1) if len(deg) else None,
+        "orientation_flip_rate": round(float((deg > 90).mean()), 3) if len(deg) else None,
+    }
 
 
 def demo_chain(method: str = "growl") -> OfflineChain:
@@ -105,8 +119,10 @@ def demo_accuracy_section(data: dict) -> str:
     ]
     for r in rows:
         label = "network" if r["oracle"] == "none" else "true"
-        lines.append(f"| {label} | {r['seed']} | {r['f1']:.3f} | {r['precision']:.3f} | {r['recall']:.3f} | "
-                     f"{r['orientation_mae_deg']} | {r['orientation_flip_rate']} |")
+        lines.append(
+            f"| {label} | {r['seed']} | {r['f1']:.3f} | {r['precision']:.3f} | {r['recall']:.3f} | "
+            f"{r['orientation_mae_deg']} | {r['orientation_flip_rate']} |"
+        )
     for o, label in (("none", "network"), ("theta", "true")):
         f1s = [r["f1"] for r in rows if r["oracle"] == o]
         lines.append(f"\nMean F1 with {label} orientation: {np.mean(f1s):.3f}.")
@@ -132,8 +148,10 @@ def main() -> None:
     print("| oracle | seed | F1 @2/3 | P | R | orientation MAE (deg) | flips > 90 deg |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:
-        print(f"| {r['oracle']} | {r['seed']} | {r['f1']:.3f} | {r['precision']:.3f} | {r['recall']:.3f} | "
-              f"{r['orientation_mae_deg']} | {r['orientation_flip_rate']} |")
+        print(
+            f"| {r['oracle']} | {r['seed']} | {r['f1']:.3f} | {r['precision']:.3f} | {r['recall']:.3f} | "
+            f"{r['orientation_mae_deg']} | {r['orientation_flip_rate']} |"
+        )
     for o in args.oracle:
         f1s = [r["f1"] for r in rows if r["oracle"] == o]
         print(f"oracle {o}: mean F1 {np.mean(f1s):.3f} over seeds {args.seeds}")

@@ -44,7 +44,7 @@ import torch
 from benchmarks.bench_demo_accuracy import WINDOW
 from common.angles import wrap_angle
 from common.camera import DEFAULT_CAMERA
-from common.detection import box_iou
+from common.detection import BoxXYXY, box_iou
 from common.group_metric import score_frames
 from common.messages.people import People, PersonEntry
 from common.scene import Frame, Person
@@ -100,18 +100,26 @@ def perceive_seed(seed: int, chain: OfflineChain) -> list[SeenFrame]:
         if i not in WINDOW:
             continue
         placed = chain.perceive(camera_frame_message(fr, "demo", i, i, DEFAULT_CAMERA)).people
-        disagreement = tta_disagreement(chain.orient.model, fr.depth_mm, [p.box for p in placed])
-        matched = match_boxes({p.id: p.box for p in placed}, fr.truth.boxes, 0.5)
-        truth = {d["id"]: d for d in fr.truth.people}
+        boxes: list[BoxXYXY] = []
+        for p in placed:
+            if p.box is None:
+                raise ValueError(
+                    f"demo seed {seed}, frame {i}: person {p.id!r} has no box, but every person the chain places is detected"
+                )
+            boxes.append(p.box)
+        disagreement = tta_disagreement(chain.orient.model, fr.depth_mm, boxes)
+        matched = match_boxes({p.id: box for p, box in zip(placed, boxes)}, fr.truth.boxes, 0.5)
+        truth = {str(d["id"]): d for d in fr.truth.people}
         people = []
-        for k, p in enumerate(placed):
-            s = Seen(p.x, p.y, p.theta, tuple(p.box), float(disagreement[k]))
-            t = truth.get(matched.get(p.id))
+        for k, (p, box) in enumerate(zip(placed, boxes)):
+            s = Seen(p.x, p.y, p.theta, box, float(disagreement[k]))
+            truth_id = matched.get(p.id)
+            t = None if truth_id is None else truth.get(truth_id)
             if t is not None:
-                s.truth_id, s.true_x, s.true_y, s.true_theta = t["id"], t["x"], t["y"], t["theta"]
+                s.truth_id, s.true_x, s.true_y, s.true_theta = str(t["id"]), float(t["x"]), float(t["y"]), float(t["theta"])
             else:
                 missed = [b for tid, b in fr.truth.boxes.items() if tid not in matched.values()]
-                s.missed_iou = max((box_iou(p.box, b) for b in missed), default=0.0)
+                s.missed_iou = max((box_iou(box, b) for b in missed), default=0.0)
             people.append(s)
         out.append(SeenFrame(i, fr.scene, people, fr.truth.groups, dict(fr.truth.boxes)))
     return out
@@ -215,6 +223,7 @@ def temporal_groups(name: str, frames: Sequence[SeenFrame], grouper) -> list[tup
         ids = [f"p{k}" for k in range(len(f.people))]
         who = [identity(f, k) for k in range(len(f.people))]
         frame = Frame(f"demo_{f.index}", tuple(Person(ids[k], s.x, s.y, s.theta) for k, s in enumerate(f.people)))
+        groups: tuple[tuple[str, ...], ...]
         if name == "pair-ema":
             if len(ids) < 2:
                 ema, groups = {}, ()
@@ -228,8 +237,8 @@ def temporal_groups(name: str, frames: Sequence[SeenFrame], grouper) -> list[tup
                         now[key] = link[a, b] = link[b, a] = v
                 ema = now
                 labels = group_labels(link, grouper.threshold_used, grouper.growl_config.grouping)
-                groups = tuple(g for g in (tuple(ids[k] for k in range(len(ids)) if labels[k] == c) for c in sorted(set(labels.tolist())))
-                               if len(g) >= 2)
+                clusters = (tuple(ids[k] for k in range(len(ids)) if labels[k] == c) for c in sorted(set(labels.tolist())))
+                groups = tuple(g for g in clusters if len(g) >= 2)
         elif name == "partition-vote":
             current = grouper.predict(frame) if len(ids) >= 2 else ()
             part = frozenset(frozenset(who[int(m[1:])] for m in g) for g in current)
@@ -240,7 +249,7 @@ def temporal_groups(name: str, frames: Sequence[SeenFrame], grouper) -> list[tup
                 if present <= seen:
                     votes[frozenset(g for g in (frozenset(m for m in grp if m in present) for grp in p) if len(g) >= 2)] += 1
             best = max(votes.values())
-            choice = part if votes[part] == best else max(votes, key=votes.get)
+            choice = part if votes[part] == best else max(votes, key=lambda partition: votes[partition])
             name_of = {w: ids[k] for k, w in enumerate(who)}
             groups = tuple(sorted(tuple(sorted((name_of[m] for m in g), key=lambda i: int(i[1:]))) for g in choice))
         else:
@@ -249,8 +258,9 @@ def temporal_groups(name: str, frames: Sequence[SeenFrame], grouper) -> list[tup
     return out
 
 
-def score(frames: Sequence[SeenFrame], people: Sequence[Sequence[Seen]], chain: OfflineChain,
-          given_groups: Sequence | None = None) -> dict:
+def score(
+    frames: Sequence[SeenFrame], people: Sequence[Sequence[Seen]], chain: OfflineChain, given_groups: Sequence | None = None
+) -> dict:
     """Setti F1 of each frame's ``people`` grouped by the chain's grouper step (or ``given_groups``)."""
     truths, found, flips, n = [], [], 0, 0
     for j, (f, ps) in enumerate(zip(frames, people)):
@@ -265,8 +275,12 @@ def score(frames: Sequence[SeenFrame], people: Sequence[Sequence[Seen]], chain: 
         flips += sum(s.flipped for s in ps)
         n += sum(s.truth_id is not None for s in ps)
     sc = score_frames(truths, found)
-    return {"f1": round(sc.f1, 3), "precision": round(sc.precision, 3), "recall": round(sc.recall, 3),
-            "flip_rate": round(flips / n, 3) if n else None}
+    return {
+        "f1": round(sc.f1, 3),
+        "precision": round(sc.precision, 3),
+        "recall": round(sc.recall, 3),
+        "flip_rate": round(flips / n, 3) if n else None,
+    }
 
 
 def detection_summary(frames: Sequence[SeenFrame]) -> dict:
@@ -275,8 +289,13 @@ def detection_summary(frames: Sequence[SeenFrame]) -> dict:
     placed = sum(len(f.people) for f in frames)
     err = [np.hypot(s.x - s.true_x, s.y - s.true_y) for f in frames for s in f.people if s.truth_id]
     partial = sum(s.truth_id is None and s.missed_iou >= 0.3 for f in frames for s in f.people)
-    return {"true_people": truth, "missed": truth - matched, "false_positives": placed - matched, "partial_boxes": partial,
-            "position_error_median_m": round(float(np.median(err)), 3) if err else None}
+    return {
+        "true_people": truth,
+        "missed": truth - matched,
+        "false_positives": placed - matched,
+        "partial_boxes": partial,
+        "position_error_median_m": round(float(np.median(err)), 3) if err else None,
+    }
 
 
 def measure(seeds: Sequence[int], detectors: Sequence[str]) -> dict:
@@ -294,10 +313,14 @@ def measure(seeds: Sequence[int], detectors: Sequence[str]) -> dict:
         flipped = [s.tta_disagreement for f in all_frames for s in f.people if s.flipped]
         kept = [s.tta_disagreement for f in all_frames for s in f.people if s.truth_id and not s.flipped]
         report["detectors"][det] = {
-            "counterfactuals": {c: {"per_seed": r, "mean_f1": round(float(np.mean([x["f1"] for x in r])), 3)} for c, r in rows.items()},
+            "counterfactuals": {
+                c: {"per_seed": r, "mean_f1": round(float(np.mean([x["f1"] for x in r])), 3)} for c, r in rows.items()
+            },
             "flip_persistence": persistence,
-            "tta_disagreement_median_deg": {"flipped": round(float(np.degrees(np.median(flipped))), 1) if flipped else None,
-                                            "not_flipped": round(float(np.degrees(np.median(kept))), 1) if kept else None},
+            "tta_disagreement_median_deg": {
+                "flipped": round(float(np.degrees(np.median(flipped))), 1) if flipped else None,
+                "not_flipped": round(float(np.degrees(np.median(kept))), 1) if kept else None,
+            },
             "detection": detection_summary(all_frames),
         }
     return report
@@ -305,8 +328,10 @@ def measure(seeds: Sequence[int], detectors: Sequence[str]) -> dict:
 
 def as_markdown(report: dict) -> list[str]:
     seeds = report["seeds"]
-    lines = [f"| detector | counterfactual | {' | '.join(f'seed {s}' for s in seeds)} | mean F1 @2/3 |",
-             f"| --- | --- | {' | '.join('---' for _ in seeds)} | --- |"]
+    lines = [
+        f"| detector | counterfactual | {' | '.join(f'seed {s}' for s in seeds)} | mean F1 @2/3 |",
+        f"| --- | --- | {' | '.join('---' for _ in seeds)} | --- |",
+    ]
     for det, r in report["detectors"].items():
         for c, v in r["counterfactuals"].items():
             lines.append(f"| {det} | {c} | {' | '.join(format(x['f1'], '.3f') for x in v['per_seed'])} | {v['mean_f1']:.3f} |")
@@ -315,10 +340,12 @@ def as_markdown(report: dict) -> list[str]:
         p, d, t = r["flip_persistence"], r["detection"], r["tta_disagreement_median_deg"]
         lines.append(
             f"- {det} detector: {d['true_people']} true person-frames, {d['missed']} missed, {d['false_positives']} false "
-            f"positives ({d['partial_boxes']} of them boxes of a missed true person with IoU 0.3-0.5), median position error {d['position_error_median_m']} m; {p['flipped']} of {p['frames']} matched "
+            f"positives ({d['partial_boxes']} of them boxes of a missed true person with IoU 0.3-0.5), "
+            f"median position error {d['position_error_median_m']} m; {p['flipped']} of {p['frames']} matched "
             f"person-frames flipped (> 90 deg): {p['majority']} in tracks flipped in most of their frames, {p['half']} in "
             f"half, {p['minority']} in a minority (>= 2 flipped), {p['isolated']} isolated, {p['single']} in one-frame tracks; "
-            f"median flip-TTA disagreement {t['flipped']} deg (flipped) vs {t['not_flipped']} deg (not flipped).")
+            f"median flip-TTA disagreement {t['flipped']} deg (flipped) vs {t['not_flipped']} deg (not flipped)."
+        )
     return lines
 
 
@@ -334,12 +361,15 @@ def findings(report: dict) -> list[str]:
     """What the table says, read off the report (so a rerun cannot leave stale prose behind)."""
     lines = []
     for det, r in report["detectors"].items():
-        memory = ", ".join(f"`{m}` {_gain(r, m):+.3f} (seed {report['seeds'][0]}: {_gain(r, m, 0):+.3f})"
-                           for m in ("pair-ema", "partition-vote"))
+        memory = ", ".join(
+            f"`{m}` {_gain(r, m):+.3f} (seed {report['seeds'][0]}: {_gain(r, m, 0):+.3f})" for m in ("pair-ema", "partition-vote")
+        )
         removed = sorted(("unflip", "true-pos", "no-fp"), key=lambda m: -_gain(r, m))
         losses = ", ".join(f"`{m}` {_gain(r, m):+.3f}" for m in removed)
-        lines.append(f"- {det} detector: remembering earlier frames changes the mean F1 by {memory}; removing one "
-                     f"error source, largest gain first: {losses}.")
+        lines.append(
+            f"- {det} detector: remembering earlier frames changes the mean F1 by {memory}; removing one "
+            f"error source, largest gain first: {losses}."
+        )
     return lines
 
 
@@ -354,23 +384,25 @@ def demo_losses_data() -> dict:
 def demo_losses_section(data: dict) -> str:
     """The docs/RESULTS.md section, rendered from :func:`demo_losses_data`'s report only."""
     seeds, detectors = " ".join(str(s) for s in data["seeds"]), " ".join(data["detectors"])
-    return "\n".join([
-        "## Demo scenario: where the F1 is lost (counterfactuals) and flip persistence",
-        "",
-        "The demo-accuracy chain, regrouped with one error source removed at a time (see the module",
-        "docstring of `benchmarks/bench_demo_losses.py`). `track-vote` is the upper bound of a temporal",
-        "orientation filter (true identities, whole-scene vote): flips mostly persist through a person's",
-        "scene (the pose hardly changes between frames, so the network repeats its mistake), so a vote",
-        "cannot remove them. `pair-ema` / `partition-vote` are the grouper remembering earlier frames (true",
-        "identities too).",
-        "",
-        *findings(data),
-        "",
-        *as_markdown(data),
-        "",
-        f"    python -m benchmarks.bench_demo_losses --seeds {seeds} --detector {detectors}",
-        "",
-    ])
+    return "\n".join(
+        [
+            "## Demo scenario: where the F1 is lost (counterfactuals) and flip persistence",
+            "",
+            "The demo-accuracy chain, regrouped with one error source removed at a time (see the module",
+            "docstring of `benchmarks/bench_demo_losses.py`). `track-vote` is the upper bound of a temporal",
+            "orientation filter (true identities, whole-scene vote): flips mostly persist through a person's",
+            "scene (the pose hardly changes between frames, so the network repeats its mistake), so a vote",
+            "cannot remove them. `pair-ema` / `partition-vote` are the grouper remembering earlier frames (true",
+            "identities too).",
+            "",
+            *findings(data),
+            "",
+            *as_markdown(data),
+            "",
+            f"    python -m benchmarks.bench_demo_losses --seeds {seeds} --detector {detectors}",
+            "",
+        ]
+    )
 
 
 def main() -> None:

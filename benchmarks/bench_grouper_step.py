@@ -73,9 +73,16 @@ def two_call_step(step: GrouperStep, msg: People, received_ns: int) -> Groups:
     now = step.clock()
     stage = Stage("grouper", step.model.model_id, step.model.sha256, step.incarnation, received_ns, now)
     return Groups(
-        robot=msg.robot, seq=msg.seq, stamp_ns=msg.stamp_ns, people=msg.people, groups=tuple(entries),
-        model=step.model, latency_ms=(now - msg.stamp_ns) / 1e6, frame_id=msg.frame_id,
-        pair_ids=tuple(frame.ids) if probs is not None else None, pair_probabilities=probs,
+        robot=msg.robot,
+        seq=msg.seq,
+        stamp_ns=msg.stamp_ns,
+        people=msg.people,
+        groups=tuple(entries),
+        model=step.model,
+        latency_ms=(now - msg.stamp_ns) / 1e6,
+        frame_id=msg.frame_id,
+        pair_ids=tuple(frame.ids) if probs is not None else None,
+        pair_probabilities=probs,
         trace=(*msg.trace, stage),
     )
 
@@ -93,6 +100,7 @@ def payloads(n: int, count: int, rng: np.random.Generator) -> list[People]:
 def same_groups(a: Groups, b: Groups) -> bool:
     """Same member sets with the same confidences (group ids and member order aside: the tracked step
     names groups by track and sorts members)."""
+
     def norm(g: Groups) -> dict[frozenset[str], float | None]:
         return {frozenset(e.members): e.confidence for e in g.groups}
 
@@ -112,15 +120,21 @@ def _same(a: Groups, b: Groups) -> bool:
     return bool(np.array_equal(a.pair_probabilities, b.pair_probabilities))
 
 
-def grouper_step_data(repeats: int = REPEATS, sizes: tuple[int, ...] = SIZES, scenes_per_size: int = SCENES_PER_SIZE,
-                      result_file: Path | None = RESULT_FILE) -> dict[str, Any]:
+def grouper_step_data(
+    repeats: int = REPEATS,
+    sizes: tuple[int, ...] = SIZES,
+    scenes_per_size: int = SCENES_PER_SIZE,
+    result_file: Path | None = RESULT_FILE,
+) -> dict[str, Any]:
     """Time the two steps side by side; write the result JSON (unless ``result_file`` is None) and return it."""
     if repeats < 1 or scenes_per_size < 1 or not sizes or min(sizes) < 2:
-        raise ValueError(f"need repeats >= 1, scenes_per_size >= 1 and sizes >= 2 people, "
-                         f"got {repeats}, {scenes_per_size}, {sizes}")
+        raise ValueError(
+            f"need repeats >= 1, scenes_per_size >= 1 and sizes >= 2 people, got {repeats}, {scenes_per_size}, {sizes}"
+        )
     torch.set_num_threads(1)
     estimator = load_method("growl", {}, None)
     step = GrouperStep("growl", estimator, tracking=GroupTrackerParams(confirm_s=0.0))
+
     def tracked(m: People) -> Groups:
         step.robots.clear()  # each call from a fresh tracking state: the payloads repeat one stamp
         return step(m, 0)
@@ -143,8 +157,16 @@ def grouper_step_data(repeats: int = REPEATS, sizes: tuple[int, ...] = SIZES, sc
                     variants[name](m)
                     times[name].append((time.perf_counter() - t0) * 1000.0)
         before, after = statistics.median(times["before"]), statistics.median(times["after"])
-        rows.append({"people": n, "before_ms": round(before, 3), "after_ms": round(after, 3),
-                     "speedup": round(before / after, 2), "timings_per_variant": len(times["before"]), "same_output": True})
+        rows.append(
+            {
+                "people": n,
+                "before_ms": round(before, 3),
+                "after_ms": round(after, 3),
+                "speedup": round(before / after, 2),
+                "timings_per_variant": len(times["before"]),
+                "same_output": True,
+            }
+        )
     data = {
         "command": COMMAND if repeats == REPEATS else f"{COMMAND} --repeats {repeats}",
         "model_id": str(getattr(estimator, "model_id", "")),
@@ -153,8 +175,12 @@ def grouper_step_data(repeats: int = REPEATS, sizes: tuple[int, ...] = SIZES, sc
         "repeats": repeats,
         "scenes_per_size": scenes_per_size,
         "seed": SEED,
-        "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(),
-                    "python": platform.python_version(), "torch": torch.__version__},
+        "machine": {
+            "cpus": os.cpu_count(),
+            "processor": platform.processor() or platform.machine(),
+            "python": platform.python_version(),
+            "torch": torch.__version__,
+        },
         "seconds": round(time.perf_counter() - t_start, 1),
         "rows": rows,
     }
@@ -183,8 +209,13 @@ def grouper_step_section(data: dict[str, Any]) -> str:
     ]
     lines += [f"| {r['people']} | {r['before_ms']:.2f} | {r['after_ms']:.2f} | {r['speedup']:.2f}x |" for r in data["rows"]]
     m = data["machine"]
-    lines += ["", f"Machine: {m['cpus']} CPUs ({m['processor']}), Python {m['python']}, torch {m['torch']}; "
-              f"{data['seconds']:.0f} s.", "", f"    {data['command']}", ""]
+    lines += [
+        "",
+        f"Machine: {m['cpus']} CPUs ({m['processor']}), Python {m['python']}, torch {m['torch']}; {data['seconds']:.0f} s.",
+        "",
+        f"    {data['command']}",
+        "",
+    ]
     return "\n".join(lines)
 
 

@@ -2,9 +2,9 @@
 
     python -m benchmarks.bench_growl [--sizes 6 18 50 100 200] [--frames 40] [--no-training] [--model FILE ...]
 
-Inference: the bundled default model (``make_method("growl")``), and each ``--model`` file after it, on the random F-formation layouts of
-``bench_grouping.random_scene``; the median total ``predict`` time is split into the network (features
-+ forward pass) and the grouping step; the CPU time of the one working thread for the same
+Inference: the bundled default model (``make_method("growl")``), and each ``--model`` file after it, on
+the random F-formation layouts of ``bench_grouping.random_scene``; the median total ``predict`` time is
+split into the network (features + forward pass) and the grouping step; the CPU time of the one working thread for the same
 ``predict`` call is printed beside it (it leaves out time spent waiting for a core on a shared
 machine). Training: one paper-protocol run (``paper`` configuration, 60 % of salsa_ps, its 5-seed
 split 0), the ``best`` configuration on the same frames, and the shipped default model (``best`` on
@@ -64,9 +64,22 @@ def inference_data(sizes=SIZES, frames: int = 40, model: str = "") -> dict:
             total.append(1000 * (t1 - t0))
             net.append(1000 * (t2 - t1))
             grp.append(1000 * (t3 - t2))
-        rows.append({"people": n, "total_ms": statistics.median(total), "network_ms": statistics.median(net),
-                     "grouping_ms": statistics.median(grp), "cpu_ms": statistics.median(cpu)})
-    return {"model_id": est.model_id, "sha256": est.sha256, "threshold": float(est.threshold_used), "frames": frames, "rows": rows}
+        rows.append(
+            {
+                "people": n,
+                "total_ms": statistics.median(total),
+                "network_ms": statistics.median(net),
+                "grouping_ms": statistics.median(grp),
+                "cpu_ms": statistics.median(cpu),
+            }
+        )
+    return {
+        "model_id": est.model_id,
+        "sha256": est.sha256,
+        "threshold": float(est.threshold_used),
+        "frames": frames,
+        "rows": rows,
+    }
 
 
 def inference_lines(data: dict) -> list[str]:
@@ -76,8 +89,10 @@ def inference_lines(data: dict) -> list[str]:
         "",
         "| people | predict total (ms) | network (ms) | grouping (ms) | predict CPU time (ms) |",
         "| --- | --- | --- | --- | --- |",
-        *(f"| {r['people']} | {r['total_ms']:.2f} | {r['network_ms']:.2f} | {r['grouping_ms']:.2f} | {r['cpu_ms']:.2f} |"
-          for r in data["rows"]),
+        *(
+            f"| {r['people']} | {r['total_ms']:.2f} | {r['network_ms']:.2f} | {r['grouping_ms']:.2f} | {r['cpu_ms']:.2f} |"
+            for r in data["rows"]
+        ),
     ]
 
 
@@ -100,16 +115,28 @@ def training_data() -> dict:
         ("REFORM (classifier selection on validation)", "reform", {}),
     ):
         plan = _plan(params["config"], len(split.train)) if method == "growl" else None
-        rows.append({"what": label, "frames": [len(split.train), len(split.validation)], "plan": plan,
-                     "seconds": _fit_seconds(method, split.train, split.validation, **params)})
+        rows.append(
+            {
+                "what": label,
+                "frames": [len(split.train), len(split.validation)],
+                "plan": plan,
+                "seconds": _fit_seconds(method, split.train, split.validation, **params),
+            }
+        )
     fit, val = [], []
     for name in ("salsa_ps", "salsa_cpp", "cocktail_party", "coffeebreak"):
         a, b = temporal_holdout(read_frames(dataset_file(name)))
         fit += a
         val += b
     secs = _fit_seconds("growl", fit, val, config="best")
-    rows.append({"what": "GROWL shipped default model (best, 4 datasets)", "frames": [len(fit), len(val)],
-                 "plan": _plan("best", len(fit)), "seconds": secs})
+    rows.append(
+        {
+            "what": "GROWL shipped default model (best, 4 datasets)",
+            "frames": [len(fit), len(val)],
+            "plan": _plan("best", len(fit)),
+            "seconds": secs,
+        }
+    )
     return {"rows": rows}
 
 
@@ -139,10 +166,11 @@ def training_section(data: dict) -> str:
             "of the paper's protocol (a random 60 % of salsa_ps, a fifth of it as validation); GCFF's time is its",
             "stride/MDL grid on the validation frames, REFORM's its classifier and hyperparameter selection. The",
             "last row is the shipped default model's recipe (`best` on all four datasets, the last 20 % of each",
-            "as validation; `models/growl/README.md`). \"networks x epochs\" is what GROWL trains: `members` networks,",
+            'as validation; `models/growl/README.md`). "networks x epochs" is what GROWL trains: `members` networks,',
             "each for the configuration's epochs, raised until it has run `min_steps` optimiser steps",
             "(`training.planned_epochs`). Measured by",
-            "`python -m benchmarks.bench_growl` (this section: `python -m benchmarks.make_results --section growl-training-time`).",
+            "`python -m benchmarks.bench_growl` (this section: "
+            "`python -m benchmarks.make_results --section growl-training-time`).",
             "",
             *training_lines(data),
         ]

@@ -13,6 +13,8 @@ import argparse
 import json
 import statistics
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import torch
@@ -26,6 +28,18 @@ def _median_ms(fn, repeats: int) -> float:
         fn()
         times.append((time.perf_counter() - t0) * 1000.0)
     return statistics.median(times)
+
+
+def _detect_next_frame(backend: Any, frames: list[Any]) -> Callable[[], None]:
+    """A call that runs ``backend`` on the next of ``frames`` each time it is made. The backend and the
+    frame iterator are bound here, not taken from the caller's loop, so each call times its own backend."""
+    remaining = iter(frames)
+
+    def detect_next() -> None:
+        f = next(remaining)
+        backend.detect(f.rgb, f.depth_mm, f.camera, truth_boxes=f.boxes)
+
+    return detect_next
 
 
 def measure(repeats: int = 20, backends: tuple[str, ...] = ("depth", "truth", "hog"), threads: int = 1) -> dict:
@@ -44,12 +58,8 @@ def measure(repeats: int = 20, backends: tuple[str, ...] = ("depth", "truth", "h
     out["render_640x480_half_res_ms"] = _median_ms(lambda: synthetic_scene(next(seeds), scale=0.5), repeats)
     frames = [synthetic_scene(1000 + k) for k in range(repeats)]
     for name in backends:
-        b = make_backend(name)
-        it = iter(frames * 3)
-        def run_once():
-            f = next(it)
-            b.detect(f.rgb, f.depth_mm, f.camera, truth_boxes=f.boxes)
-        out[f"detect_{name}_ms_per_frame"] = _median_ms(run_once, min(repeats, len(frames) * 3 - 1))
+        detect_next = _detect_next_frame(make_backend(name), frames * 3)
+        out[f"detect_{name}_ms_per_frame"] = _median_ms(detect_next, min(repeats, len(frames) * 3 - 1))
     est = OrientationModel.load()
     f = frames[0]
     boxes = list(f.boxes.values())
@@ -68,9 +78,12 @@ def measure(repeats: int = 20, backends: tuple[str, ...] = ("depth", "truth", "h
         fast = None
     if fast is not None:
         out["orientation_cv2_ms_per_crop_batch1"] = _median_ms(lambda: fast.predict_crops(one), repeats * 5)
-        out["orientation_cv2_ms_per_crop_batch1_no_tta"] = _median_ms(lambda: fast.predict_crops(one, flip_tta=False), repeats * 5)
+        out["orientation_cv2_ms_per_crop_batch1_no_tta"] = _median_ms(
+            lambda: fast.predict_crops(one, flip_tta=False), repeats * 5
+        )
     phis = np.zeros(len(boxes))
     from services.detector.backends import Detection
+
     dets = [Detection(b, 1.0) for b in boxes]
     out["placement_ms_per_frame"] = _median_ms(lambda: place(f.depth_mm, dets, f.camera, phis), repeats * 5)
     return {k: (round(v, 3) if isinstance(v, float) else v) for k, v in out.items()}

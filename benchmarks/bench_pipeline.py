@@ -35,11 +35,12 @@ from common.camera import DEFAULT_CAMERA
 from common.group_metric import score_frames
 from common.health import service_infos
 from common.messages import ENCODINGS, camera_frame, groups
-from common.messages.camera_frame import CameraFrame
+from common.messages.camera_frame import CameraFrame, FrameTruth
+from common.messages.groups import Groups
 from common.runtime.inbox import Inbox
 from common.runtime.local_pipeline import SERVICES, LocalPipeline
 from common.truth_match import relabel
-from services.sources.demo_camera import DemoScenario
+from services.sources.demo_camera import DemoFrame, DemoScenario
 from services.sources.pacing import Pacer, wait_for_subscriber
 
 # the run store (the ``pipeline`` section's own JSON, benchmarks/results/pipeline.json, is built from it)
@@ -65,7 +66,7 @@ def pct(values: list[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else float("nan")
 
 
-def render_frames(n_scenes: int, seed: int) -> list:
+def render_frames(n_scenes: int, seed: int) -> list[DemoFrame]:
     """One frame per scene (each scene re-used for ``hold`` frames keeps the source cheap)."""
     scenario = DemoScenario(seed=seed, rate_hz=1.0, hold_s=1.0)
     it = scenario.frames()
@@ -77,18 +78,21 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
 
     frames = render_frames(12, seed)
     lp = LocalPipeline(log_dir, prefix="bench")
-    received: list[tuple[int, object]] = []
+    received: list[tuple[int, Groups]] = []
     lock = threading.Lock()
     stop = threading.Event()
-    truth_by_seq: dict[int, object] = {}
+    truth_by_seq: dict[int, FrameTruth] = {}
     try:
         lp.start_router()
         lp.start("detector", "-m", "services.detector", "--backend", backend)
         lp.start("orientation", "-m", "services.orientation")
         lp.start("grouper", "-m", "services.grouper", "--method", "growl")
         lp.wait_services(set(SERVICES), 120)
+        session = lp.session
+        if session is None:
+            raise RuntimeError("bench_pipeline: LocalPipeline.start_router() left no client session open")
         inbox = Inbox()
-        sub = lp.session.declare_subscriber(lp.keys.groups, inbox.add(lp.keys.groups, 256))
+        sub = session.declare_subscriber(lp.keys.groups, inbox.add(lp.keys.groups, 256))
 
         def collect() -> None:
             while not stop.is_set():
@@ -98,15 +102,20 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
 
         collector = threading.Thread(target=collect, daemon=True)
         collector.start()
-        pub = lp.session.declare_publisher(lp.keys.camera_frame, encoding=zenoh.Encoding(ENCODINGS[camera_frame.SCHEMA]),
-                                           congestion_control=zenoh.CongestionControl.DROP)
+        pub = session.declare_publisher(
+            lp.keys.camera_frame,
+            encoding=zenoh.Encoding(ENCODINGS[camera_frame.SCHEMA]),
+            congestion_control=zenoh.CongestionControl.DROP,
+        )
         wait_for_subscriber(pub, 10, stop)
         pids = {name: lp.procs[name].pid for name in (*SERVICES, "router")}
         pacer = Pacer(rate, stop)
         seq = 0
         t_start = time.monotonic()
-        cpu0 = wall0 = None
-        encode_ms = []
+        cpu0: dict[str, float] | None = None
+        wall0: float | None = None
+        first_measured_seq = 0
+        encode_ms: list[float] = []
         while time.monotonic() - t_start < warmup + duration:
             if cpu0 is None and time.monotonic() - t_start >= warmup:
                 cpu0 = {n: proc_cpu_s(pid) for n, pid in pids.items()}
@@ -120,6 +129,8 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
             truth_by_seq[seq] = f.truth
             seq += 1
             pacer.wait()
+        if cpu0 is None or wall0 is None:
+            raise RuntimeError(f"bench_pipeline: no frame was sent after the {warmup} s warm-up (measured duration {duration} s)")
         wall = time.monotonic() - wall0
         cpu = {n: (proc_cpu_s(pid) - cpu0[n]) / wall for n, pid in pids.items()}
         peak = {n: proc_peak_mb(pid) for n, pid in pids.items()}
@@ -127,7 +138,7 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
         time.sleep(0.5)  # let the last frames drain
         stop.set()
         collector.join(2)
-        infos = service_infos(lp.session, lp.keys)
+        infos = service_infos(session, lp.keys)
         sub.undeclare()
         pub.undeclare()
     finally:
@@ -145,21 +156,32 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
         t = {s.service: s for s in g.trace}
         if set(t) >= set(SERVICES):
             d, o, gr = t["detector"], t["orientation"], t["grouper"]
-            for name, v in (("camera -> detector (transport)", d.received_ns - g.stamp_ns),
-                            ("detector (decode + detect + encode)", d.published_ns - d.received_ns),
-                            ("detector -> orientation (transport)", o.received_ns - d.published_ns),
-                            ("orientation (join + CNN + place)", o.published_ns - o.received_ns),
-                            ("orientation -> grouper (transport)", gr.received_ns - o.published_ns),
-                            ("grouper (GROWL)", gr.published_ns - gr.received_ns),
-                            ("grouper -> client (transport)", rn - gr.published_ns)):
+            for name, v in (
+                ("camera -> detector (transport)", d.received_ns - g.stamp_ns),
+                ("detector (decode + detect + encode)", d.published_ns - d.received_ns),
+                ("detector -> orientation (transport)", o.received_ns - d.published_ns),
+                ("orientation (join + CNN + place)", o.published_ns - o.received_ns),
+                ("orientation -> grouper (transport)", gr.received_ns - o.published_ns),
+                ("grouper (GROWL)", gr.published_ns - gr.received_ns),
+                ("grouper -> client (transport)", rn - gr.published_ns),
+            ):
                 hops.setdefault(name, []).append(v / 1e6)
     truths = [truth_by_seq[g.seq].groups for _, g in got]
     found = [relabel(g.member_groups(), {p.id: p.box for p in g.people}, truth_by_seq[g.seq].boxes) for _, g in got]
     score = score_frames(truths, found)
     return {
-        "rate_hz": rate, "duration_s": round(wall, 2), "backend": backend, "resolution": f"{DEFAULT_CAMERA.width}x{DEFAULT_CAMERA.height}",
-        "frames_sent": sent, "groups_received": len(got), "groups_per_s": round(len(got) / wall, 2),
-        "latency_ms": {"p50": round(pct(lat, 50), 1), "p95": round(pct(lat, 95), 1), "max": round(max(lat, default=float("nan")), 1)},
+        "rate_hz": rate,
+        "duration_s": round(wall, 2),
+        "backend": backend,
+        "resolution": f"{DEFAULT_CAMERA.width}x{DEFAULT_CAMERA.height}",
+        "frames_sent": sent,
+        "groups_received": len(got),
+        "groups_per_s": round(len(got) / wall, 2),
+        "latency_ms": {
+            "p50": round(pct(lat, 50), 1),
+            "p95": round(pct(lat, 95), 1),
+            "max": round(max(lat, default=float("nan")), 1),
+        },
         "client_latency_ms": {"p50": round(pct(client_lat, 50), 1), "p95": round(pct(client_lat, 95), 1)},
         "latency_growth_ms": round(statistics.median(lat[-third:]) - statistics.median(lat[:third]), 1) if lat else None,
         "hops_ms_p50": {k: round(pct(v, 50), 2) for k, v in hops.items()},
@@ -170,15 +192,24 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
         "rejected": {n: i.counters["rejected"] for n, i in infos.items()},
         "source_encode_ms_p50": round(pct(encode_ms, 50), 2),
         "setti_f1_T2/3": round(score.f1, 3),
-        "models": {n: i.model.get("id") + (f" sha256 {i.model['sha256'][:12]}" if i.model.get("sha256") else "") for n, i in infos.items()},
+        "models": {
+            n: i.model.get("id") + (f" sha256 {i.model['sha256'][:12]}" if i.model.get("sha256") else "")
+            for n, i in infos.items()
+        },
     }
 
 
 def print_report(r: dict) -> None:
     print(f"pipeline at {r['rate_hz']} fps, {r['resolution']}, detector backend {r['backend']}, {r['duration_s']} s measured")
-    print(f"  frames sent {r['frames_sent']}, groups received {r['groups_received']} ({r['groups_per_s']}/s), dropped by queues {r['dropped']}")
-    print(f"  latency camera->groups p50 {r['latency_ms']['p50']} ms, p95 {r['latency_ms']['p95']} ms, max {r['latency_ms']['max']} ms; "
-          f"camera->client p50 {r['client_latency_ms']['p50']} ms; growth first->last third {r['latency_growth_ms']} ms")
+    print(
+        f"  frames sent {r['frames_sent']}, groups received {r['groups_received']} ({r['groups_per_s']}/s), "
+        f"dropped by queues {r['dropped']}"
+    )
+    print(
+        f"  latency camera->groups p50 {r['latency_ms']['p50']} ms, p95 {r['latency_ms']['p95']} ms, "
+        f"max {r['latency_ms']['max']} ms; "
+        f"camera->client p50 {r['client_latency_ms']['p50']} ms; growth first->last third {r['latency_growth_ms']} ms"
+    )
     print("  per hop (p50 / p95 ms):")
     for k, v in r["hops_ms_p50"].items():
         print(f"    {k:40s} {v:8.2f} / {r['hops_ms_p95'][k]:8.2f}")
@@ -204,25 +235,37 @@ def pipeline_section(data: dict) -> str:
     runs = data["runs"]
     if not runs:
         return "## Pipeline (Zenoh, end to end)\n\nNot measured yet: run `python -m benchmarks.bench_pipeline --save`."
-    lines = ["## Pipeline (Zenoh, end to end)", "",
-             "Router + detector + orientation + grouper as separate processes on one 2-core machine shared with other",
-             "jobs; 640x480 synthetic RGB-D frames (JPEG colour, raw depth) published by the benchmark. Measured by",
-             f"`{runs[0]['command']}`; medians of the run (p50) and 95th percentiles. F1 here is over the 12",
-             "distinct pre-rendered frames the benchmark cycles through (a speed run, not an accuracy run; the",
-             "integration test scores 100 distinct frames).", "",
-             "| rate (fps) | backend | groups/s | latency p50 / p95 (ms) | latency growth (ms) | dropped (det/ori/grp) | F1@2/3 |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "## Pipeline (Zenoh, end to end)",
+        "",
+        "Router + detector + orientation + grouper as separate processes on one 2-core machine shared with other",
+        "jobs; 640x480 synthetic RGB-D frames (JPEG colour, raw depth) published by the benchmark. Measured by",
+        f"`{runs[0]['command']}`; medians of the run (p50) and 95th percentiles. F1 here is over the 12",
+        "distinct pre-rendered frames the benchmark cycles through (a speed run, not an accuracy run; the",
+        "integration test scores 100 distinct frames).",
+        "",
+        "| rate (fps) | backend | groups/s | latency p50 / p95 (ms) | latency growth (ms) | dropped (det/ori/grp) | F1@2/3 |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in runs:
         d = r["dropped"]
-        lines.append(f"| {r['rate_hz']} | {r['backend']} | {r['groups_per_s']} | {r['latency_ms']['p50']} / {r['latency_ms']['p95']} | "
-                     f"{r['latency_growth_ms']} | {d.get('detector')}/{d.get('orientation')}/{d.get('grouper')} | {r['setti_f1_T2/3']} |")
+        lines.append(
+            f"| {r['rate_hz']} | {r['backend']} | {r['groups_per_s']} | {r['latency_ms']['p50']} / {r['latency_ms']['p95']} | "
+            f"{r['latency_growth_ms']} | {d.get('detector')}/{d.get('orientation')}/{d.get('grouper')} | {r['setti_f1_T2/3']} |"
+        )
     r = runs[0]
     lines += ["", "Models: " + ", ".join(f"{k} `{v}`" for k, v in sorted(r["models"].items())) + "."]
     if r.get("note"):
         lines += ["", r["note"]]
     lines += ["", f"Per hop at {r['rate_hz']} fps (p50 / p95 ms):", "", "| hop | p50 | p95 |", "|---|---|---|"]
     lines += [f"| {k} | {v} | {r['hops_ms_p95'][k]} |" for k, v in r["hops_ms_p50"].items()]
-    lines += ["", f"CPU and peak memory per process at {r['rate_hz']} fps:", "", "| process | CPU (cores) | peak RSS (MB) |", "|---|---|---|"]
+    lines += [
+        "",
+        f"CPU and peak memory per process at {r['rate_hz']} fps:",
+        "",
+        "| process | CPU (cores) | peak RSS (MB) |",
+        "|---|---|---|",
+    ]
     lines += [f"| {k} | {r['cpu_cores'][k]} | {r['peak_rss_mb'][k]} |" for k in r["cpu_cores"]]
     return "\n".join(lines)
 
@@ -235,7 +278,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--backend", default="depth", help="detector backend (default %(default)s)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--note", default="", help="a remark saved with the runs (e.g. what else loaded the machine)")
-    parser.add_argument("--save", action="store_true", help=f"write the runs to {RESULT_FILE.relative_to(RESULT_FILE.parents[2])}")
+    parser.add_argument(
+        "--save", action="store_true", help=f"write the runs to {RESULT_FILE.relative_to(RESULT_FILE.parents[2])}"
+    )
     args = parser.parse_args(argv)
     runs = []
     with tempfile.TemporaryDirectory(prefix="bench-pipeline-") as tmp:

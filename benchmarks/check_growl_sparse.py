@@ -57,22 +57,32 @@ def main(argv=None) -> int:
     for n in (50, 100, 200):
         sets[f"random crowds n={n}"] = [random_scene(rng, n, f"n{n}_{k}") for k in range(args.crowds)]
     thresholds = sorted(set(THRESHOLD_GRID) | {round(own, 2)})
-    print(f"model `{est.model_id}` (sha256 {est.sha256[:12]}), own threshold {own:.2f}; thresholds checked: "
-          f"{thresholds[0]:.2f}..{thresholds[-1]:.2f} ({len(thresholds)})")
+    print(
+        f"model `{est.model_id}` (sha256 {est.sha256[:12]}), own threshold {own:.2f}; thresholds checked: "
+        f"{thresholds[0]:.2f}..{thresholds[-1]:.2f} ({len(thresholds)})"
+    )
     print("")
-    print("| data | cut-off (m) | frames | max abs. prob. difference (scored pairs) | frames changed at own threshold | thresholds with any change |")
+    print(
+        "| data | cut-off (m) | frames | max abs. prob. difference (scored pairs) | frames changed at own threshold "
+        "| thresholds with any change |"
+    )
     print("| --- | --- | --- | --- | --- | --- |")
     failed = False
     for name, frames in sets.items():
         scenes = [frame_arrays(f) for f in frames]
         dense = directed_probabilities(net, config, scenes, cutoff=None)
-        dense_groups = {t: [_canonical(groups_from_probabilities(f.ids, p, config, t)) for f, p in zip(frames, dense)] for t in thresholds}
+        dense_groups = {
+            t: [_canonical(groups_from_probabilities(f.ids, p, config, t)) for f, p in zip(frames, dense)] for t in thresholds
+        }
         for cutoff in args.cutoffs:
             sparse = directed_probabilities(net, config, scenes, cutoff=cutoff)
             diff = max(float(np.abs(a - b)[b > 0].max(initial=0.0)) for a, b in zip(dense, sparse))
             changed = {}
             for t in thresholds:
-                k = sum(_canonical(groups_from_probabilities(f.ids, p, config, t)) != g for f, p, g in zip(frames, sparse, dense_groups[t]))
+                k = sum(
+                    _canonical(groups_from_probabilities(f.ids, p, config, t)) != g
+                    for f, p, g in zip(frames, sparse, dense_groups[t])
+                )
                 if k:
                     changed[t] = k
             at_own = changed.get(round(own, 2), 0)

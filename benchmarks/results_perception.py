@@ -54,8 +54,8 @@ def _detectors() -> list[dict[str, Any]]:
 
 def _orientation() -> dict[str, Any]:
     from services.orientation.dataset import load_crop_folder, make_synthetic_crops
-    from services.orientation.orientation_model import OrientationModel
     from services.orientation.metrics import orientation_scores
+    from services.orientation.orientation_model import OrientationModel
 
     est = OrientationModel.load()
     rows = []
