@@ -151,8 +151,16 @@ def _scored_pairs(p: Pipeline) -> list:
     return pairs
 
 
-def _in_truth_ids(g, truth) -> set[frozenset[str]]:
-    return {frozenset(m) for m in relabel(g.member_groups(), {x.id: x.box for x in g.people}, truth.boxes)}
+def _in_truth_ids(g, truth, rename: dict[str, str] | None = None) -> set[frozenset[str]]:
+    """Groups in truth ids; a person no truth box matches keeps its own id (``unmatched:<id>``), renamed by
+    ``rename`` (service track id -> offline track id: the two trackers' id counters differ)."""
+    rename = rename or {}
+    groups = relabel(g.member_groups(), {x.id: x.box for x in g.people}, truth.boxes)
+    prefix = "unmatched:"
+    return {
+        frozenset(prefix + rename.get(m[len(prefix) :], m[len(prefix) :]) if m.startswith(prefix) else m for m in group)
+        for group in groups
+    }
 
 
 def test_the_services_group_exactly_as_the_offline_chain(pipeline):
@@ -204,8 +212,8 @@ def test_the_services_group_exactly_as_the_offline_chain(pipeline):
             differing.append((g.seq, "people: a box or score, or who is published"))
         elif any(same_track.setdefault(x.id, y.id) != y.id for x, y in zip(g.people, offline.people)):
             differing.append((g.seq, "a person's track id is not the one it had in the earlier frames"))
-        elif _in_truth_ids(offline, frame.truth) != _in_truth_ids(g, frame.truth):
-            service_groups = sorted(map(sorted, _in_truth_ids(g, frame.truth)))
+        elif _in_truth_ids(offline, frame.truth) != _in_truth_ids(g, frame.truth, same_track):
+            service_groups = sorted(map(sorted, _in_truth_ids(g, frame.truth, same_track)))
             offline_groups = sorted(map(sorted, _in_truth_ids(offline, frame.truth)))
             differing.append((g.seq, f"groups: service {service_groups}, offline {offline_groups}"))
     assert compared >= 0.9 * len(compared_window), f"only {compared} of {len(compared_window)} frames compared"
