@@ -150,6 +150,14 @@ def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
     )
 
 
+def max_message_bytes() -> int:
+    """The largest Zenoh message a session accepts: the largest payload ``common.messages.limits`` allows
+    (a camera frame) plus room for Zenoh's own framing."""
+    from common.messages.limits import LIMITS
+
+    return LIMITS.payload_bytes("") + 64 * 1024  # an unknown schema's limit is the largest of all
+
+
 def build_config(settings: ZenohSettings) -> zenoh.Config:
     """The ``zenoh.Config`` for ``settings`` (zenoh imported here so tools without it stay light)."""
     import zenoh
@@ -163,6 +171,9 @@ def build_config(settings: ZenohSettings) -> zenoh.Config:
     put("mode", mode)
     put("scouting/multicast/enabled", False)
     put("transport/shared_memory/transport_optimization/messages", ["put"])
+    # Zenoh itself would take a message of up to 1 GiB and copy it before our decoders could refuse it:
+    # a message over the largest payload the protocol allows is dropped on receipt, and the link stays up.
+    put("transport/link/rx/max_message_size", max_message_bytes())
     if settings.mode == "router":
         put("listen/endpoints", list(settings.listen or (DEFAULT_ROUTER,)))
         put("connect/endpoints", list(settings.connect))
