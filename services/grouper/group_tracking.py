@@ -12,22 +12,21 @@ as a group.
 Like the person trackers, ``update`` never raises on a frame: a stamp not newer than the last is
 skipped, a jump of more than ``max_time_jump_s`` resets the tracks, and malformed groups (fewer than
 two distinct members, a member already in another group of the frame) are dropped, each with a
-reason. The stamp checks mirror ``services.orientation.tracking.frame_clock``; they are repeated
-here because a service does not import another service's modules.
+reason. The stamp checks are the person trackers' own (``common.frame_clock``).
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-NS_PER_S = 1_000_000_000
+from common.frame_clock import NS_PER_S, FrameClock
+
 _FORBIDDEN = 1.0e9  # cost of a pair below min_jaccard: finite, so the solver accepts the matrix
 
 # One counter per process: a group id is never handed out twice, even across trackers or resets.
@@ -167,42 +166,24 @@ class GroupTracker:
     def __init__(self, params: GroupTrackerParams | None = None) -> None:
         self.params = params or GroupTrackerParams()
         self._tracks: list[_Track] = []
-        self._last_stamp_ns: int | None = None
+        self._clock = FrameClock(self.params.max_time_jump_s, "group tracks")
         self._last_groups: tuple[GroupTrack, ...] = ()
 
     def reset(self, reason: str) -> GroupTrackingResult:
         dissolved = tuple(t.group_id for t in self._tracks)
         self._tracks = []
         self._last_groups = ()
-        return GroupTrackingResult(self._last_stamp_ns, (), dissolved, (f"{reason}: group tracks reset",))
-
-    def _check_stamp(self, stamp: object) -> tuple[str, str | None, int]:
-        """``("skip" | "reset" | "step", reason, stamp as a Python int)``; records the stamp unless skipped."""
-        if not isinstance(stamp, numbers.Integral) or isinstance(stamp, bool):
-            return "skip", f"frame stamp {stamp!r} is not an integer (ns): frame skipped", 0
-        stamp_ns = int(stamp)
-        last = self._last_stamp_ns
-        if last is not None and stamp_ns <= last:
-            what = "repeats" if stamp_ns == last else f"is {(last - stamp_ns) / NS_PER_S:.3f} s older than"
-            return "skip", f"frame stamp {stamp_ns} {what} the last frame's ({last}): frame skipped", stamp_ns
-        self._last_stamp_ns = stamp_ns
-        if last is not None and (stamp_ns - last) / NS_PER_S > self.params.max_time_jump_s:
-            why = (
-                f"frame stamp {stamp_ns} is {(stamp_ns - last) / NS_PER_S:.3f} s after the last frame's "
-                f"({last}), more than max_time_jump_s={self.params.max_time_jump_s:g}: group tracks reset"
-            )
-            return "reset", why, stamp_ns
-        return "step", None, stamp_ns
+        return GroupTrackingResult(self._clock.last_stamp_ns, (), dissolved, (f"{reason}: group tracks reset",))
 
     def update(self, stamp_ns: int, groups: Sequence[Sequence[str]]) -> GroupTrackingResult:
         """Advance the group tracks to ``stamp_ns`` (ns) with this frame's groups of member track ids."""
-        action, why, stamp = self._check_stamp(stamp_ns)
-        reasons = [why] if why else []
-        if action == "skip":
+        verdict = self._clock.advance(stamp_ns)
+        reasons = [verdict.reason] if verdict.reason else []
+        if verdict.action == "skip":
             return GroupTrackingResult(stamp_ns, self._last_groups, (), tuple(reasons), skipped=True)
-        stamp_ns = stamp  # a Python int from here on
+        stamp_ns = verdict.stamp_ns  # a Python int from here on
         dissolved: list[str] = []
-        if action == "reset":
+        if verdict.action == "reset":
             dissolved.extend(t.group_id for t in self._tracks)
             self._tracks = []
         kept, bad = screen_groups(groups, stamp_ns)

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from services.orientation.tracking.frame_clock import NS_PER_S, FrameClock
+from common.frame_clock import NS_PER_S, FrameClock
 from services.orientation.tracking.measurement import MeasuredPerson, screen
 from services.orientation.tracking.params import TrackerParams
 from services.orientation.tracking.result import TrackedPerson, TrackingResult

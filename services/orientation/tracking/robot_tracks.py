@@ -32,7 +32,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from services.orientation.tracking.frame_clock import NS_PER_S
+from common.frame_clock import NS_PER_S
 from services.orientation.tracking.measurement import MeasuredPerson
 from services.orientation.tracking.odom import Pose2D, PoseJumpLimits, people_to_odom, pose_jump_reason
 from services.orientation.tracking.params import TrackerParams

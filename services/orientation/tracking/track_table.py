@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from common.frame_clock import NS_PER_S
 from services.orientation.tracking import kalman
-from services.orientation.tracking.frame_clock import NS_PER_S
 from services.orientation.tracking.orientation_smoothing import angles, fuse_heading, measurement_weight, smooth, unit_vectors
 from services.orientation.tracking.params import TrackerParams
 from services.orientation.tracking.result import TrackedPerson

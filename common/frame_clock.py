@@ -8,6 +8,9 @@ same tracks as the live run. Three cases are not a normal step:
   tracks cannot be moved backwards and re-measuring the same instant would count a hit twice;
 - a stamp newer by more than ``max_time_jump_s`` (the stream paused, a replay restarted): the
   tracks are reset, since predictions over such a gap mean nothing.
+
+The person trackers (orientation service) and the group tracker (grouper) both use it, so it lives in
+``common``.
 """
 
 from __future__ import annotations
@@ -38,8 +41,9 @@ class ClockVerdict:
 class FrameClock:
     """Remembers the last accepted stamp and judges the next one."""
 
-    def __init__(self, max_time_jump_s: float) -> None:
+    def __init__(self, max_time_jump_s: float, tracks: str = "tracks") -> None:
         self.max_time_jump_s = max_time_jump_s
+        self.tracks = tracks  # what a reset reason says is reset, e.g. "group tracks"
         self.last_stamp_ns: int | None = None
 
     def advance(self, stamp_ns: object) -> ClockVerdict:
@@ -61,7 +65,7 @@ class FrameClock:
                 "reset",
                 dt,
                 f"frame stamp {stamp_ns} is {dt:.3f} s after the last frame's ({last}), "
-                f"more than max_time_jump_s={self.max_time_jump_s:g}: tracks reset",
+                f"more than max_time_jump_s={self.max_time_jump_s:g}: {self.tracks} reset",
                 stamp_ns,
             )
         return ClockVerdict("step", dt, None, stamp_ns)
