@@ -13,6 +13,7 @@ COMMANDS = {
     "plot": ("services.grouper.cli.plot", "draw frames and result summaries as PNG"),
     "query": ("services.grouper.cli.query", "get groups/** from a running system and print them"),
     "watch": ("services.grouper.cli.watch", "print groups as they change and refresh a picture of them"),
+    "view": ("services.grouper.cli.view", "serve a live page of one robot's people, groups and camera (browser)"),
 }
 
 if __name__ == "__main__":
