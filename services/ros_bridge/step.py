@@ -50,7 +50,10 @@ def resolve_prefix(template: str, robot: str) -> str:
 def checked_robot(msg: Groups, key: str) -> Groups:
     """``msg`` if its ``robot`` is the robot of the key it came on, else ``MessageError``: one
     robot's groups must never appear under another robot's prefix."""
-    robot = robot_of_key(key)
+    try:
+        robot = check_chunk(robot_of_key(key), "robot id")
+    except ValueError as exc:
+        raise MessageError(f"{key}: {exc}") from None
     if msg.robot != robot:
         raise MessageError(f"{key}: growl.groups.robot is {msg.robot[:64]!r} but the payload came on {key} (robot {robot!r})")
     return msg

@@ -1,0 +1,1 @@
+"""Sub-commands of ``python -m services.ros_bridge``."""
