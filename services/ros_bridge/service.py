@@ -24,7 +24,7 @@ from common.runtime.step_loop import StepLoop
 from common.runtime.zenoh_config import ZenohSettings
 from services.ros_bridge.conversions import TOPIC_TYPES
 from services.ros_bridge.publishers import CdrPublishers
-from services.ros_bridge.step import RosBridgeStep, RosOutput, decode_on
+from services.ros_bridge.step import RosBridgeStep, RosOutput, decode_payload
 
 log = logging.getLogger("growl.ros_bridge")
 SERVICE = "ros_bridge"
@@ -65,7 +65,7 @@ def run_ros_bridge(
         rt.ready({"id": "ros_bridge", "sha256": ""})
 
         def decode(data: bytes) -> Groups:
-            return decode_on(data, inbox.last_key or "")
+            return decode_payload(data, inbox.last_key or "")
 
         def convert(msg: Groups, received_ns: int) -> list[RosOutput]:
             return step.outputs(msg)

@@ -53,21 +53,30 @@ def checked_robot(msg: Groups, key: str) -> Groups:
     try:
         robot = check_chunk(robot_of_key(key), "robot id")
     except ValueError as exc:
-        raise MessageError(f"{key}: {exc}") from None
+        raise MessageError(f"key {key}: {exc}") from None
     if msg.robot != robot:
-        raise MessageError(f"{key}: growl.groups.robot is {msg.robot[:64]!r} but the payload came on {key} (robot {robot!r})")
+        raise MessageError(f"growl.groups.robot is {msg.robot[:64]!r} but the payload came on {key} (robot {robot!r})")
     return msg
 
 
-def decode_on(data: bytes, key: str) -> Groups:
-    """The groups payload that arrived on ``key``; ``MessageError`` starting with the key."""
+def decode_payload(data: bytes, key: str) -> Groups:
+    """The groups payload that arrived on ``key``; ``MessageError`` saying what is wrong (the runner's
+    rejection names the key itself)."""
     try:
         msg = groups.decode(data)
+    except MessageError:
+        raise
+    except Exception as exc:  # a decoder bug a hostile payload found rejects that payload only
+        raise MessageError(f"growl.groups decoder failed ({type(exc).__name__}: {str(exc)[:200]})") from None
+    return checked_robot(msg, key)
+
+
+def decode_on(data: bytes, key: str) -> Groups:
+    """``decode_payload`` whose ``MessageError`` starts with the key."""
+    try:
+        return decode_payload(data, key)
     except MessageError as exc:
         raise MessageError(f"{key}: {exc}") from None
-    except Exception as exc:  # a decoder bug a hostile payload found rejects that payload only
-        raise MessageError(f"{key}: growl.groups decoder failed ({type(exc).__name__}: {str(exc)[:200]})") from None
-    return checked_robot(msg, key)
 
 
 @dataclass(frozen=True)
