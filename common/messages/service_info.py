@@ -9,7 +9,8 @@ Fields: ``schema``, ``v`` (1), ``service`` (``detector`` | ``orientation`` | ``g
 name), ``versions`` (map name -> version string: python, eclipse-zenoh, numpy, msgpack, torch, opencv,
 growl-groups), ``counters`` (map: ``received``, ``processed``, ``published``, ``dropped`` (inputs
 overwritten before they were processed, latest-only queues), ``rejected`` (malformed payloads),
-``unmatched`` (inputs without a partner, e.g. detections without their depth frame)), ``status``
+``unmatched`` (inputs without a partner, e.g. detections without their depth frame), then any counters
+of the service's own, e.g. the ROS camera input's ``paired``), ``status``
 (``"ok"`` or why nothing is being published), ``last_rejection`` (str | nil), ``config`` (map of the
 service's settings, str/number/bool values).
 """
@@ -73,7 +74,9 @@ def encode(msg: ServiceInfo) -> bytes:
             "now_ns": int(msg.now_ns),
             "model": dict(msg.model),
             "versions": dict(msg.versions),
-            "counters": {k: int(msg.counters.get(k, 0)) for k in COUNTERS},
+            # the six every service has, then any of a service's own (e.g. ros-camera's paired, unpaired_depth)
+            "counters": {k: int(msg.counters.get(k, 0)) for k in COUNTERS}
+            | {k: int(v) for k, v in msg.counters.items() if k not in COUNTERS},
             "status": msg.status,
             "last_rejection": msg.last_rejection,
             "config": dict(msg.config),
@@ -87,8 +90,11 @@ def decode(data: bytes) -> ServiceInfo:
     model = _scalar_map(codec.field(obj, "model", w), f"{w}.model")
     for k in ("id", "sha256"):
         codec.as_str(codec.field(model, k, f"{w}.model"), f"{w}.model.{k}")
-    counters_m = codec.as_map(codec.field(obj, "counters", w), f"{w}.counters")
+    counters_m = codec.as_map(codec.field(obj, "counters", w), f"{w}.counters", LIMITS.info_entries)
     counters = {k: codec.as_int(codec.field(counters_m, k, f"{w}.counters"), f"{w}.counters.{k}", 0) for k in COUNTERS}
+    for k, v in counters_m.items():  # a service's own counters, kept when they are counts
+        if k not in counters and isinstance(k, str) and isinstance(v, int) and not isinstance(v, bool):
+            counters[codec.as_id(k, f"{w}.counters key")] = codec.as_int(v, f"{w}.counters.{k}", 0)
     last = obj.get("last_rejection")
     return ServiceInfo(
         service=codec.as_id(codec.field(obj, "service", w), f"{w}.service"),

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from common.messages.camera_frame import CameraFrame, decode_camera
-from common.messages.codec import MessageError
+from common.messages.codec import MessageError, as_stamp
 from common.ros.images import colour_to_rgb, compressed_to_rgb, depth_to_mm, intrinsics_from_camera_info
 from common.ros.types import RosMessageError, stamp_ns_of
 
@@ -234,7 +234,7 @@ def frame_from_ros(rgbd: RgbdSet, *, robot: str, seq: int, height_m: float, pitc
     the camera info's intrinsics with the mount's ``height_m`` (optical centre above the floor, m)
     and ``pitch_rad`` (downward tilt, rad). ``RosMessageError`` names what is wrong: an unsupported
     encoding, a camera info or colour image of another size than the depth image, a camera map out
-    of the product's limits."""
+    of the product's limits, a stamp more than a minute ahead of this clock."""
     depth = depth_to_mm(rgbd.depth, "depth image")
     h, w = depth.shape
     intrinsics = intrinsics_from_camera_info(rgbd.info, "camera_info")
@@ -264,10 +264,14 @@ def frame_from_ros(rgbd: RgbdSet, *, robot: str, seq: int, height_m: float, pitc
         camera = decode_camera(camera, "camera")
     except MessageError as exc:
         raise RosMessageError(f"{exc} (from camera_info and the mount's height_m / pitch_rad)") from None
+    try:  # a stamp far ahead would make the later stages take every following frame as stale
+        stamp_ns = as_stamp(message_stamp_ns(rgbd.depth), "depth image header.stamp")
+    except MessageError as exc:
+        raise RosMessageError(str(exc)) from None
     return CameraFrame(
         robot=robot,
         seq=int(seq),
-        stamp_ns=message_stamp_ns(rgbd.depth),
+        stamp_ns=stamp_ns,
         camera=camera,
         depth_mm=depth,
         rgb=rgb,
