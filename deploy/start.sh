@@ -6,7 +6,7 @@
 # $GROWL_RUN_DIR; `deploy/stop.sh` stops the supervisor, which stops them in order. Returns once
 # every started service holds its liveliness token (python -m common.health --wait ...).
 #
-#   deploy/start.sh [--demo] [--no-router] [--only detector,orientation,grouper] [-- extra demo flags]
+#   deploy/start.sh [--demo] [--no-router] [--only detector,orientation,grouper[,ros_bridge]] [-- extra demo flags]
 #
 # Settings (environment; defaults in brackets):
 #   GROWL_PORT [7447]        router port on 127.0.0.1 (ignored with --no-router if GROWL_CONNECT is set)
@@ -21,6 +21,8 @@
 #   GROWL_SPARES [1]         1: a warm standby spare of each service takes over at once when it dies
 #                            (twice the memory); 0: a dead service is restarted cold (seconds of imports)
 #   GROWL_PYTHON [.venv/bin/python, created by deploy/ensure_venv.sh when missing]
+#   GROWL_ROS_OUT [0]        1: also start the ROS 2 output adapter (python -m services.ros_bridge: groups as
+#                            CDR under ros/<robot>/; GROWL_ROS_PREFIX, GROWL_ROS_FRAME_NAMES e.g. robot=base_link)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
@@ -36,12 +38,13 @@ while [ $# -gt 0 ]; do
     --no-router) ROUTER=0 ;;
     --only) ONLY="$2"; shift ;;
     --) shift; DEMO_ARGS=("$@"); break ;;
-    -h|--help) sed -n '2,23p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
     *) echo "start.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift
 done
 mkdir -p "$RUN"
+if [ "${GROWL_ROS_OUT:-0}" = 1 ] && [[ ",$ONLY," != *,ros_bridge,* ]]; then ONLY="$ONLY,ros_bridge"; fi
 
 # a process that exited stays a zombie (kill -0 succeeds) until its parent reaps it: look at its state
 alive() { local st; st=$(ps -o stat= -p "$1" 2>/dev/null) && [ -n "$st" ] && [ "${st:0:1}" != Z ]; }
@@ -60,6 +63,8 @@ for svc in "${SERVICES[@]}"; do
     detector|orientation|grouper)
       PROGRAMS+=(--program "$svc=$(q "$PY" -m "services.$svc")" --ready "$svc=$svc ready")
       [ "${GROWL_SPARES:-1}" = 1 ] && PROGRAMS+=(--standby "$svc") ;;
+    ros_bridge)  # no model to load: a cold restart takes about a second, so no warm spare
+      PROGRAMS+=(--program "$svc=$(q "$PY" -m services.ros_bridge)" --ready "$svc=$svc ready") ;;
     *) echo "start.sh: unknown service '$svc'" >&2; exit 2 ;;
   esac
   [ "$ROUTER" = 1 ] && PROGRAMS+=(--after "$svc=router")

@@ -29,8 +29,8 @@ if [ -f "$f" ]; then
   if alive "$pid"; then
     t0=$(now)
     kill -TERM "$pid" 2>/dev/null
-    # the supervisor gives each of its (at most 5) processes GROWL_STOP_TIMEOUT s, one after the other
-    if wait_gone "$pid" $((5 * ${GROWL_STOP_TIMEOUT:-5} + 5)); then
+    # the supervisor gives each of its (at most 6) processes GROWL_STOP_TIMEOUT s, one after the other
+    if wait_gone "$pid" $((6 * ${GROWL_STOP_TIMEOUT:-5} + 5)); then
       echo "stopped the supervisor (pid $pid) in $(elapsed "$t0") s:"
       [ -f "$RUN/supervisor.stopped" ] && sed 's/^/  /' "$RUN/supervisor.stopped"
       grep -q "SIGKILL" "$RUN/supervisor.stopped" 2>/dev/null && STATUS=1
@@ -41,7 +41,7 @@ if [ -f "$f" ]; then
   fi
   rm -f "$f"
 fi
-for name in watch demo replay grouper orientation detector router; do
+for name in watch demo replay ros_bridge grouper orientation detector router; do
   f="$RUN/$name.pid"
   [ -f "$f" ] || continue
   pid=$(cat "$f")

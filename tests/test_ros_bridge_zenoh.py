@@ -5,11 +5,13 @@ of two robots (and garbage) on ``groups/<robot>`` and subscribing to ``ros/<robo
 Every sample that arrives must carry ``application/cdr;<type>`` and decode with rosbags into that
 type, with the stamp of the payload it came from (each robot's stamps are its own, so a sample under
 the wrong robot's prefix would show) and the mapped frame. Readiness is the adapter's liveliness
-token; the wait for samples is bounded.
+token; the wait for samples is bounded. Last, deploy/start.sh starts the adapter beside the grouper
+when ``GROWL_ROS_OUT=1`` and deploy/stop.sh stops it.
 """
 
 from __future__ import annotations
 
+import subprocess
 import threading
 import time
 import uuid
@@ -21,8 +23,9 @@ from common.health import service_infos
 from common.messages import groups
 from common.messages.groups import GroupEntry, GroupModel, Groups
 from common.messages.people import PersonEntry, TrackInfo
+from common.paths import code_root
 from common.ros.types import deserialize, stamp_ns_of, typename_of_encoding
-from common.runtime.local_pipeline import LocalPipeline, ServiceFailed
+from common.runtime.local_pipeline import Deployment, LocalPipeline, ServiceFailed, parse_stop_report
 from services.ros_bridge.conversions import TOPIC_TYPES
 
 SEQS = range(1, 4)
@@ -133,3 +136,21 @@ def test_the_adapter_process_publishes_cdr_that_rosbags_decodes(tmp_path) -> Non
     assert not isinstance(info, dict), info
     assert info.counters["rejected"] >= 1 and info.counters["published"] >= len(robots) * len(SEQS)
     assert info.last_rejection is not None and info.last_rejection.startswith(tuple(f"groups/{r}: growl.groups" for r in robots))
+
+
+def test_start_sh_runs_the_adapter_when_asked_and_stop_sh_stops_it(tmp_path) -> None:
+    deployment = Deployment(tmp_path / "run")
+    env = {**deployment.env, "GROWL_ROS_OUT": "1", "GROWL_METHOD": "proximity", "GROWL_SPARES": "0"}
+    script = code_root() / "deploy"
+    try:
+        started = subprocess.run(
+            ["bash", str(script / "start.sh"), "--only", "grouper"], env=env, capture_output=True, text=True, timeout=90
+        )
+        assert started.returncode == 0, started.stdout + started.stderr
+        alive = [line for line in started.stdout.splitlines() if ": alive pid " in line]
+        assert sorted(line.split(":")[0] for line in alive) == ["grouper", "ros_bridge"], started.stdout
+        assert (tmp_path / "run" / "ros_bridge.pid").is_file()
+    finally:
+        stopped = subprocess.run(["bash", str(script / "stop.sh")], env=env, capture_output=True, text=True, timeout=60)
+    report = parse_stop_report(stopped.stdout)
+    assert stopped.returncode == 0 and report["ros_bridge"]["how"] == "exit code 0", stopped.stdout + stopped.stderr
