@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 from common.keys import Keys
 from common.messages import camera_frame
+from common.ros.types import RosMessageError
 from common.runtime.inbox import Inbox, Item
 from common.runtime.service import ServiceRuntime
 from common.runtime.zenoh_config import ZenohSettings
@@ -121,7 +122,7 @@ def serve(rt: ServiceRuntime, step: RosCameraStep, publish: Callable[[bytes], An
                 rt.reject(item, exc)
                 continue
             for error in fed.errors:
-                rt.reject(item, error)
+                rt.reject(item, _unprefixed(error, item.key))
             for _, payload in fed.payloads:
                 rt.count("processed")
                 try:
@@ -131,6 +132,12 @@ def serve(rt: ServiceRuntime, step: RosCameraStep, publish: Callable[[bytes], An
                     continue
                 rt.published()
         sync()
+
+
+def _unprefixed(error: Exception, key: str) -> Exception:
+    """The error without a leading ``<key>: `` (``reject`` names the key itself)."""
+    text, prefix = str(error), f"{key}: "
+    return RosMessageError(text[len(prefix) :]) if text.startswith(prefix) else error
 
 
 def run_ros_camera(
