@@ -7,22 +7,22 @@ true groups as the payload's confirmed groups, every person with a ``track`` map
 also serialised, what the adapter publishes) and ``step`` (the bytes-in step: also the msgpack decode).
 One process, one thread, no Zenoh; the CDR bytes per payload (all samples together) are reported too.
 
-    python -m benchmarks.bench_ros_bridge [--repeats 50]
+    python -m benchmarks.bench_ros_bridge [--repeats 50] [--save]
 
-``ros_bridge_data()`` measures and writes ``benchmarks/results/ros-bridge.json``;
+``ros_bridge_data()`` measures and returns the figures (the section's builder); ``--save`` writes them
+as section ``ros-bridge``'s document, ``benchmarks/results/ros-bridge.json`` (benchmarks/make_results.py);
 ``ros_bridge_section(data)`` renders the RESULTS.md section from that data only.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
+import sys
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -34,7 +34,7 @@ from common.messages.people import PersonEntry, TrackInfo
 from services.ros_bridge.conversions import ros_samples
 from services.ros_bridge.step import RosBridgeStep
 
-RESULT_FILE = Path(__file__).resolve().parent / "results" / "ros-bridge.json"
+SECTION = "ros-bridge"
 COMMAND = "python -m benchmarks.bench_ros_bridge"
 SIZES = (6, 18, 50)
 SCENES_PER_SIZE = 10
@@ -77,9 +77,8 @@ def ros_bridge_data(
     repeats: int = REPEATS,
     sizes: tuple[int, ...] = SIZES,
     scenes_per_size: int = SCENES_PER_SIZE,
-    result_file: Path | None = RESULT_FILE,
 ) -> dict[str, Any]:
-    """Time the three stages on every payload; write the result JSON (unless ``result_file`` is None) and return it."""
+    """Time the three stages on every payload; the figures as a JSON-able dict."""
     if repeats < 1 or scenes_per_size < 1 or not sizes or min(sizes) < 1:
         raise ValueError(
             f"need repeats >= 1, scenes_per_size >= 1 and sizes >= 1 person, got {repeats}, {scenes_per_size}, {sizes}"
@@ -87,6 +86,7 @@ def ros_bridge_data(
     step = RosBridgeStep(frame_names={"robot": "base_link"})
     rng = np.random.default_rng(SEED)
     rows = []
+    load_before = os.getloadavg()[0]  # a shared machine's other work shows in the figures: say how busy it was
     t_start = time.perf_counter()
     for n in sizes:
         msgs = [payload(n, seq, rng) for seq in range(scenes_per_size)]
@@ -118,13 +118,11 @@ def ros_bridge_data(
             "cpus": os.cpu_count(),
             "processor": platform.processor() or platform.machine(),
             "python": platform.python_version(),
+            "load_average_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)],
         },
         "seconds": round(time.perf_counter() - t_start, 1),
         "rows": rows,
     }
-    if result_file is not None:
-        result_file.parent.mkdir(parents=True, exist_ok=True)
-        result_file.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
     return data
 
 
@@ -150,7 +148,8 @@ def ros_bridge_section(data: dict[str, Any]) -> str:
     m = data["machine"]
     lines += [
         "",
-        f"Machine: {m['cpus']} CPUs ({m['processor']}), Python {m['python']}; {data['seconds']:.0f} s.",
+        f"Machine: {m['cpus']} CPUs ({m['processor']}), Python {m['python']}, 1-minute load average "
+        f"{m['load_average_1min'][0]:.1f} before and {m['load_average_1min'][1]:.1f} after; {data['seconds']:.0f} s.",
         "",
         f"    {data['command']}",
         "",
@@ -158,12 +157,19 @@ def ros_bridge_section(data: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=REPEATS, help="timed passes over every payload")
-    args = ap.parse_args()
-    print(ros_bridge_section(ros_bridge_data(repeats=args.repeats)))
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog=COMMAND, description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=REPEATS, help="timed passes over every payload (default %(default)s)")
+    ap.add_argument("--save", action="store_true", help="write benchmarks/results/ros-bridge.json")
+    args = ap.parse_args(argv)
+    data = ros_bridge_data(repeats=args.repeats)
+    print(ros_bridge_section(data))
+    if args.save:
+        from benchmarks.make_results import write_document
+
+        print(f"wrote {write_document(SECTION, data, data['command'])}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

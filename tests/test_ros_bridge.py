@@ -9,6 +9,7 @@ import math
 import zlib
 from typing import Any
 
+import numpy as np
 import pytest
 
 from common.messages import MessageError, groups, people
@@ -290,3 +291,20 @@ def test_several_robots_need_the_robot_in_the_prefix() -> None:
         selection_from_args(parse("--robot", "*", "--ros-prefix", "growl_ros"))
     with pytest.raises(SystemExit, match="--ros-prefix 'ros/a b'"):
         selection_from_args(parse("--robot", "a", "--ros-prefix", "ros/a b"))
+
+
+# -- the benchmark -------------------------------------------------------------------------------------
+
+
+def test_the_benchmark_measures_every_size_and_renders_from_its_data() -> None:
+    from benchmarks.bench_ros_bridge import payload, ros_bridge_data, ros_bridge_section
+
+    data = ros_bridge_data(repeats=1, sizes=(6, 9), scenes_per_size=2)
+    assert [r["people"] for r in data["rows"]] == [6, 9] and all(r["timings_per_stage"] == 2 for r in data["rows"])
+    assert all(r["cdr_bytes"] > 0 and r["step_ms"] > 0 for r in data["rows"])
+    text = ros_bridge_section(data)
+    assert "| 6 |" in text and "| 9 |" in text and "python -m benchmarks.bench_ros_bridge --repeats 1" in text
+    msg = payload(6, 0, np.random.default_rng(0))
+    assert len(msg.people) == 6 and groups.decode(groups.encode(msg)) == msg  # a valid payload
+    with pytest.raises(ValueError, match="need repeats >= 1"):
+        ros_bridge_data(repeats=0)
