@@ -1,6 +1,6 @@
 """End-to-end benchmark of the running system: camera frame -> groups over Zenoh.
 
-    python -m benchmarks.bench_pipeline [--rate 10] [--duration 20] [--backend depth] [--json out.json]
+    python -m benchmarks.bench_pipeline [--rate 10] [--duration 20] [--backend depth] [--ros-camera] [--save]
 
 Starts a Python router and the three services as separate processes (as deploy/start.sh does, on
 a free loopback port and a private namespace), then publishes pre-rendered 640x480 synthetic RGB-D
@@ -15,6 +15,14 @@ every groups payload. Reports:
 * CPU per service (user+system seconds / wall seconds over the measured window, 1.0 = one core)
   and peak resident memory (VmHWM) per service process;
 * Setti F1 at T=2/3 against the synthetic truth (boxes matched by IoU >= 0.5).
+
+``--ros-camera`` runs each rate twice: first as above, then with the frames published as a ROS 2
+RGB-D driver's topics would arrive through zenoh-bridge-ros2dds (CDR ``sensor_msgs/Image`` 16UC1
+depth and rgb8 colour plus ``CameraInfo``, stamped at capture) into a ``ros-camera`` process
+(``python -m services.sources ros-camera``), which publishes the camera frames. The latency then
+includes the ROS input (the CDR hop, pairing, conversion and the camera frame encode); the extra
+hop "ROS topics -> camera frame" is the camera frame's arrival here minus its capture stamp, and
+the report ends with the difference to the direct run.
 """
 
 from __future__ import annotations
@@ -28,6 +36,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +46,8 @@ from common.health import service_infos
 from common.messages import ENCODINGS, camera_frame, groups
 from common.messages.camera_frame import CameraFrame, FrameTruth
 from common.messages.groups import Groups
+from common.ros.images import array_to_image, camera_info
+from common.ros.types import cdr_encoding, serialize
 from common.runtime.inbox import Inbox
 from common.runtime.local_pipeline import SERVICES, LocalPipeline
 from common.truth_match import relabel
@@ -73,21 +84,56 @@ def render_frames(n_scenes: int, seed: int) -> list[DemoFrame]:
     return [next(it) for _ in range(n_scenes)]
 
 
-def run(rate: float, duration: float, backend: str, warmup: float, seed: int, log_dir: Path) -> dict:
+ROS_CAMERA = "ros-camera"
+ROS_TYPES = {"depth": "sensor_msgs/msg/Image", "color": "sensor_msgs/msg/Image", "info": "sensor_msgs/msg/CameraInfo"}
+
+
+def ros_topics(namespace: str) -> dict[str, str]:
+    """The bridged keys of the benchmark's ROS 2 camera (realsense2_camera's layout, under the run's namespace)."""
+    return {
+        "depth": f"{namespace}/camera/camera/aligned_depth_to_color/image_raw",
+        "color": f"{namespace}/camera/camera/color/image_raw",
+        "info": f"{namespace}/camera/camera/aligned_depth_to_color/camera_info",
+    }
+
+
+def ros_samples(f: DemoFrame, stamp_ns: int) -> dict[str, bytes]:
+    """The CDR samples a RealSense driver would publish for one frame (depth 16UC1 registered to rgb8 colour)."""
+    return {
+        "info": serialize(camera_info(DEFAULT_CAMERA.to_dict(), stamp_ns, "camera_color_optical_frame")),
+        "color": serialize(array_to_image(f.rgb, "rgb8", stamp_ns, "camera_color_optical_frame")),
+        "depth": serialize(array_to_image(f.depth_mm, "16UC1", stamp_ns, "camera_color_optical_frame")),
+    }
+
+
+def run(rate: float, duration: float, backend: str, warmup: float, seed: int, log_dir: Path, ros_camera: bool = False) -> dict:
     import zenoh
 
+    if ros_camera and backend == "truth":
+        raise ValueError("bench_pipeline --ros-camera: ROS images carry no ground truth; use a real detector backend (depth)")
     frames = render_frames(12, seed)
     lp = LocalPipeline(log_dir, prefix="bench")
     received: list[tuple[int, Groups]] = []
     lock = threading.Lock()
     stop = threading.Event()
     truth_by_seq: dict[int, FrameTruth] = {}
+    truth_by_stamp: dict[int, FrameTruth] = {}  # the ROS path: ros-camera numbers the frames itself
+    camera_arrivals: list[tuple[int, int]] = []  # (arrival ns here, capture stamp) of ros-camera's frames
+    services = (*SERVICES, ROS_CAMERA) if ros_camera else SERVICES
     try:
         lp.start_router()
         lp.start("detector", "-m", "services.detector", "--backend", backend)
         lp.start("orientation", "-m", "services.orientation")
         lp.start("grouper", "-m", "services.grouper", "--method", "growl")
-        lp.wait_services(set(SERVICES), 120)
+        if ros_camera:
+            topics = ros_topics(lp.keys.namespace)
+            lp.start(
+                ROS_CAMERA,
+                *("-m", "services.sources", "ros-camera", "--depth-topic", topics["depth"], "--colour-topic", topics["color"]),
+                *("--info-topic", topics["info"], "--camera-height", str(DEFAULT_CAMERA.height_m)),
+                *("--camera-pitch", str(DEFAULT_CAMERA.pitch_rad)),
+            )
+        lp.wait_services(set(services), 120)
         session = lp.session
         if session is None:
             raise RuntimeError("bench_pipeline: LocalPipeline.start_router() left no client session open")
@@ -107,8 +153,28 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
             encoding=zenoh.Encoding(ENCODINGS[camera_frame.SCHEMA]),
             congestion_control=zenoh.CongestionControl.DROP,
         )
-        wait_for_subscriber(pub, 10, stop)
-        pids = {name: lp.procs[name].pid for name in (*SERVICES, "router")}
+        ros_pubs: dict[str, Any] = {}
+        camera_sub = None
+        if ros_camera:
+            ros_pubs = {
+                name: session.declare_publisher(
+                    key, encoding=zenoh.Encoding(cdr_encoding(ROS_TYPES[name])), congestion_control=zenoh.CongestionControl.DROP
+                )
+                for name, key in ros_topics(lp.keys.namespace).items()
+            }
+            for ros_pub in ros_pubs.values():
+                wait_for_subscriber(ros_pub, 10, stop)
+
+            def on_camera_frame(sample: Any) -> None:
+                arrived = time.time_ns()
+                stamp = camera_frame.decode(sample.payload.to_bytes(), with_rgb=False).stamp_ns
+                with lock:
+                    camera_arrivals.append((arrived, stamp))
+
+            camera_sub = session.declare_subscriber(lp.keys.camera_frame, on_camera_frame)
+        else:
+            wait_for_subscriber(pub, 10, stop)
+        pids = {name: lp.procs[name].pid for name in (*services, "router")}
         pacer = Pacer(rate, stop)
         seq = 0
         t_start = time.monotonic()
@@ -123,8 +189,14 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
                 first_measured_seq = seq
             f = frames[seq % len(frames)]
             t0 = time.perf_counter()
-            msg = CameraFrame(lp.keys.robot, seq, time.time_ns(), DEFAULT_CAMERA.to_dict(), f.depth_mm, f.rgb, "bench", f.truth)
-            pub.put(camera_frame.encode(msg))
+            stamp = time.time_ns()
+            if ros_camera:
+                for name, data in ros_samples(f, stamp).items():
+                    ros_pubs[name].put(data)
+                truth_by_stamp[stamp] = f.truth
+            else:
+                msg = CameraFrame(lp.keys.robot, seq, stamp, DEFAULT_CAMERA.to_dict(), f.depth_mm, f.rgb, "bench", f.truth)
+                pub.put(camera_frame.encode(msg))
             encode_ms.append((time.perf_counter() - t0) * 1e3)
             truth_by_seq[seq] = f.truth
             seq += 1
@@ -141,12 +213,23 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
         infos = service_infos(session, lp.keys)
         sub.undeclare()
         pub.undeclare()
+        if camera_sub is not None:
+            camera_sub.undeclare()
+        for ros_pub in ros_pubs.values():
+            ros_pub.undeclare()
     finally:
         stop.set()
         lp.stop_all()
 
-    with lock:
-        got = [(rn, g) for rn, g in received if first_measured_seq <= g.seq <= last_seq]
+    if ros_camera:  # ros-camera numbers its frames from 0: match by capture stamp instead of seq
+        stamps = sorted(truth_by_stamp)
+        first_stamp, last_stamp = stamps[first_measured_seq], stamps[last_seq]
+        with lock:
+            got = [(rn, g) for rn, g in received if first_stamp <= g.stamp_ns <= last_stamp]
+        truth_by_seq = {g.seq: truth_by_stamp[g.stamp_ns] for _, g in got}
+    else:
+        with lock:
+            got = [(rn, g) for rn, g in received if first_measured_seq <= g.seq <= last_seq]
     sent = last_seq - first_measured_seq + 1
     lat = [g.latency_ms for _, g in got]
     client_lat = [(rn - g.stamp_ns) / 1e6 for rn, g in got]
@@ -157,7 +240,10 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
         if set(t) >= set(SERVICES):
             d, o, gr = t["detector"], t["orientation"], t["grouper"]
             for name, v in (
-                ("camera -> detector (transport)", d.received_ns - g.stamp_ns),
+                (
+                    "camera -> detector (transport)" if not ros_camera else "ROS topics -> detector (via ros-camera)",
+                    d.received_ns - g.stamp_ns,
+                ),
                 ("detector (decode + detect + encode)", d.published_ns - d.received_ns),
                 ("detector -> orientation (transport)", o.received_ns - d.published_ns),
                 ("orientation (join + CNN + place)", o.published_ns - o.received_ns),
@@ -169,7 +255,14 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
     truths = [truth_by_seq[g.seq].groups for _, g in got]
     found = [relabel(g.member_groups(), {p.id: p.box for p in g.people}, truth_by_seq[g.seq].boxes) for _, g in got]
     score = score_frames(truths, found)
+    extra: dict[str, Any] = {}
+    if ros_camera:
+        with lock:
+            ros_ms = [(arrived - stamp) / 1e6 for arrived, stamp in camera_arrivals if first_stamp <= stamp <= last_stamp]
+        hops = {"ROS topics -> camera frame (ros-camera, arrival here)": ros_ms, **hops}
+        extra = {"input": ROS_CAMERA, "camera_frames_received": len(ros_ms)}
     return {
+        **extra,
         "rate_hz": rate,
         "duration_s": round(wall, 2),
         "backend": backend,
@@ -190,7 +283,7 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
         "peak_rss_mb": {k: round(v, 1) for k, v in peak.items()},
         "dropped": {n: i.counters["dropped"] for n, i in infos.items()},
         "rejected": {n: i.counters["rejected"] for n, i in infos.items()},
-        "source_encode_ms_p50": round(pct(encode_ms, 50), 2),
+        "source_encode_ms_p50": round(pct(encode_ms, 50), 2),  # ROS path: CDR serialisation of the three topics
         "setti_f1_T2/3": round(score.f1, 3),
         "models": {
             n: i.model.get("id") + (f" sha256 {i.model['sha256'][:12]}" if i.model.get("sha256") else "")
@@ -200,7 +293,10 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
 
 
 def print_report(r: dict) -> None:
-    print(f"pipeline at {r['rate_hz']} fps, {r['resolution']}, detector backend {r['backend']}, {r['duration_s']} s measured")
+    via = ", input: ROS 2 topics (CDR) through ros-camera" if r.get("input") == ROS_CAMERA else ""
+    print(
+        f"pipeline at {r['rate_hz']} fps, {r['resolution']}, detector backend {r['backend']}{via}, {r['duration_s']} s measured"
+    )
     print(
         f"  frames sent {r['frames_sent']}, groups received {r['groups_received']} ({r['groups_per_s']}/s), "
         f"dropped by queues {r['dropped']}"
@@ -213,10 +309,23 @@ def print_report(r: dict) -> None:
     print("  per hop (p50 / p95 ms):")
     for k, v in r["hops_ms_p50"].items():
         print(f"    {k:40s} {v:8.2f} / {r['hops_ms_p95'][k]:8.2f}")
+    if r.get("input") == ROS_CAMERA:
+        frames, serialise = r["camera_frames_received"], r["source_encode_ms_p50"]
+        print(f"  camera frames from ros-camera {frames}; CDR serialisation of the topics here p50 {serialise} ms")
     print("  CPU (cores) and peak RSS (MB) per process:")
     for k in r["cpu_cores"]:
         print(f"    {k:12s} {r['cpu_cores'][k]:6.3f} cores  {r['peak_rss_mb'][k]:7.1f} MB")
     print(f"  Setti F1@2/3 vs synthetic truth {r['setti_f1_T2/3']}; models {r['models']}")
+
+
+def print_comparison(direct: dict, ros: dict) -> None:
+    """The latency the ROS input adds: the ROS run's p50/p95 minus the direct run's, same rate."""
+    d, r = direct["latency_ms"], ros["latency_ms"]
+    print(
+        f"ROS 2 camera input at {ros['rate_hz']} fps: latency camera->groups p50 {d['p50']} -> {r['p50']} ms "
+        f"({r['p50'] - d['p50']:+.1f} ms), p95 {d['p95']} -> {r['p95']} ms ({r['p95'] - d['p95']:+.1f} ms); "
+        f"groups/s {direct['groups_per_s']} -> {ros['groups_per_s']}"
+    )
 
 
 def pipeline_data() -> dict:
@@ -249,8 +358,10 @@ def pipeline_section(data: dict) -> str:
     ]
     for r in runs:
         d = r["dropped"]
+        via = " via ros-camera" if r.get("input") == ROS_CAMERA else ""
         lines.append(
-            f"| {r['rate_hz']} | {r['backend']} | {r['groups_per_s']} | {r['latency_ms']['p50']} / {r['latency_ms']['p95']} | "
+            f"| {r['rate_hz']} | {r['backend']}{via} | {r['groups_per_s']} | "
+            f"{r['latency_ms']['p50']} / {r['latency_ms']['p95']} | "
             f"{r['latency_growth_ms']} | {d.get('detector')}/{d.get('orientation')}/{d.get('grouper')} | {r['setti_f1_T2/3']} |"
         )
     r = runs[0]
@@ -277,6 +388,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--warmup", type=float, default=3.0, help="seconds before measuring (default %(default)s)")
     parser.add_argument("--backend", default="depth", help="detector backend (default %(default)s)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--ros-camera",
+        action="store_true",
+        help="after each run, the same with the frames sent as ROS 2 CDR topics through a ros-camera process",
+    )
     parser.add_argument("--note", default="", help="a remark saved with the runs (e.g. what else loaded the machine)")
     parser.add_argument(
         "--save", action="store_true", help=f"write the runs to {RESULT_FILE.relative_to(RESULT_FILE.parents[2])}"
@@ -285,11 +401,19 @@ def main(argv: list[str] | None = None) -> int:
     runs = []
     with tempfile.TemporaryDirectory(prefix="bench-pipeline-") as tmp:
         for rate in args.rate:
+            command = "python -m benchmarks.bench_pipeline " + shlex.join(sys.argv[1:] if argv is None else argv)
             r = run(rate, args.duration, args.backend, args.warmup, args.seed, Path(tmp) / f"rate{rate:g}")
-            r["command"] = "python -m benchmarks.bench_pipeline " + shlex.join(sys.argv[1:] if argv is None else argv)
+            r["command"] = command
             r["note"] = args.note
             print_report(r)
             runs.append(r)
+            if args.ros_camera:
+                ros = run(rate, args.duration, args.backend, args.warmup, args.seed, Path(tmp) / f"ros{rate:g}", ros_camera=True)
+                ros["command"] = command
+                ros["note"] = args.note
+                print_report(ros)
+                print_comparison(r, ros)
+                runs.append(ros)
     if args.save:
         RESULT_FILE.parent.mkdir(exist_ok=True)
         RESULT_FILE.write_text(json.dumps(runs, indent=1) + "\n")
