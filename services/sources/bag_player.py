@@ -6,7 +6,9 @@ the depth, colour and camera-info topics, and ``frames()`` yields one ``PlayedFr
 image paired with a colour image, in log-time order. Pairing and conversion are those of the ROS 2
 camera input (``services/sources/ros_rgbd.py``): nearest colour stamp within ``max_gap_ns``, the
 latest camera info latched (the file's first one is latched before playing, so the first frames are
-not lost to an info logged a little after them), stamp = the depth image's header stamp.
+not lost to an info logged a little after them), stamp = the depth image's header stamp. Messages
+logged at the same time are pushed camera info first, then colour, then depth, so a depth image
+finds the colour image of its own stamp already there whatever order the file holds them in.
 
 Topics, when no option names them: the file's own ``record`` topics when it is a recording made by
 ``python -m services.sources record`` (``recording.py``; one robot's), else the first of the
@@ -216,17 +218,17 @@ class BagSource:
     def _connections(self, *topics: str | None) -> list[Any]:
         return [c for c in self.reader.connections if c.topic in topics]
 
-    def _messages(self, connections: list[Any]) -> Iterator[tuple[str, Any]]:
-        """``(topic, decoded message)`` in log-time order; an undecodable message is counted and skipped;
-        a file that breaks off raises ``BagError``."""
+    def _messages(self, connections: list[Any]) -> Iterator[tuple[str, int, Any]]:
+        """``(topic, log time, decoded message)`` in log-time order; an undecodable message is counted
+        and skipped; a file that breaks off raises ``BagError``."""
         try:
-            for connection, _, raw in self.reader.messages(connections=connections):
+            for connection, log_time, raw in self.reader.messages(connections=connections):
                 try:
                     message = self.reader.deserialize(raw, connection.msgtype)
                 except Exception as exc:  # a message that is not what its connection says
                     self._skip("undecodable", f"{connection.topic}: not a valid {connection.msgtype} ({exc})")
                     continue
-                yield connection.topic, message
+                yield connection.topic, log_time, message
         except BagError:
             raise
         except Exception as exc:
@@ -242,12 +244,12 @@ class BagSource:
 
     def _load_recorded(self) -> None:
         """Latch the first camera info; index a ``record`` file's camera payloads by stamp."""
-        for _, info in self._messages(self._connections(self.topics.info)):
+        for _, _, info in self._messages(self._connections(self.topics.info)):
             self.pairer.push_info(info)
             break
         if self.topics.meta is None:
             return
-        for _, payload in self._messages(self._connections(self.topics.meta)):
+        for _, _, payload in self._messages(self._connections(self.topics.meta)):
             if str(payload.encoding) == CAMERA_META_ENCODING:
                 self._meta[message_stamp_ns(payload)] = np.asarray(payload.data, dtype=np.uint8).tobytes()
 
@@ -255,10 +257,22 @@ class BagSource:
         """Every paired frame of the file, once, in order."""
         self._load_recorded()
         t = self.topics
-        push = {t.depth: self.pairer.push_depth, t.info: self.pairer.push_info}
+        push: dict[str | None, Any] = {t.depth: self.pairer.push_depth, t.info: self.pairer.push_info}
         if t.rgb is not None:
             push[t.rgb] = self.pairer.push_colour
-        for topic, message in self._messages(self._connections(t.depth, t.info, t.rgb)):
+        rank = {t.info: 0, t.rgb: 1, t.depth: 2}
+        batch: list[tuple[str, Any]] = []  # messages logged at one time, pushed info, colour, depth
+        batch_time = None
+        for topic, log_time, message in self._messages(self._connections(t.depth, t.info, t.rgb)):
+            if log_time != batch_time and batch:
+                yield from self._push(sorted(batch, key=lambda m: rank[m[0]]), push)
+                batch = []
+            batch_time = log_time
+            batch.append((topic, message))
+        yield from self._push(sorted(batch, key=lambda m: rank[m[0]]), push)
+
+    def _push(self, messages: list[tuple[str, Any]], push: dict[str | None, Any]) -> Iterator[PlayedFrame]:
+        for topic, message in messages:
             try:
                 sets = push[topic](message)
             except Exception as exc:  # a header without a stamp, say

@@ -134,14 +134,14 @@ def camera_records(data: bytes, key: str, topics: RecordTopics) -> list[RosRecor
     frame = camera_frame.decode(data)  # validates everything (images, camera map, truth) before any of it is kept
     obj = unpack(data, camera_frame.SCHEMA, camera_frame.VERSION)
     stamp = frame.stamp_ns
-    records = [
-        RosRecord(topics.depth_info, CAMERA_INFO_TYPE, camera_info(frame.camera, stamp, CAMERA_OPTICAL_FRAME)),
-        RosRecord(topics.depth, IMAGE_TYPE, array_to_image(frame.depth_mm, "16UC1", stamp, CAMERA_OPTICAL_FRAME)),
-    ]
+    # colour before depth: a player pairing by stamp then finds the colour of a depth image already there
+    records = []
     colour = colour_message(obj.get("rgb"), frame.rgb, stamp)
     if colour is not None:
         records.append(RosRecord(topics.colour_info, CAMERA_INFO_TYPE, camera_info(frame.camera, stamp, CAMERA_OPTICAL_FRAME)))
         records.append(RosRecord(topics.colour, COMPRESSED_TYPE, colour))
+    records.append(RosRecord(topics.depth_info, CAMERA_INFO_TYPE, camera_info(frame.camera, stamp, CAMERA_OPTICAL_FRAME)))
+    records.append(RosRecord(topics.depth, IMAGE_TYPE, array_to_image(frame.depth_mm, "16UC1", stamp, CAMERA_OPTICAL_FRAME)))
     meta = payload_message(stamp, "", key, CAMERA_META_ENCODING, camera_meta(obj))
     records.append(RosRecord(topics.payload("camera"), PAYLOAD_TYPE, meta))
     return records
@@ -168,10 +168,12 @@ def product_records(kind: str, data: bytes, key: str, topics: RecordTopics) -> l
 
 class McapRecording:
     """Writes ``RosRecord``s to ``out``: one MCAP file when its name ends in ``.mcap``, else a rosbag2
-    directory (metadata.yaml + one MCAP file). Connections are added as topics first appear."""
+    directory (metadata.yaml + one MCAP file). Connections are added as topics first appear.
+    ``compress``: zstd-compressed MCAP chunks (standard MCAP, read by ``ros2 bag``'s MCAP storage,
+    Foxglove and rosbags; the demo's raw depth shrinks about 2.5 times for ~5 ms of CPU per frame)."""
 
-    def __init__(self, out: Path) -> None:
-        from rosbags.rosbag2 import StoragePlugin, Writer
+    def __init__(self, out: Path, compress: bool = True) -> None:
+        from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
         self.out = Path(out)
         if self.out.exists():
@@ -183,6 +185,8 @@ class McapRecording:
         self.bag_dir = self.staging / (self.out.stem if self.single_file else self.out.name)
         self.staging.mkdir()
         self.writer = Writer(self.bag_dir, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compress:
+            self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self.writer.open()
         self.connections: dict[tuple[str, str], Any] = {}
         self.messages = 0

@@ -2,7 +2,8 @@
 
 Subscribes one robot's camera frames, detections, people and groups and writes them to one MCAP
 file as ROS 2 messages (topics: ``services/sources/recording.py``); ``--out`` without the ``.mcap``
-suffix writes a rosbag2 directory instead. Subscriber callbacks only queue the payload bytes; one
+suffix writes a rosbag2 directory instead. MCAP chunks are zstd-compressed unless ``--compression
+none``. Subscriber callbacks only queue the payload bytes; one
 writer thread converts and writes them, so a slow disk never stalls Zenoh. A payload that does not
 decode is counted and skipped; a full queue (writer far behind) drops the newest payload and counts
 it. Stops after ``--duration`` or on SIGINT/SIGTERM, then writes what is queued and finishes the
@@ -34,6 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=None, help="stop after S seconds (default: on SIGINT/SIGTERM)")
     parser.add_argument(
         "--queue", type=int, default=256, help="payloads queued for the writer before new ones are dropped (default %(default)s)"
+    )
+    parser.add_argument(
+        "--compression", choices=("zstd", "none"), default="zstd", help="MCAP chunk compression (default %(default)s)"
     )
     add_service_arguments(parser)
 
@@ -120,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     keys = keys_from_args(args)
     key_of = {"camera": keys.camera_frame, "detections": keys.detections, "people": keys.people, "groups": keys.groups}
     stop = stop_on_signals()
-    recording = McapRecording(args.out)
+    recording = McapRecording(args.out, compress=args.compression == "zstd")
     recorder = Recorder(recording, RecordTopics(keys.robot), args.queue)
     started = time.monotonic()
     try:
