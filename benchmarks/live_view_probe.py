@@ -70,6 +70,7 @@ class ModeRun:
     page_errors: list[str] = field(default_factory=list)
     status: dict[str, Any] = field(default_factory=dict)  # the server's last status map, as the page got it
     screenshot: str | None = None
+    browser: str = ""  # the browser's name and version
 
     def latencies_ms(self) -> list[float]:
         """Page draw time minus the probe's receipt of the same groups payload, per seq drawn."""
@@ -116,7 +117,7 @@ class _Receipts:
         self.sub = session.declare_subscriber(key, on_sample)
 
 
-def _http_ok(url: str, timeout_s: float) -> bool:
+def http_ok(url: str, timeout_s: float) -> bool:
     try:
         with urllib.request.urlopen(url, timeout=timeout_s) as resp:
             return resp.status == 200
@@ -124,7 +125,7 @@ def _http_ok(url: str, timeout_s: float) -> bool:
         return False
 
 
-def _wait(predicate: Any, timeout_s: float, step_s: float = 0.1) -> Any:
+def wait_until(predicate: Any, timeout_s: float, step_s: float = 0.1) -> Any:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         value = predicate()
@@ -172,7 +173,7 @@ def probe(
             browser = pw.chromium.launch(executable_path=browser_path, headless=True, args=["--no-sandbox"])
             try:
                 for i, mode in enumerate(image_modes):
-                    run = ModeRun(mode, frames, rate, pipeline.keys.robot)
+                    run = ModeRun(mode, frames, rate, pipeline.keys.robot, browser=f"chromium {browser.version}")
                     with receipts.lock:
                         receipts.run = run
                     shot = screenshot if (screenshot is not None and i == 0) else None
@@ -199,11 +200,11 @@ def _one_mode(pipeline: LocalPipeline, browser: Any, run: ModeRun, stale_s: floa
     )  # fmt: skip
     url = f"http://127.0.0.1:{port}/"
     try:
-        if not _wait(lambda: view.poll() is not None or _http_ok(url + "status.json", 1.0), 30):
+        if not wait_until(lambda: view.poll() is not None or http_ok(url + "status.json", 1.0), 30):
             raise ProbeError(f"the view server did not answer on {url} within 30 s:\n{pipeline.log_text(name)}")
         if view.poll() is not None:
             raise ProbeError(f"the view server exited with status {view.returncode}:\n{pipeline.log_text(name)}")
-        page = browser.new_page(viewport={"width": 1280, "height": 620})
+        page = browser.new_page(viewport={"width": 1440, "height": 600})
         page.on("pageerror", lambda exc: run.page_errors.append(str(exc)))
         page.on("console", lambda msg: run.page_errors.append(msg.text) if msg.type == "error" else None)
         page.goto(url)

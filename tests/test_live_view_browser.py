@@ -12,23 +12,35 @@ benchmark (``python -m benchmarks.bench_live_view``) reports them against the 20
 from __future__ import annotations
 
 import json
+import time
+from pathlib import Path
 
 import pytest
 
-from benchmarks.live_view_probe import ModeRun, ProbeError, chromium_path, probe
+from benchmarks.live_view_probe import ModeRun, ProbeError, chromium_path, http_ok, probe, wait_until
+from common.messages import groups
+from common.runtime.local_pipeline import LocalPipeline, free_port
+from tests.test_live_view import make_groups
 
 pytestmark = pytest.mark.slow
 FRAMES = 100  # 10 s of the demo at 10 fps
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory: pytest.TempPathFactory) -> ModeRun:
+def _need_browser() -> str:
     try:
         import playwright.sync_api  # noqa: F401
     except ImportError:
         pytest.fail("playwright is not installed: the live view's browser test needs the test extra (pip install '.[test]')")
     try:
-        chromium_path()
+        return chromium_path()
+    except ProbeError as exc:
+        pytest.fail(str(exc))
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> ModeRun:
+    _need_browser()
+    try:
         runs = probe(tmp_path_factory.mktemp("live-view"), frames=FRAMES, image_modes=("inline",))
     except ProbeError as exc:
         pytest.fail(str(exc))
@@ -85,3 +97,49 @@ def test_draw_time_after_receipt_is_recorded(run: ModeRun, record_property: pyte
     summary = run.summary()
     record_property("live_view_draw_minus_receipt", json.dumps(summary))
     print(f"live view, draw minus receipt: {json.dumps(summary)}")
+
+
+def test_page_without_camera_frames_says_the_image_is_not_available(tmp_path: Path) -> None:
+    """Groups only, as a viewer role of the secure split gets them (it may not read the camera keys), and
+    a malformed payload on each key: the page draws the groups, says the camera image is not available
+    and counts the bad payloads in its status, and the server carries on."""
+    from playwright.sync_api import sync_playwright
+
+    browser_path = _need_browser()
+    p = LocalPipeline(tmp_path, prefix="lvc")
+    try:
+        p.start_router()
+        assert p.session is not None
+        port = free_port()
+        view = p.start("view", "-m", "services.grouper", "view", "--port", str(port), "--duration", "60")
+        url = f"http://127.0.0.1:{port}/"
+        assert wait_until(lambda: view.poll() is not None or http_ok(url + "status.json", 1.0), 30), p.log_text("view")
+        assert view.poll() is None, p.log_text("view")
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=browser_path, headless=True, args=["--no-sandbox"])
+            page = browser.new_page()
+            page.goto(url)
+            page.wait_for_function("() => window.growlView.connected", timeout=10_000)
+            sent = [make_groups(seq=seq, robot=p.keys.robot) for seq in range(10)]
+            for msg in sent:
+                p.session.put(p.keys.groups, groups.encode(msg))
+                time.sleep(0.1)
+            p.session.put(p.keys.groups, b"\x00 not msgpack")
+            p.session.put(p.keys.camera_frame, b"\x00 not msgpack")
+            p.session.put(p.keys.groups, groups.encode(make_groups(seq=10, robot=p.keys.robot)))
+            page.wait_for_function("() => window.growlView.lastSeq === 10", timeout=10_000)
+            page.wait_for_function(
+                "() => { const s = window.growlView.status;"
+                " return s && s.bad_payloads.groups === 1 && s.bad_payloads.camera === 1; }",
+                timeout=5_000,
+            )
+            note = page.locator("#camera-note")
+            assert note.is_visible()
+            assert note.inner_text().startswith(f"camera image not available for robot {p.keys.robot}"), note.inner_text()
+            assert "bad payloads: 1 groups, 1 camera" in page.inner_text("#counters")
+            ids = page.eval_on_selector_all("#groups-list li[data-group-id]", "els => els.map(e => e.dataset.groupId)")
+            assert ids == ["g7", "g9"]  # make_groups: g7 confirmed, g9 tentative
+            browser.close()
+        assert view.poll() is None, "the view server died on a bad payload"
+    finally:
+        p.stop_all()

@@ -298,14 +298,15 @@
     for (const p of ev.people) {
       const [x, y] = m.px(p.x, p.y);
       const [ax, ay] = m.px(p.x + ARROW_M * Math.cos(p.theta), p.y + ARROW_M * Math.sin(p.theta));
+      const rpx = Math.max(3, PERSON_R_M * m.scale);
       ctx.fillStyle = p.colour;
       ctx.beginPath();
-      ctx.arc(x, y, Math.max(3, PERSON_R_M * m.scale), 0, 2 * Math.PI);
+      ctx.arc(x, y, rpx, 0, 2 * Math.PI);
       ctx.fill();
       arrow(ctx, x, y, ax, ay, "#000", 1.5);
       ctx.font = "12px system-ui, sans-serif";
       ctx.fillStyle = "#000";
-      ctx.fillText(p.id, x + 7, y - 7);
+      ctx.fillText(p.id, x + rpx + 2, y - rpx);
     }
   }
 
