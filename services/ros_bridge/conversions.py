@@ -30,11 +30,9 @@ from typing import Any
 
 from common.messages.groups import GroupEntry, Groups
 from common.messages.people import PersonEntry
-from common.ros.types import header, message_class, ros_duration
+from common.ros.types import NS_PER_S, header, message_class, ros_duration
 from services.ros_bridge.geometry import point, pose
 from services.ros_bridge.markers import marker_array
-
-NS_PER_S = 1_000_000_000
 
 POSES_TOPIC = "people/poses"
 TRACKED_PEOPLE_TOPIC = "people/tracked"
@@ -80,6 +78,7 @@ def person_pose(person: PersonEntry) -> Any:
 
 
 def _seconds(value_s: float) -> Any:
+    """``builtin_interfaces/Duration`` of a non-negative number of seconds, to the nanosecond."""
     return ros_duration(round(float(value_s) * NS_PER_S))
 
 
