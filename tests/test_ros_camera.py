@@ -407,3 +407,38 @@ def test_service_info_carries_a_service_s_own_counters() -> None:
     back = service_info.decode(service_info.encode(info))
     assert back.counters["paired"] == 2 and back.counters["unpaired_depth"] == 1 and back.counters["received"] == 3
     assert back.counters["rejected"] == 0
+
+
+def test_converted_images_are_copies_not_views_of_the_cdr_buffer() -> None:
+    from common.ros.images import colour_to_rgb, depth_to_mm
+    from common.ros.types import deserialize
+
+    depth = deserialize(serialize(depth_msg(T0)), IMAGE_TYPE, "d")
+    colour = deserialize(serialize(colour_msg(T0)), IMAGE_TYPE, "c")
+    for pixels, msg in ((depth_to_mm(depth), depth), (colour_to_rgb(colour), colour)):
+        assert pixels.flags.writeable and not np.shares_memory(pixels, msg.data)
+
+
+def test_an_empty_image_is_refused_by_name() -> None:
+    empty = array_to_image(np.zeros((0, W), np.uint16), "16UC1", T0, "cam")
+    with pytest.raises(RosMessageError, match=r"depth image: 64x0 pixels, an empty image"):
+        frame(empty, None)
+
+
+@pytest.mark.parametrize("encoding", ["rgb8", "bgr8", "rgba8", "bgra8", "mono8"])
+def test_every_colour_layout_becomes_rgb(encoding: str) -> None:
+    want = rgb(5)
+    layouts = {
+        "rgb8": want,
+        "bgr8": want[:, :, ::-1],
+        "rgba8": np.dstack([want, np.full((H, W), 7, np.uint8)]),
+        "bgra8": np.dstack([want[:, :, ::-1], np.full((H, W), 7, np.uint8)]),
+        "mono8": want[:, :, 1],
+    }
+    pixels = np.ascontiguousarray(layouts[encoding])
+    channels = 1 if pixels.ndim == 2 else pixels.shape[2]
+    msg = message_class(IMAGE_TYPE)(
+        header=header(T0, "cam"), height=H, width=W, encoding=encoding, is_bigendian=0, step=W * channels, data=pixels.ravel()
+    )
+    expected = np.repeat(want[:, :, 1:2], 3, axis=2) if encoding == "mono8" else want
+    np.testing.assert_array_equal(frame(depth_msg(T0), msg).rgb, expected)
