@@ -1,7 +1,8 @@
 """The ros-camera process on Zenoh: a router and ``python -m services.sources ros-camera`` on a free
 loopback port with a private namespace. The test publishes CDR ``Image``/``CameraInfo`` samples on
 the topic keys (as zenoh-bridge-ros2dds would, with the ``application/cdr;<type>`` encoding) and
-receives ``growl.camera_frame`` payloads whose depth is exactly what was sent. Samples of the wrong
+receives ``growl.camera_frame`` payloads whose depth is exactly what was sent. A frame before any camera
+info and a depth image without its colour are counted, not published; samples of the wrong
 type and garbage in between are counted in the service's stats and do not stop later frames.
 """
 
@@ -30,13 +31,13 @@ IMAGE, INFO = "sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo"
 
 
 def depth_of(k: int) -> np.ndarray:
-    rng = np.random.default_rng(k)
+    rng = np.random.default_rng(k + 1)
     return rng.integers(400, 8000, size=(H, W)).astype(np.uint16)
 
 
 def colour_of(k: int) -> np.ndarray:
     out = np.zeros((H, W, 3), np.uint8)
-    out[:, :, k % 3] = 180
+    out[:, :, k % 3] = 180  # k = -1 lights channel 2
     return out
 
 
@@ -66,6 +67,13 @@ def stats_of(lp: LocalPipeline, timeout_s: float = 10.0) -> ServiceInfo:
     return info
 
 
+def wait_for_counter(lp: LocalPipeline, name: str, value: int, timeout_s: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while stats_of(lp).counters.get(name) != value:
+        assert time.monotonic() < deadline, f"{name} never reached {value}\n{lp.log_text('ros-camera')}"
+        time.sleep(0.05)
+
+
 def test_cdr_topics_become_camera_frames_and_bad_samples_stop_nothing(ros_camera) -> None:
     import zenoh
 
@@ -88,12 +96,17 @@ def test_cdr_topics_become_camera_frames_and_bad_samples_stop_nothing(ros_camera
         assert wait_for_subscriber(pub, 10, stop), f"ros-camera did not subscribe its topics\n{lp.log_text('ros-camera')}"
     t0 = time.time_ns() - 10 * PERIOD_NS
     sent: dict[int, np.ndarray] = {}
-    pubs["info"].put(serialize(camera_info({**CAMERA, "height_m": 1.0, "pitch_rad": 0.0}, t0, "cam_optical")))
-    for k in range(6):
+    for k in range(-1, 7):  # -1: before any camera info; 4: depth without its colour image
         stamp = t0 + k * PERIOD_NS
-        pubs["color"].put(serialize(array_to_image(colour_of(k), "bgr8", stamp, "cam_optical")))
+        if k == 0:
+            pubs["info"].put(serialize(camera_info({**CAMERA, "height_m": 1.0, "pitch_rad": 0.0}, t0, "cam_optical")))
+        if k != 4:
+            pubs["color"].put(serialize(array_to_image(colour_of(k), "bgr8", stamp, "cam_optical")))
         pubs["depth"].put(serialize(array_to_image(depth_of(k), "16UC1", stamp, "cam_optical")))
-        sent[stamp] = depth_of(k)
+        if k not in (-1, 4):
+            sent[stamp] = depth_of(k)
+        if k == -1:  # the info must come after this frame has been taken (the queues do not order across keys)
+            wait_for_counter(lp, "waiting_for_info", 1)
         if k == 2:  # between two good frames: a CameraInfo on the depth key (its own encoding says so), and garbage
             pubs["depth"].put(
                 serialize(camera_info({**CAMERA, "height_m": 1.0, "pitch_rad": 0.0}, stamp, "x")), encoding=cdr_encoding(INFO)
@@ -107,8 +120,9 @@ def test_cdr_topics_become_camera_frames_and_bad_samples_stop_nothing(ros_camera
     sub.undeclare()
     assert [f.stamp_ns for f in frames] == sorted(sent), f"frames {[f.stamp_ns for f in frames]}\n{lp.log_text('ros-camera')}"
     assert [f.seq for f in frames] == list(range(len(sent)))
-    for k, f in enumerate(frames):
+    for f in frames:
         np.testing.assert_array_equal(f.depth_mm, sent[f.stamp_ns])
+        k = (f.stamp_ns - t0) // PERIOD_NS
         assert f.rgb is not None and f.rgb.shape == (H, W, 3) and f.robot == lp.keys.robot
         lit = 2 - k % 3  # the bgr8 channel k % 3, in RGB order (JPEG keeps a flat colour within a few levels)
         assert f.rgb[H // 2, W // 2, lit] > 150 and np.delete(f.rgb[H // 2, W // 2], lit).max() < 40, f.rgb[H // 2, W // 2]
@@ -117,6 +131,8 @@ def test_cdr_topics_become_camera_frames_and_bad_samples_stop_nothing(ros_camera
     info = stats_of(lp)
     assert info.counters["paired"] == len(sent) and info.counters["published"] == len(sent)
     assert info.counters["wrong_type"] == 1 and info.counters["bad_sample"] == 1 and info.counters["rejected"] == 2
+    assert info.counters["waiting_for_info"] == 1 and info.counters["unpaired_depth"] == 1
+    assert info.counters["unmatched"] == 2 and info.counters["unpaired_colour"] == 0
     assert info.last_rejection is not None and topics["depth"] in info.last_rejection
     deadline = time.monotonic() + 5  # the once-a-second stats carry the own counters too
     while not any(s.counters.get("paired") == len(sent) for s in stats) and time.monotonic() < deadline:
@@ -125,5 +141,11 @@ def test_cdr_topics_become_camera_frames_and_bad_samples_stop_nothing(ros_camera
     assert any(s.counters.get("wrong_type") == 1 for s in stats), [s.counters for s in stats[-2:]]
     log = lp.log_text("ros-camera", tail=20_000)
     assert "the sample is sensor_msgs/msg/CameraInfo" in log and topics["depth"] in log  # the warning names key and type
+    assert f"came before any camera info on {topics['info']}" in log
     for pub in pubs.values():
         pub.undeclare()
+
+
+def test_stops_cleanly_on_sigterm(ros_camera) -> None:
+    lp, _ = ros_camera
+    assert lp.stop("ros-camera") == 0, lp.log_text("ros-camera")
