@@ -6,6 +6,7 @@ Messages are built with common/ros/images.py and, for the step, serialised to CD
 
 from __future__ import annotations
 
+import argparse
 import math
 import re
 from collections.abc import Callable
@@ -442,3 +443,41 @@ def test_every_colour_layout_becomes_rgb(encoding: str) -> None:
     )
     expected = np.repeat(want[:, :, 1:2], 3, axis=2) if encoding == "mono8" else want
     np.testing.assert_array_equal(frame(depth_msg(T0), msg).rgb, expected)
+
+
+# -- the command line ----------------------------------------------------------------------------
+def cli_args(*argv: str) -> argparse.Namespace:
+    from services.sources.cli import ros_camera as cli
+
+    parser = argparse.ArgumentParser()
+    cli.add_arguments(parser)
+    return parser.parse_args(list(argv))
+
+
+def test_cli_requires_the_mount_and_converts_degrees(monkeypatch: pytest.MonkeyPatch) -> None:
+    from common.cli import UserError
+    from services.sources.cli.ros_camera import mount_from_args
+
+    for env in ("GROWL_CAMERA_HEIGHT", "GROWL_CAMERA_PITCH"):
+        monkeypatch.delenv(env, raising=False)
+    with pytest.raises(UserError, match=r"height of the camera's optical centre above the floor in metres"):
+        mount_from_args(cli_args("--pitch-deg", "5"))
+    with pytest.raises(UserError, match=r"downward tilt .*0 = level, positive = looking down"):
+        mount_from_args(cli_args("--camera-height", "1.2"))
+    with pytest.raises(UserError, match=r"give the pitch once"):
+        mount_from_args(cli_args("--camera-height", "1.2", "--pitch-deg", "5", "--camera-pitch", "0.1"))
+    height, pitch = mount_from_args(cli_args("--camera-height", "1.2", "--pitch-deg", "10"))
+    assert height == 1.2 and pitch == pytest.approx(math.radians(10))
+    assert mount_from_args(cli_args("--camera-height", "0.9", "--camera-pitch", "-0.05")) == (0.9, -0.05)
+
+
+def test_cli_topic_keys() -> None:
+    from common.cli import UserError
+    from services.sources.cli.ros_camera import COLOUR_TOPIC, topic_key
+
+    assert topic_key("/camera/camera/color/image_raw", "--colour-topic") == COLOUR_TOPIC
+    for bad in ("", "/", "a//b", "a b", "a/#"):
+        with pytest.raises(UserError, match=r"--depth-topic: .* is not a topic name or Zenoh key"):
+            topic_key(bad, "--depth-topic")
+    with pytest.raises(SystemExit):  # argparse: one colour source at most
+        cli_args("--colour-topic", "a", "--compressed-topic", "b")
