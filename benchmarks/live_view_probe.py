@@ -16,10 +16,8 @@ through ``executable_path`` and never downloads a browser. It runs headless with
 from __future__ import annotations
 
 import contextlib
-import json
 import shutil
 import statistics
-import sys
 import threading
 import time
 import urllib.request
@@ -248,18 +246,3 @@ def _one_mode(pipeline: LocalPipeline, browser: Any, run: ModeRun, stale_s: floa
     finally:
         if name in pipeline.procs:
             pipeline.stop(name)
-
-
-def main() -> int:
-    """A quick look: one run, printed (the benchmark is ``python -m benchmarks.bench_live_view``)."""
-    import tempfile
-
-    with tempfile.TemporaryDirectory(prefix="live-view-") as tmp:
-        runs = probe(Path(tmp), frames=60, screenshot=Path(tmp) / "page.png")
-        for run in runs:
-            print(json.dumps(run.summary()))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

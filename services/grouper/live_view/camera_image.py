@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from common.camera import CameraModel
 from common.messages import camera_frame, codec
 from common.messages.codec import MessageError
 from common.messages.image import decode_image, jpeg_size
@@ -44,6 +45,10 @@ def camera_image(data: bytes) -> CameraImage:
     w = camera_frame.SCHEMA
     obj = codec.unpack(data, camera_frame.SCHEMA, camera_frame.VERSION)
     camera = camera_frame.decode_camera(codec.field(obj, "camera", w), f"{w}.camera")
+    try:  # the event projects facing arrows with it: refused here, not later in a page's stream
+        CameraModel.from_dict(camera)
+    except ValueError as exc:
+        raise MessageError(f"{w}.camera: {exc}") from None
     robot = codec.as_id(codec.field(obj, "robot", w), f"{w}.robot")
     seq = codec.as_int(codec.field(obj, "seq", w), f"{w}.seq", 0)
     stamp_ns = codec.as_stamp(codec.field(obj, "stamp_ns", w), f"{w}.stamp_ns")

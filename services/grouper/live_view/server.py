@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import logging
 import threading
+import time
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
@@ -169,8 +170,6 @@ class ViewHandler(BaseHTTPRequestHandler):
             self.server.streams.release()
 
     def _stream(self, robot: str, mode: str) -> None:
-        import time
-
         self.close_connection = True  # the stream ends when the connection does (no length, no chunks)
         self.send_response(HTTPStatus.OK)
         self.send_header("Content-Type", "text/event-stream")
