@@ -31,7 +31,7 @@ from benchmarks.random_layouts import random_scene
 from common.messages import groups
 from common.messages.groups import GroupEntry, GroupModel, Groups
 from common.messages.people import PersonEntry, TrackInfo
-from services.ros_bridge.conversions import ros_samples
+from common.ros.group_messages import ros_samples
 from services.ros_bridge.step import RosBridgeStep
 
 SECTION = "ros-bridge"

@@ -12,14 +12,14 @@ from typing import Any
 import numpy as np
 import pytest
 
+from common.group_colours import GREY, group_colour
 from common.messages import MessageError, groups, people
 from common.messages.groups import GroupEntry, GroupModel, Groups
 from common.messages.people import PersonEntry, TrackInfo
+from common.ros import group_markers as markers
+from common.ros.group_messages import TOPIC_TYPES, ros_samples
 from common.ros.types import deserialize, stamp_ns_of, typename_of_encoding
-from services.grouper.viewer import GREY, group_colour
-from services.ros_bridge import markers
 from services.ros_bridge.cli.serve import add_arguments, parse_frame_names, selection_from_args
-from services.ros_bridge.conversions import TOPIC_TYPES, ros_samples
 from services.ros_bridge.step import RosBridgeStep, check_prefix
 
 STAMP = 1_766_000_123_456_789_012

@@ -24,9 +24,9 @@ from common.messages import groups
 from common.messages.groups import GroupEntry, GroupModel, Groups
 from common.messages.people import PersonEntry, TrackInfo
 from common.paths import code_root
+from common.ros.group_messages import TOPIC_TYPES
 from common.ros.types import deserialize, stamp_ns_of, typename_of_encoding
 from common.runtime.local_pipeline import Deployment, LocalPipeline, ServiceFailed, parse_stop_report
-from services.ros_bridge.conversions import TOPIC_TYPES
 
 SEQS = range(1, 4)
 PAYLOAD_EVERY_S = 0.1

@@ -8,32 +8,13 @@ centre, x (forward) up, y (left) to the left, a 1 m grid, the camera's field of 
 from __future__ import annotations
 
 import math
-import zlib
 
 import cv2
 import numpy as np
 
 from common.camera import CameraModel
+from common.group_colours import GREY, group_colour
 from common.messages.groups import Groups
-
-PALETTE = [
-    (230, 25, 75),
-    (60, 180, 75),
-    (0, 130, 200),
-    (245, 130, 48),
-    (145, 30, 180),
-    (70, 240, 240),
-    (240, 50, 230),
-    (210, 245, 60),
-    (250, 190, 212),
-    (0, 128, 128),
-]  # RGB
-GREY = (150, 150, 150)
-
-
-def group_colour(group_id: str) -> tuple[int, int, int]:
-    """A group track's colour, the same in every frame (CRC-32 of its id: stable across processes)."""
-    return PALETTE[zlib.crc32(group_id.encode()) % len(PALETTE)]
 
 
 def colour_of(groups: Groups) -> dict[str, tuple[int, int, int]]:

@@ -16,13 +16,13 @@ from typing import Any
 
 from common.keys import EveryRobotKeys, Keys, RobotSelection
 from common.messages.groups import Groups
+from common.ros.group_messages import TOPIC_TYPES
 from common.runtime.keyed_inbox import DEFAULT_MAX_KEYS, KeyedInbox
 from common.runtime.robot_presence import RobotPresence
 from common.runtime.service import ServiceRuntime
 from common.runtime.standby import await_activation
 from common.runtime.step_loop import StepLoop
 from common.runtime.zenoh_config import ZenohSettings
-from services.ros_bridge.conversions import TOPIC_TYPES
 from services.ros_bridge.publishers import CdrPublishers
 from services.ros_bridge.step import RosBridgeStep, RosOutput, decode_payload
 

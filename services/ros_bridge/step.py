@@ -1,7 +1,7 @@
 """The adapter's pure step: one ``growl.groups`` payload in, its ROS 2 messages out as CDR samples.
 
 ``RosBridgeStep(prefix, frame_names)(data, key)`` decodes the payload that arrived on ``key``
-(``groups/<robot>``), converts it (conversions.py) and serialises every message, returning
+(``groups/<robot>``), converts it (common/ros/group_messages.py) and serialises every message, returning
 ``RosOutput(key, encoding, data)`` items: ``key`` = ``<prefix>/<topic>`` with the prefix's
 ``{robot}`` replaced by the payload's robot (default prefix ``ros/{robot}``), ``encoding`` =
 ``application/cdr;<ROS type>``, ``data`` = CDR bytes as ROS 2 sends them (encapsulation header
@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 from common.keys import check_chunk, robot_of_key
 from common.messages import MessageError, groups
 from common.messages.groups import Groups
+from common.ros.group_messages import ros_samples
 from common.ros.types import cdr_encoding, serialize
-from services.ros_bridge.conversions import ros_samples
 
 ROBOT_FIELD = "{robot}"
 DEFAULT_PREFIX = f"ros/{ROBOT_FIELD}"

@@ -9,7 +9,7 @@ Topics (``<robot>`` = the recorded robot id), one message each per payload recei
   payload's JPEG bytes as they are (PNG too; a raw colour image is JPEG-encoded);
 * ``/ros/<robot>/people/poses``, ``people/tracked``, ``groups/tracked``, ``humans/groups``, ``markers``:
   the ROS messages of each groups payload as the ROS 2 adapter makes them
-  (``services/ros_bridge/conversions.py``: PoseArray, TrackedPersonArray, TrackedGroupArray,
+  (``common/ros/group_messages.py``: PoseArray, TrackedPersonArray, TrackedGroupArray,
   hri_msgs/Group, MarkerArray), on the topics the adapter's default prefix gives them live;
 * ``/growl/<robot>/payload/<kind>``: ``growl_msgs/msg/Payload``, every payload as it was (key,
   encoding, msgpack bytes) for ``detections``, ``people``, ``groups``, and ``camera`` without its images.
@@ -43,9 +43,9 @@ import numpy as np
 
 from common.messages import ENCODINGS, camera_frame, detections, groups, people
 from common.messages.codec import MessageError, unpack
+from common.ros.group_messages import ros_samples
 from common.ros.images import array_to_image, camera_info, jpeg_to_compressed, rgb_to_compressed
 from common.ros.types import header, message_class, serialize, typestore
-from services.ros_bridge.conversions import ros_samples
 
 PAYLOAD_TYPE = "growl_msgs/msg/Payload"
 IMAGE_TYPE = "sensor_msgs/msg/Image"

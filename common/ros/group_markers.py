@@ -8,7 +8,8 @@ group id (``group_ids``). Tentative groups are drawn faint and labelled ``<id>?`
 
 Marker ids are stable per track: a hash of the track id (CRC-32, the same in every process), moved to
 the next free id in the rare frame where two ids collide. Colours are stable per group id: the
-PNG viewer's palette (services/grouper/viewer.py ``group_colour``), grey for people in no group.
+product's palette (common/group_colours.py, as in the PNG viewer and the live page), grey for people
+in no group.
 Every marker's header is the payload's (capture stamp, coordinates' frame); lifetime 0 (until the
 next frame's ``DELETEALL``).
 """
@@ -22,11 +23,11 @@ from typing import Any
 
 import numpy as np
 
+from common.group_colours import GREY, group_colour
 from common.messages.groups import GroupEntry, Groups
 from common.messages.people import PersonEntry
+from common.ros.geometry import point, pose
 from common.ros.types import header, message_class, ros_duration
-from services.grouper.viewer import GREY, group_colour
-from services.ros_bridge.geometry import point, pose
 
 PEOPLE_NS = "people"
 FACING_NS = "facing"
