@@ -108,28 +108,21 @@ def new_step(colour: str | None) -> RosCameraStep:
 def time_variant(depth_kind: str, colour: str | None, depth_mm: np.ndarray, rgb: np.ndarray, frames: int) -> dict[str, Any]:
     """Medians (ms) of the whole step and of each stage over ``frames`` frames after ``WARMUP``."""
     samples = cdr_samples(depth_kind, colour, depth_mm, rgb, WARMUP + frames)
-    # the whole step, as the process runs it
-    step = new_step(colour)
+    # two steps fed the same frames, interleaved so that both see the machine in the same state: one
+    # whole (as the process runs it), one stage by stage
+    whole, staged = new_step(colour), new_step(colour)
     total: list[float] = []
-    for k, frame in enumerate(samples):
-        t0 = time.perf_counter()
-        payloads = [p for key, data in frame for p in step.feed(key, data).payloads]
-        dt = (time.perf_counter() - t0) * 1e3
-        if len(payloads) != 1:
-            raise AssertionError(f"{depth_kind}/{colour}: frame {k} gave {len(payloads)} payloads (counters {step.counters})")
-        if k >= WARMUP:
-            total.append(dt)
-    check = camera_frame.decode(payloads[0][1])
-    if not np.array_equal(check.depth_mm, depth_mm):
-        raise AssertionError(f"{depth_kind}/{colour}: the published depth differs from the one sent")
-    # stage by stage, on the same bytes
-    step = new_step(colour)
     stages: dict[str, list[float]] = {s: [] for s in STAGES}
     for k, frame in enumerate(samples):
         t0 = time.perf_counter()
-        msgs = [(key, step.decode(key, data)) for key, data in frame]
+        payloads = [p for key, data in frame for p in whole.feed(key, data).payloads]
+        dt = (time.perf_counter() - t0) * 1e3
+        if len(payloads) != 1:
+            raise AssertionError(f"{depth_kind}/{colour}: frame {k} gave {len(payloads)} payloads (counters {whole.counters})")
+        t0 = time.perf_counter()
+        msgs = [(key, staged.decode(key, data)) for key, data in frame]
         t1 = time.perf_counter()
-        sets = [s for key, msg in msgs for s in step.push(key, msg)]
+        sets = [s for key, msg in msgs for s in staged.push(key, msg)]
         t2 = time.perf_counter()
         if len(sets) != 1:
             raise AssertionError(f"{depth_kind}/{colour}: frame {k} paired {len(sets)} sets")
@@ -138,8 +131,11 @@ def time_variant(depth_kind: str, colour: str | None, depth_mm: np.ndarray, rgb:
         camera_frame.encode(cf, rgb_format="jpeg")
         t4 = time.perf_counter()
         if k >= WARMUP:
+            total.append(dt)
             for name, (a, b) in zip(STAGES, ((t0, t1), (t1, t2), (t2, t3), (t3, t4)), strict=True):
                 stages[name].append((b - a) * 1e3)
+    if not np.array_equal(camera_frame.decode(payloads[0][1]).depth_mm, depth_mm):
+        raise AssertionError(f"{depth_kind}/{colour}: the published depth differs from the one sent")
     med = {name: statistics.median(values) for name, values in stages.items()}
     return {
         "depth": depth_kind,
