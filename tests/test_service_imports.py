@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SERVICES = ("detector", "orientation", "grouper", "sources")
+SERVICES = ("detector", "orientation", "grouper", "sources", "ros_bridge")
 
 
 def imported_modules(path: Path, package: str) -> list[tuple[int, str]]:
