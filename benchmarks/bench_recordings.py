@@ -24,6 +24,7 @@ import statistics
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 for _var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
@@ -115,6 +116,7 @@ def bench_pipeline(seconds: float, work: Path) -> None:
         bag = p.start("bag", "-m", "services.sources", "bag", str(out), "--rate", "max")
         bag.wait(600)
         played = p.log_text("bag").strip().splitlines()[-1]
+        warnings = [line for line in p.log_text("bag", tail=100_000).splitlines() if " WARNING " in line]
     finally:
         p.stop_all()
     span_s, frames = camera_span(out, p.keys.robot)
@@ -125,16 +127,22 @@ def bench_pipeline(seconds: float, work: Path) -> None:
         f"{frames / span_s:.1f} fps sent by the demo; zstd chunks)"
     )
     print(f"  replay --rate max: {played}")
+    for line in warnings:
+        print(f"    {line}")
+
+
+def _image(reader: Any, raw: bytes, typename: str) -> Any:
+    return reader.deserialize(raw, typename)
 
 
 def camera_span(path: Path, robot: str) -> tuple[float, int]:
-    """(seconds from the first camera frame's capture stamp to one period after the last, frames)."""
+    """(seconds of camera time: first to last capture stamp plus one mean frame step, frames)."""
     from rosbags.highlevel import AnyReader
 
     with AnyReader([path]) as reader:
         depth = [c for c in reader.connections if c.topic == RecordTopics(robot).depth]
-        stamps = [stamp_ns_of(reader.deserialize(raw, c.msgtype).header.stamp) for c, _, raw in reader.messages(depth)]
-    return (stamps[-1] - stamps[0]) / 1e9 + 1 / RATE_HZ, len(stamps)
+        stamps = [stamp_ns_of(_image(reader, raw, c.msgtype).header.stamp) for c, _, raw in reader.messages(depth)]
+    return (stamps[-1] - stamps[0]) / 1e9 * len(stamps) / max(1, len(stamps) - 1), len(stamps)
 
 
 def main() -> None:

@@ -348,3 +348,27 @@ def test_frames_with_irregular_stamps_all_pair_whatever_order_the_file_holds(tmp
         counters = dict(source.pairer.counters)
     assert [f.stamp_ns for f in played] == stamps and [f.seq for f in played] == [0, 1, 2, 3]
     assert counters["unpaired_depth"] == counters["unpaired_colour"] == 0, counters
+
+
+def test_the_file_reads_with_the_mcap_projects_own_reader(tmp_path, camera_payloads):
+    """A second, independent MCAP parser (foxglove/mcap): ROS 2 profile, ros2msg schemas, CDR
+    channels, zstd chunks it can open, the summary's counts, and every message a CDR sample of its
+    schema's type."""
+    from mcap.reader import make_reader
+
+    from common.ros.types import deserialize
+
+    path = record(tmp_path / "run.mcap", camera_payloads)
+    with path.open("rb") as stream:
+        reader = make_reader(stream)
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        assert summary is not None and {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+        assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
+        assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+        count = 0
+        for schema, channel, message in reader.iter_messages():
+            decoded = deserialize(message.data, schema.name, channel.topic)
+            assert {stamp_ns_of(h.stamp) for h in headers_of(decoded)} <= {stamp(seq) for seq in range(len(camera_payloads))}
+            count += 1
+        assert count == summary.statistics.message_count == len(read_all(path))

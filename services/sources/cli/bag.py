@@ -6,7 +6,8 @@ on ``<ns>/<robot>/camera/rgbd`` (stamp = the depth image's header stamp). Topic 
 what a recording made by ``record`` keeps (its seq, camera mount, truth): ``services/sources/bag_player.py``.
 
 ``--rate original`` sends each frame when its stamp comes, relative to the first (the bag's own
-pace); ``--rate max`` sends frame N+1 as soon as the groups of frame N arrived on ``groups/<robot>``
+pace); ``--rate max`` waits for the three services' liveliness tokens, then sends frame N+1 as soon as
+the groups of frame N arrived on ``groups/<robot>``
 (at most ``--groups-timeout`` seconds later, then it goes on and counts a timeout), so nothing is
 dropped by the services' latest-only queues and the run takes as long as the pipeline needs.
 ``--loop`` plays the file again and again, each pass shifted in seq and stamp to follow the one
@@ -99,6 +100,8 @@ class GroupsWatcher:
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
     from common.cli import UserError
+    from common.health import wait_alive
+    from common.keys import SERVICES
     from common.messages import camera_frame
     from services.sources.bag_player import BagOptions, BagSource, PlayedFrame, frame_payload
     from services.sources.pacing import declare_source_publisher, stop_on_signals
@@ -127,6 +130,10 @@ def run(args: argparse.Namespace) -> int:
         log.info("playing %s: depth %s, colour %s, info %s%s", args.file, t.depth, t.rgb, t.info, recorded)
         watcher = GroupsWatcher(session, keys.groups) if args.rate == "max" else None
         pub = declare_source_publisher(session, keys.camera_frame, camera_frame.SCHEMA, args.wait_subscriber, stop, log)
+        if watcher is not None:  # each service subscribes before it declares its token: seen, its routes are known
+            missing = set(SERVICES) - wait_alive(session, keys, set(SERVICES), args.wait_subscriber)
+            if missing:
+                log.warning("services %s not alive after %.0f s; sending anyway", sorted(missing), args.wait_subscriber)
         source = first
         counters: dict[str, int] = {}
         while not stop.is_set():
