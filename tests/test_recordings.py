@@ -372,3 +372,17 @@ def test_the_file_reads_with_the_mcap_projects_own_reader(tmp_path, camera_paylo
             assert {stamp_ns_of(h.stamp) for h in headers_of(decoded)} <= {stamp(seq) for seq in range(len(camera_payloads))}
             count += 1
         assert count == summary.statistics.message_count == len(read_all(path))
+
+
+def test_record_refuses_an_existing_output_or_a_missing_folder(tmp_path):
+    import contextlib
+    import io
+
+    existing = tmp_path / "run.mcap"
+    existing.write_bytes(b"an earlier run")
+    for out, wanted in ((existing, "exists already"), (tmp_path / "absent" / "run.mcap", "is not a directory")):
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            code = dispatch("python -m services.sources", COMMANDS, None, ["record", "--out", str(out), "--duration", "1"])
+        assert code == 2 and wanted in err.getvalue() and str(out.parent) in err.getvalue(), err.getvalue()
+    assert existing.read_bytes() == b"an earlier run"

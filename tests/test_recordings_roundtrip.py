@@ -117,3 +117,35 @@ def test_a_recorded_demo_replays_to_the_same_groups(tmp_path):
     ]
     assert not differing, f"frames whose replayed groups differ (seq, recorded, replayed): {differing}"
     assert all(replayed[g.seq].stamp_ns == g.stamp_ns for g in recorded), "replayed stamps differ from the recorded ones"
+
+
+def test_bag_loops_at_the_original_pace_with_seqs_and_stamps_going_on(tmp_path):
+    """``bag --loop --rate original`` on a 3-frame recording (stamps 100 ms apart): the frames come
+    back pass after pass with seqs 0, 1, 2, ... and stamps 100 ms apart throughout, each pass the
+    recorded frames again; SIGTERM ends it with status 0."""
+    from common.camera import DEFAULT_CAMERA
+    from common.messages import camera_frame
+    from services.sources.demo_camera import DemoWorld, camera_frame_message
+    from tests.test_recordings import T0, record, stamp
+
+    frames = DemoWorld(seed=1, rate_hz=10.0, render_scale=0.5).frames()
+    payloads = [camera_frame.encode(camera_frame_message(next(frames), "r1", i, stamp(i), DEFAULT_CAMERA)) for i in range(3)]
+    path = record(tmp_path / "three.mcap", payloads)
+    p = LocalPipeline(tmp_path / "logs", prefix="loop")
+    got: list[bytes] = []
+    try:
+        p.start_router()
+        assert p.session is not None
+        sub = p.session.declare_subscriber(p.keys.camera_frame, lambda sample: got.append(sample.payload.to_bytes()))
+        p.start("bag", "-m", "services.sources", "bag", str(path), "--loop", "--rate", "original")
+        wait_until(lambda: len(got) >= 8, 30, "8 looped frames", p)
+        assert p.stop("bag") == 0, p.log_text("bag")
+        sub.undeclare()
+    finally:
+        p.stop_all()
+    played = [camera_frame.decode(data) for data in got]
+    assert [f.seq for f in played] == list(range(len(played)))
+    assert [f.stamp_ns for f in played] == [T0 + i * 100_000_000 for i in range(len(played))]
+    recorded = [camera_frame.decode(data) for data in payloads]
+    for i, f in enumerate(played):
+        assert f.truth == recorded[i % 3].truth and np.array_equal(f.depth_mm, recorded[i % 3].depth_mm), f"frame {i}"

@@ -120,11 +120,12 @@ def run(args: argparse.Namespace) -> int:
         pitch_rad=None if args.pitch_deg is None else math.radians(args.pitch_deg),
         max_gap_ns=round(args.max_gap_ms * 1e6),
     )
-    stop = stop_on_signals()
     sent, timeouts, passes = 0, 0, 0
     seq_shift, stamp_shift = 0, 0
     first_sent: float | None = None
-    with BagSource(args.file, options) as first, open_session(settings_from_args(args)) as session:
+    first = BagSource(args.file, options)  # a bad file or topic is refused before anything else is set up
+    stop = stop_on_signals()
+    with first, open_session(settings_from_args(args)) as session:
         t = first.topics
         recorded = " (a recorded run: its seqs and camera mount)" if t.meta else ""
         log.info("playing %s: depth %s, colour %s, info %s%s", args.file, t.depth, t.rgb, t.info, recorded)

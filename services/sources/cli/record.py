@@ -123,8 +123,11 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--queue must be >= 1, got {args.queue}")
     keys = keys_from_args(args)
     key_of = {"camera": keys.camera_frame, "detections": keys.detections, "people": keys.people, "groups": keys.groups}
+    try:
+        recording = McapRecording(args.out, compress=args.compression == "zstd")
+    except OSError as exc:  # the output exists, or its folder does not: before anything is subscribed
+        raise UserError(f"--out: {exc}") from None
     stop = stop_on_signals()
-    recording = McapRecording(args.out, compress=args.compression == "zstd")
     recorder = Recorder(recording, RecordTopics(keys.robot), args.queue)
     started = time.monotonic()
     try:
