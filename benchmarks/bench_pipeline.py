@@ -85,6 +85,8 @@ def render_frames(n_scenes: int, seed: int) -> list[DemoFrame]:
 
 
 ROS_CAMERA = "ros-camera"
+DIRECT_FIRST_HOP = "camera -> detector (transport)"
+ROS_FIRST_HOP = "ROS topics -> detector (via ros-camera)"
 ROS_TYPES = {"depth": "sensor_msgs/msg/Image", "color": "sensor_msgs/msg/Image", "info": "sensor_msgs/msg/CameraInfo"}
 
 
@@ -240,10 +242,7 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
         if set(t) >= set(SERVICES):
             d, o, gr = t["detector"], t["orientation"], t["grouper"]
             for name, v in (
-                (
-                    "camera -> detector (transport)" if not ros_camera else "ROS topics -> detector (via ros-camera)",
-                    d.received_ns - g.stamp_ns,
-                ),
+                (ROS_FIRST_HOP if ros_camera else DIRECT_FIRST_HOP, d.received_ns - g.stamp_ns),
                 ("detector (decode + detect + encode)", d.published_ns - d.received_ns),
                 ("detector -> orientation (transport)", o.received_ns - d.published_ns),
                 ("orientation (join + CNN + place)", o.published_ns - o.received_ns),
@@ -326,6 +325,10 @@ def print_comparison(direct: dict, ros: dict) -> None:
         f"({r['p50'] - d['p50']:+.1f} ms), p95 {d['p95']} -> {r['p95']} ms ({r['p95'] - d['p95']:+.1f} ms); "
         f"groups/s {direct['groups_per_s']} -> {ros['groups_per_s']}"
     )
+    # the first hop holds all the ROS input adds; the later stages vary with the machine's load alone
+    hop_d, hop_r = direct["hops_ms_p50"].get(DIRECT_FIRST_HOP), ros["hops_ms_p50"].get(ROS_FIRST_HOP)
+    if hop_d is not None and hop_r is not None:
+        print(f"  first hop, capture -> detector, p50: {hop_d} ms direct, {hop_r} ms via ros-camera ({hop_r - hop_d:+.2f} ms)")
 
 
 def pipeline_data() -> dict:
