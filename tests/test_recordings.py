@@ -287,9 +287,11 @@ def test_bad_files_and_topics_give_one_clear_line_and_status_2(tmp_path, camera_
             f"topic {REALSENSE[2]} (--depth-topic) holds sensor_msgs/msg/CameraInfo, expected sensor_msgs/msg/Image",
         ]),
         ((str(rosbag), "--rgb-topic", "/camera/camera/imu"), ["/camera/camera/imu (--rgb-topic) holds std_msgs/msg/Header"]),
+        ((str(rosbag),), ["robot_bag is not a recording made by `record`", "--height-m M --pitch-deg DEG"]),
     ]  # fmt: skip
     for argv, wanted in cases:
-        code, err = run_bag(*argv)
+        mount = ("--height-m", "1.1", "--pitch-deg", "5") if len(argv) > 1 or argv[0] != str(rosbag) else ()
+        code, err = run_bag(*argv, *mount)
         assert code == 2, (argv, err)
         assert err.count("\n") == 1 and err.startswith("python -m services.sources bag: error: "), err
         for text in wanted:

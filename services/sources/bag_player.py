@@ -39,7 +39,6 @@ from typing import Any
 import msgpack
 import numpy as np
 
-from common.camera import DEFAULT_CAMERA
 from common.messages import camera_frame
 from common.messages.camera_frame import CameraFrame
 from common.messages.codec import MessageError
@@ -67,8 +66,9 @@ class BagError(ValueError):
 
 @dataclass(frozen=True)
 class BagOptions:
-    """What to play: topic names (None: chosen as the module docstring says), the mount of the
-    camera for files that do not record it (None: the recorded one, else ``DEFAULT_CAMERA``'s)."""
+    """What to play: topic names (None: chosen as the module docstring says) and the mount of the
+    camera (None: the recorded one; a file not made by ``record`` needs both, since ROS images carry
+    no mounting pose)."""
 
     rgb_topic: str | None = None
     depth_topic: str | None = None
@@ -200,6 +200,11 @@ class BagSource:
         try:
             self.topic_types = {name: info.msgtype or "?" for name, info in self.reader.topics.items()}
             self.topics = choose_topics(self.topic_types, options, str(self.path))
+            if self.topics.meta is None and (options.height_m is None or options.pitch_rad is None):
+                raise BagError(
+                    f"{self.path} is not a recording made by `record`, so it does not say how the camera is mounted: "
+                    "give its height above the floor and its downward tilt (--height-m M --pitch-deg DEG)"
+                )
         except BaseException:
             self.reader.close()
             raise
@@ -297,15 +302,12 @@ class BagSource:
                 frame = frame_from_ros(rgbd, robot=o.robot, seq=recorded.seq, height_m=height, pitch_rad=pitch, source="")
                 camera = {**recorded.camera, "height_m": height, "pitch_rad": pitch}
                 frame = replace(recorded, robot=o.robot, rgb=frame.rgb, depth_mm=frame.depth_mm, camera=camera)
+            elif o.height_m is None or o.pitch_rad is None:  # a record file missing this frame's payload
+                self._skip("unrecorded", f"{self.topics.depth} at stamp {stamp}: no recorded camera payload, and no mount given")
+                return None
             else:
-                frame = frame_from_ros(
-                    rgbd,
-                    robot=o.robot,
-                    seq=self._next_seq,
-                    height_m=DEFAULT_CAMERA.height_m if o.height_m is None else o.height_m,
-                    pitch_rad=DEFAULT_CAMERA.pitch_rad if o.pitch_rad is None else o.pitch_rad,
-                    source=f"bag:{self.path.name}",
-                )
+                seq, source = self._next_seq, f"bag:{self.path.name}"
+                frame = frame_from_ros(rgbd, robot=o.robot, seq=seq, height_m=o.height_m, pitch_rad=o.pitch_rad, source=source)
                 self._next_seq += 1
         except (RosMessageError, MessageError) as exc:
             self._skip("unconvertible", str(exc))

@@ -6,12 +6,16 @@ on ``<ns>/<robot>/camera/rgbd`` (stamp = the depth image's header stamp). Topic 
 what a recording made by ``record`` keeps (its seq, camera mount, truth): ``services/sources/bag_player.py``.
 
 ``--rate original`` sends each frame when its stamp comes, relative to the first (the bag's own
-pace); ``--rate max`` waits for the three services' liveliness tokens, then sends frame N+1 as soon as
-the groups of frame N arrived on ``groups/<robot>``
-(at most ``--groups-timeout`` seconds later, then it goes on and counts a timeout), so nothing is
-dropped by the services' latest-only queues and the run takes as long as the pipeline needs.
-``--loop`` plays the file again and again, each pass shifted in seq and stamp to follow the one
-before (the trackers refuse stamps that go back). A JPEG colour image is published as it is.
+pace); ``--rate max`` waits for the three services' liveliness tokens, then sends frame N+1 as soon
+as the groups of frame N arrived on ``groups/<robot>`` (at most ``--groups-timeout`` seconds later,
+then it goes on and counts a timeout), so nothing is dropped by the services' latest-only queues
+and the run takes as long as the pipeline needs.
+
+A file not made by ``record`` needs the camera's mount (``--height-m``, ``--pitch-deg``; env
+``GROWL_CAMERA_HEIGHT``, ``GROWL_CAMERA_PITCH`` in radians): ROS images do not say how the camera
+is mounted, and the people's floor positions depend on it. ``--loop`` plays the file again and
+again, each pass shifted in seq and stamp to follow the one before (the trackers refuse stamps
+that go back). A JPEG colour image is published as it is.
 
 Bad input (missing or corrupt file, a named topic the file lacks, a topic of the wrong type): one
 line naming the file, topic and what was wrong, exit status 2. Ends with a summary line: frames
@@ -23,6 +27,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import os
 import threading
 import time
 from dataclasses import replace
@@ -49,9 +54,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--groups-timeout", type=float, default=5.0, help="--rate max: seconds to wait for a frame's groups (default %(default)s)"
     )
     parser.add_argument("--loop", action="store_true", help="play the file again at its end, until stopped")
-    mount = parser.add_argument_group("camera mount (default: the recorded one, else the demo camera's)")
-    mount.add_argument("--height-m", type=float, default=None, help="optical centre above the floor, metres")
-    mount.add_argument("--pitch-deg", type=float, default=None, help="downward tilt of the optical axis, degrees")
+    mount = parser.add_argument_group("camera mount (a `record` file's own by default; needed for any other file)")
+    mount.add_argument(
+        "--height-m",
+        "--camera-height",
+        dest="height_m",
+        type=float,
+        default=_env_float("GROWL_CAMERA_HEIGHT"),
+        help="optical centre above the floor, metres (env GROWL_CAMERA_HEIGHT)",
+    )
+    mount.add_argument(
+        "--pitch-deg", type=float, default=None, help="downward tilt, degrees (0 = level; or env GROWL_CAMERA_PITCH in radians)"
+    )
     parser.add_argument(
         "--max-gap-ms", type=float, default=20.0, help="largest depth/colour stamp difference paired (default %(default)s)"
     )
@@ -63,6 +77,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "/camera[/camera]/color/image_raw, aligned_depth_to_color/image_raw and aligned_depth_to_color/camera_info."
     )
     add_service_arguments(parser)
+
+
+def _env_float(name: str) -> float | None:
+    value = os.environ.get(name, "")
+    try:
+        return float(value) if value else None
+    except ValueError:
+        raise SystemExit(f"{name} must be a number, got {value!r}") from None
 
 
 class GroupsWatcher:
@@ -117,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
         colour=not args.no_colour,
         robot=keys.robot,
         height_m=args.height_m,
-        pitch_rad=None if args.pitch_deg is None else math.radians(args.pitch_deg),
+        pitch_rad=_env_float("GROWL_CAMERA_PITCH") if args.pitch_deg is None else math.radians(args.pitch_deg),
         max_gap_ns=round(args.max_gap_ms * 1e6),
     )
     sent, timeouts, passes = 0, 0, 0
