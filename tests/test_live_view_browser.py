@@ -137,6 +137,7 @@ def test_page_without_camera_frames_says_the_image_is_not_available(tmp_path: Pa
             assert note.is_visible()
             assert note.inner_text().startswith(f"camera image not available for robot {p.keys.robot}"), note.inner_text()
             assert "bad payloads: 1 groups, 1 camera" in page.inner_text("#counters")
+            assert "2 bad payloads" in page.inner_text("#status-line")
             ids = page.eval_on_selector_all("#groups-list li[data-group-id]", "els => els.map(e => e.dataset.groupId)")
             assert ids == ["g7", "g9"]  # make_groups: g7 confirmed, g9 tentative
             browser.close()

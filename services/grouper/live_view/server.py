@@ -74,6 +74,7 @@ class ViewServer(ThreadingHTTPServer):
 class ViewHandler(BaseHTTPRequestHandler):
     server: ViewServer
     protocol_version = "HTTP/1.1"  # keep-alive: a page fetching an image per frame reuses its connection
+    timeout = 60  # seconds: an idle kept-alive connection (or a client that stops reading) frees its thread
 
     def log_message(self, format: str, *args: Any) -> None:  # requests are not worth a line each
         log.debug("%s " + format, self.address_string(), *args)

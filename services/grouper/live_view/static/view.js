@@ -356,9 +356,11 @@
     } else {
       parts.push("no payload yet");
     }
+    const st = view.status;
+    const badCount = st ? Object.values(st.bad_payloads).reduce((a, b) => a + b, 0) : 0;
+    if (badCount) parts.push(`${badCount} bad payloads`);
     if (!view.connected) parts.push("disconnected");
     el("status-line").textContent = parts.join(" · ");
-    const st = view.status;
     if (st) {
       const bad = st.bad_payloads;
       el("counters").textContent =
