@@ -20,6 +20,7 @@ import pytest
 
 from common.camera import DEFAULT_CAMERA
 from common.detection import Detection
+from common.group_colours import group_colour
 from common.messages import MessageError, camera_frame, groups
 from common.messages.groups import GroupEntry, GroupModel, Groups
 from common.messages.people import PersonEntry
@@ -29,7 +30,6 @@ from services.grouper.live_view.feed import ViewFeed
 from services.grouper.live_view.server import ViewServer
 from services.grouper.live_view.view_event import view_event
 from services.grouper.live_view.view_state import ViewState
-from services.grouper.viewer import group_colour
 
 W, H = DEFAULT_CAMERA.width, DEFAULT_CAMERA.height
 

@@ -15,7 +15,7 @@ Event map (``view_event``)::
 ``arrow_px`` is a person's facing arrow on the camera image (floor position -> 0.6 m ahead, projected
 with the frame's camera), computed here so the page needs no camera model; it is null unless the
 positions are in the robot frame and a camera image of the same seq is known. Colours are the ones
-``python -m services.grouper watch`` draws (``viewer.group_colour``): a group keeps its colour for its
+``python -m services.grouper watch`` draws (``common.group_colours``): a group keeps its colour for its
 whole life, in every view.
 """
 
@@ -28,9 +28,9 @@ from typing import Any
 import numpy as np
 
 from common.camera import CameraModel
+from common.group_colours import GREY, group_colour
 from common.messages.groups import GroupEntry, Groups
 from services.grouper.live_view.camera_image import CameraImage
-from services.grouper.viewer import GREY, group_colour
 
 ARROW_M = 0.6  # facing arrow length on the floor, as the watch picture draws it
 IMAGE_MODES = ("inline", "url")
