@@ -105,6 +105,18 @@ def test_a_colour_one_period_away_pairs_without_waiting_for_the_next() -> None:
     assert stamps(out) == [(k * PERIOD, k * PERIOD - 5 * MS) for k in range(4)]
 
 
+def test_jittery_stamps_pair_whichever_image_comes_first() -> None:
+    # a step (100 ms) shorter than every recent one (140 ms), depth delivered before its colour: the
+    # pairer must wait for that colour, not predict that none can come near enough (it dropped it once)
+    p = RgbdPairer(max_gap_ns=20 * MS)
+    p.push_info(info_msg())
+    out = []
+    for t in (0, 140, 280, 420, 520, 660):
+        out += p.push_depth(depth_msg(T0 + t * MS)) + p.push_colour(colour_msg(T0 + t * MS))
+    assert stamps(out) == [(t * MS, t * MS) for t in (0, 140, 280, 420, 520, 660)]
+    assert p.counters["unpaired_depth"] == 0 and p.counters["unpaired_colour"] == 0
+
+
 def test_frames_beyond_the_gap_are_counted_unpaired() -> None:
     p = RgbdPairer(max_gap_ns=10 * MS)
     p.push_info(info_msg())

@@ -198,8 +198,9 @@ class RgbdPairer:
         next_distance = last + min(self._colour_steps) - depth_ns  # the soonest the next one can be
         if distance is not None and next_distance >= distance:
             return nearest
-        if distance is None and next_distance > self.max_gap_ns:
-            return -1
+        # No buffered colour is near enough: wait for the next one rather than predict that it cannot
+        # be, since stamps jitter (a step shorter than every recent one is common) and a bridge may
+        # deliver a frame's depth before its colour. The next colour, or the buffer limit, decides.
         return None
 
     def _drop_colour_before(self, stamp_ns: int) -> None:
