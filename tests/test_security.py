@@ -361,6 +361,53 @@ def test_a_viewer_or_the_robot_cannot_make_health_report_a_fake_service(split: S
     assert f"pid {split.grouper.pid}" in lines[0] and "no info" not in lines[0], health.stdout
 
 
+def test_the_ros_output_crosses_the_split_and_the_robot_cannot_inject_into_it(split: Split) -> None:
+    """The ROS 2 output adapter in the grouper role publishes CDR under ``ros/<robot>`` across the
+    secured router; a viewer (RViz through a bridge) receives it; the robot role's fake sample on
+    the same key is dropped by the router (``ros/**`` is the grouper role's to write)."""
+    from common.ros import types as ros_types
+
+    k = split.keys
+    topic = f"ros/{k.robot}/groups/tracked"
+    received: list[tuple[str, bytes]] = []
+    lock = threading.Lock()
+
+    def on_ros(sample: Any) -> None:
+        with lock:
+            received.append((str(sample.encoding), sample.payload.to_bytes()))
+
+    fake = b"\x00\x01\x00\x00 fake tracked groups"
+    env = {**split.env, "GROWL_SECURITY": str(split.folders[GROUPER])}
+    adapter = start_logged(["-m", "services.ros_bridge"], env, split.log_dir / "ros_bridge.log")
+    try:
+        with split.session(ROBOT) as robot, split.session(VIEWER) as viewer:
+            from common.health import wait_alive
+
+            assert "ros_bridge" in wait_alive(viewer, k, {"ros_bridge"}, 60), (split.log_dir / "ros_bridge.log").read_text()
+            sub = viewer.declare_subscriber(topic, on_ros)
+            time.sleep(0.3)
+
+            def tracked() -> list[Any]:
+                with lock:
+                    samples = [data for enc, data in received if data != fake]
+                return [ros_types.deserialize(data, "growl_msgs/msg/TrackedGroupArray", topic) for data in samples]
+
+            for seq in range(1, 41):
+                robot.put(k.people, people_payload(k.robot, seq, REAL_IDS))
+                robot.put(topic, fake)
+                time.sleep(0.05)
+                if any(set(g.member_ids) == set(REAL_IDS) for m in tracked() for g in m.groups):
+                    break
+            wait_for(lambda: any(set(g.member_ids) == set(REAL_IDS) for m in tracked() for g in m.groups), 15, "ROS groups")
+            time.sleep(0.3)
+            sub.undeclare()
+    finally:
+        stop(adapter)
+    with lock:
+        assert all(data != fake for _, data in received), "the robot role wrote into the grouper's ROS output"
+        assert {enc for enc, _ in received} == {ros_types.cdr_encoding("growl_msgs/msg/TrackedGroupArray")}
+
+
 def test_the_router_exits_within_2_s_of_sigterm(split: Split) -> None:
     with split.session(VIEWER):  # with clients connected, as in a deployment
         start = time.monotonic()

@@ -9,8 +9,10 @@ here:
 ========  ===========================================================================================
 robot     publish camera, detections, people and its services' stats; subscribe to camera and
           detections; serve ``info/detector|orientation``; declare ``alive/detector|orientation``
-grouper   subscribe to people; publish and serve ``groups/**``; its stats, info and liveliness
-viewer    subscribe to and query ``groups/**``, ``info`` and ``stats``; watch the liveliness tokens
+grouper   subscribe to people; publish and serve ``groups/**``; publish the ROS 2 output adapter's
+          ``ros/**`` (services/ros_bridge runs beside the grouper); their stats, info and liveliness
+viewer    subscribe to and query ``groups/**``, ``info`` and ``stats``; subscribe to ``ros/**`` (RViz or
+          Foxglove through a bridge); watch the liveliness tokens
 ========  ===========================================================================================
 
 Every role also has the viewer's rights, so ``python -m common.health`` and ``python -m
@@ -26,6 +28,11 @@ from typing import Any
 
 from common.keys import GROUPS_PREFIX, check_chunk
 from common.security.roles import GROUPER, ROBOT, VIEWER
+
+# The ROS 2 output adapter's default prefix is ``ros/<robot>`` (services/ros_bridge/step.py); a deployment
+# that moves it with --ros-prefix must grant its own prefix here.
+ROS_OUTPUT = "ros/**"
+LAPTOP_SERVICES = ("grouper", "ros_bridge")
 
 # (message, flow) pairs of each kind of right; a subscriber's data arrives as egress put/delete,
 # a publisher learns of matching subscribers through egress declare_subscriber, and so on.
@@ -57,7 +64,7 @@ def role_grants(namespace: str) -> dict[str, tuple[Grant, ...]]:
     ns = check_chunk(namespace, "namespace")
     groups = f"{GROUPS_PREFIX}/**"
     viewer = (
-        Grant("read", (groups, f"{ns}/*/stats/*")),
+        Grant("read", (groups, ROS_OUTPUT, f"{ns}/*/stats/*")),
         Grant("ask", (groups, f"{ns}/*/info/*")),
         Grant("watch", (f"{ns}/*/alive/*",)),
     )
@@ -78,10 +85,10 @@ def role_grants(namespace: str) -> dict[str, tuple[Grant, ...]]:
         GROUPER: (
             *viewer,
             Grant("read", (f"{ns}/*/people",)),
-            Grant("write", (groups, f"{ns}/*/stats/grouper")),
-            Grant("serve", (groups, f"{ns}/*/info/grouper")),
+            Grant("write", (groups, ROS_OUTPUT, *(f"{ns}/*/stats/{s}" for s in LAPTOP_SERVICES))),
+            Grant("serve", (groups, *(f"{ns}/*/info/{s}" for s in LAPTOP_SERVICES))),
             Grant("answer", (groups, f"{ns}/*/info/*")),
-            Grant("token", (f"{ns}/*/alive/grouper",)),
+            Grant("token", tuple(f"{ns}/*/alive/{s}" for s in LAPTOP_SERVICES)),
         ),
     }
 
