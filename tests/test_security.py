@@ -291,6 +291,35 @@ def test_a_viewer_receives_no_camera_frames(split: Split) -> None:
     assert got["viewer"] == 0 and got["viewer-everything"] == 0, got
 
 
+def test_the_bridged_ros_camera_topics_flow_between_robot_roles_only(split: Split) -> None:
+    """zenoh-bridge-ros2dds with the robot's folder publishes the driver's ``camera/camera/...``
+    topics and the ROS 2 camera input (robot role) reads them; a viewer gets none of them."""
+    key = "camera/camera/color/image_raw"
+    got = {"robot": 0, "viewer": 0}
+    lock = threading.Lock()
+
+    def count(name: str) -> Callable[[Any], None]:
+        def callback(_sample: Any) -> None:
+            with lock:
+                got[name] += 1
+
+        return callback
+
+    with split.session(ROBOT) as bridge, split.session(ROBOT) as ros_camera, split.session(VIEWER) as viewer:
+        subs = [ros_camera.declare_subscriber(key, count("robot")), viewer.declare_subscriber("camera/**", count("viewer"))]
+        pub = bridge.declare_publisher(key)
+        wait_for(lambda: pub.matching_status.matching, 10, "the ROS camera input's subscriber")
+        time.sleep(0.3)
+        for _ in range(10):
+            pub.put(b"\x00\x01\x00\x00" + b"\x00" * 100)
+            time.sleep(0.01)
+        wait_for(lambda: got["robot"] == 10, 10, "the robot role's ROS camera input to get all 10 images")
+        time.sleep(0.5)
+        for sub in subs:
+            sub.undeclare()
+    assert got["viewer"] == 0, got
+
+
 def test_a_viewer_cannot_inject_people_or_groups_and_the_grouper_works_across_the_split(split: Split) -> None:
     k = split.keys
     seen: list[groups.Groups] = []

@@ -8,7 +8,9 @@ here:
 
 ========  ===========================================================================================
 robot     publish camera, detections, people and its services' stats; subscribe to camera and
-          detections; serve ``info/detector|orientation``; declare ``alive/detector|orientation``
+          detections; serve ``info/detector|orientation|ros-camera``; declare their ``alive``; publish
+          and subscribe to the bridged ROS 2 camera topics ``camera/**`` (zenoh-bridge-ros2dds with
+          the robot's folder in, the ROS 2 camera input out)
 grouper   subscribe to people; publish and serve ``groups/**``; publish the ROS 2 output adapter's
           ``ros/**`` (services/ros_bridge runs beside the grouper); their stats, info and liveliness
 viewer    subscribe to and query ``groups/**``, ``info`` and ``stats``; subscribe to ``ros/**`` (RViz or
@@ -33,6 +35,10 @@ from common.security.roles import GROUPER, ROBOT, VIEWER
 # that moves it with --ros-prefix must grant its own prefix here.
 ROS_OUTPUT = "ros/**"
 LAPTOP_SERVICES = ("grouper", "ros_bridge")
+# The ROS 2 camera input's default keys are a RealSense driver's topics as the bridge names them,
+# ``camera/camera/...`` (services/sources/cli/ros_camera.py); other topics must be granted here.
+ROS_CAMERA_INPUT = "camera/**"
+ROBOT_SERVICES = ("detector", "orientation", "ros-camera")
 
 # (message, flow) pairs of each kind of right; a subscriber's data arrives as egress put/delete,
 # a publisher learns of matching subscribers through egress declare_subscriber, and so on.
@@ -68,19 +74,24 @@ def role_grants(namespace: str) -> dict[str, tuple[Grant, ...]]:
         Grant("ask", (groups, f"{ns}/*/info/*")),
         Grant("watch", (f"{ns}/*/alive/*",)),
     )
-    robot_services = ("detector", "orientation")
     return {
         VIEWER: viewer,
         ROBOT: (
             *viewer,
             Grant(
                 "write",
-                (f"{ns}/*/camera/**", f"{ns}/*/detections", f"{ns}/*/people", *(f"{ns}/*/stats/{s}" for s in robot_services)),
+                (
+                    f"{ns}/*/camera/**",
+                    f"{ns}/*/detections",
+                    f"{ns}/*/people",
+                    ROS_CAMERA_INPUT,
+                    *(f"{ns}/*/stats/{s}" for s in ROBOT_SERVICES),
+                ),
             ),
-            Grant("read", (f"{ns}/*/camera/**", f"{ns}/*/detections")),
-            Grant("serve", tuple(f"{ns}/*/info/{s}" for s in robot_services)),
+            Grant("read", (f"{ns}/*/camera/**", f"{ns}/*/detections", ROS_CAMERA_INPUT)),
+            Grant("serve", tuple(f"{ns}/*/info/{s}" for s in ROBOT_SERVICES)),
             Grant("answer", (f"{ns}/*/info/*",)),
-            Grant("token", tuple(f"{ns}/*/alive/{s}" for s in robot_services)),
+            Grant("token", tuple(f"{ns}/*/alive/{s}" for s in ROBOT_SERVICES)),
         ),
         GROUPER: (
             *viewer,
