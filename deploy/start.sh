@@ -26,6 +26,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
+case " $* " in *" -h "*|*" --help "*) sed -n '2,25p' "$0"; exit 0 ;; esac  # before any install below
 PY=${GROWL_PYTHON:-$(deploy/ensure_venv.sh)}
 RUN=${GROWL_RUN_DIR:-${TMPDIR:-/tmp}/growl-${USER:-user}}
 PORT=${GROWL_PORT:-7447}
