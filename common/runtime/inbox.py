@@ -25,6 +25,7 @@ class Item:
     key: str  # the subscription key (the one passed to ``add``), not the sample's concrete key
     data: bytes
     received_ns: int
+    encoding: str = ""  # the sample's Zenoh encoding, e.g. ``application/cdr;sensor_msgs/msg/Image``
 
 
 class Inbox:
@@ -45,12 +46,12 @@ class Inbox:
         self._capacity[key] = capacity
 
         def on_sample(sample: zenoh.Sample) -> None:
-            self.push(key, sample.payload.to_bytes())
+            self.push(key, sample.payload.to_bytes(), str(sample.encoding))
 
         return on_sample
 
-    def push(self, key: str, data: bytes) -> None:
-        item = Item(key, data, time.time_ns())
+    def push(self, key: str, data: bytes, encoding: str = "") -> None:
+        item = Item(key, data, time.time_ns(), encoding)
         with self._cond:
             q = self._queues[key]
             if len(q) >= self._capacity[key]:

@@ -3,7 +3,7 @@
 A thin loop around ``RosCameraStep`` (ros_camera_step.py) inside a ``ServiceRuntime`` named
 ``ros-camera``: liveliness, the info queryable, once-a-second stats and the signal handling are the
 services'. The subscriber callbacks only copy the bytes and the sample's encoding into a bounded
-queue per key (``EncodedInbox``); the worker decodes, pairs, converts and publishes in order.
+queue per key (the runtime's ``Inbox``); the worker decodes, pairs, converts and publishes in order.
 
 Every message of each topic is used (the pairer needs both streams), so each key's queue holds
 ``QUEUE`` samples: a worker that falls behind drops the oldest (counted as ``dropped``) rather
@@ -17,61 +17,23 @@ from __future__ import annotations
 
 import collections
 import logging
-import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from common.keys import Keys
 from common.messages import camera_frame
 from common.ros.types import RosMessageError
-from common.runtime.inbox import Inbox, Item
 from common.runtime.service import ServiceRuntime
 from common.runtime.zenoh_config import ZenohSettings
 from services.sources.ros_camera_step import RosCameraStep, RosCameraTopics
 
 if TYPE_CHECKING:
-    import zenoh
+    pass
 
 log = logging.getLogger("growl.ros-camera")
 SERVICE = "ros-camera"
 QUEUE = 8  # samples queued per key: a few frames of a 30 fps camera
 UNMATCHED = ("unpaired_depth", "unpaired_colour", "waiting_for_info")
-
-
-@dataclass(frozen=True)
-class EncodedItem(Item):
-    """An inbox item with the sample's Zenoh encoding (``application/cdr;<type>`` from a bridge that says)."""
-
-    encoding: str = ""
-
-
-class EncodedInbox(Inbox):
-    """``Inbox`` whose callback keeps the sample's encoding beside its bytes."""
-
-    def add(self, key: str, capacity: int = 1) -> Callable[[zenoh.Sample], None]:
-        super().add(key, capacity)
-
-        def on_sample(sample: zenoh.Sample) -> None:
-            self.push_encoded(key, sample.payload.to_bytes(), str(sample.encoding))
-
-        return on_sample
-
-    def push(self, key: str, data: bytes) -> None:
-        self.push_encoded(key, data, "")
-
-    def push_encoded(self, key: str, data: bytes, encoding: str) -> None:
-        item = EncodedItem(key, data, time.time_ns(), encoding)
-        with self._cond:
-            queue = self._queues[key]
-            if len(queue) >= self._capacity[key]:
-                queue.popleft()
-                if self._on_drop:
-                    self._on_drop()
-            queue.append(item)
-            if self._on_receive:
-                self._on_receive()
-            self._cond.notify()
 
 
 class CounterSync:
@@ -115,9 +77,8 @@ def serve(rt: ServiceRuntime, step: RosCameraStep, publish: Callable[[bytes], An
     sync = CounterSync(rt, step)
     while rt.running:
         for item in rt.inbox.wait(wait_s):
-            encoding = item.encoding if isinstance(item, EncodedItem) else ""
             try:
-                fed = step.feed(item.key, item.data, encoding)
+                fed = step.feed(item.key, item.data, item.encoding)
             except Exception as exc:  # a converter bug a hostile sample found: refuse it, keep serving
                 rt.reject(item, exc)
                 continue
@@ -157,7 +118,6 @@ def run_ros_camera(
         **{k: v for k, v in step_options.items() if k != "max_gap_ns"},
     }
     with ServiceRuntime(SERVICE, keys, settings, config, logger=log) as rt:
-        rt.inbox = EncodedInbox(on_receive=lambda: rt.count("received"), on_drop=lambda: rt.count("dropped"))
         for key in (topics.info, topics.depth, topics.colour):  # info first: a set needs it when it completes
             if key is not None:
                 rt.subscribe(key, capacity=QUEUE)
