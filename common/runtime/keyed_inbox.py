@@ -59,17 +59,17 @@ class KeyedInbox(Inbox):
         self._subscription_capacity[key] = capacity
 
         def on_sample(sample: zenoh.Sample) -> None:
-            self.push_keyed(key, str(sample.key_expr), sample.payload.to_bytes())
+            self.push_keyed(key, str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
 
         return on_sample
 
-    def push(self, key: str, data: bytes) -> None:
+    def push(self, key: str, data: bytes, encoding: str = "") -> None:
         """A sample on the concrete subscription ``key`` itself."""
-        self.push_keyed(key, key, data)
+        self.push_keyed(key, key, data, encoding)
 
-    def push_keyed(self, subscription: str, key: str, data: bytes) -> None:
+    def push_keyed(self, subscription: str, key: str, data: bytes, encoding: str = "") -> None:
         """Queue ``data`` that arrived on the concrete ``key`` through ``subscription``."""
-        item = Item(key, data, time.time_ns())
+        item = Item(key, data, time.time_ns(), encoding)
         refused = None
         with self._cond:
             if self._on_receive:
