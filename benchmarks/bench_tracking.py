@@ -6,9 +6,12 @@ Random walkers in a square room whose side grows with the crowd (one person per 
 each keeps a velocity that wanders (0.3 m/s^2 random acceleration, speeds capped at 1.5 m/s) and
 bounces off the walls; each frame (10 fps) measures everyone with 5 cm position noise and 10 deg
 facing noise, and misses each person with probability 0.05 (so tracks coast). ``PersonTracker.update``
-runs on the measurements; the confirmed tracks are grouped by a proximity rule (connected
+runs on the measurements with a camera view as the orientation service gives it (``TrackView`` of
+the default camera at the origin, looking along +x: each missed track is tested for being in view
+and behind a nearer person); the confirmed tracks are grouped by a proximity rule (connected
 components of people within 1.2 m, not timed: that is the grouping method's cost) and
-``GroupTracker.update`` runs on those groups. Medians of ``time.perf_counter`` over the timed
+``GroupTracker.update`` runs on those groups, with the confirmed ids as the frame's people (for
+its holds). Medians of ``time.perf_counter`` over the timed
 frames, after the warm-up frames, with numpy's BLAS limited to one thread ("both": the median of
 the per-frame sums); beside it the thread's CPU time for the same two calls (``time.thread_time``,
 which leaves out time spent waiting for a core on a shared machine; its resolution is coarse on
@@ -36,8 +39,10 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from common.camera import DEFAULT_CAMERA
 from services.grouper.group_tracking import GroupTracker
 from services.orientation.tracking import MeasuredPerson, PersonTracker
+from services.orientation.tracking.visibility import TrackView
 
 SIZES = (6, 18, 50, 200)
 FPS = 10
@@ -105,6 +110,7 @@ def run(n: int, frames: int, warmup: int, seed: int) -> Timings:
     rng = np.random.default_rng(seed)
     world = Walkers.random(rng, n)
     people_tracker, group_tracker = PersonTracker(), GroupTracker()
+    view = TrackView.from_camera(DEFAULT_CAMERA)  # at the origin, looking along +x: some missed tracks out of view
     t_people: list[float] = []
     t_groups: list[float] = []
     cpu: list[float] = []
@@ -114,12 +120,12 @@ def run(n: int, frames: int, warmup: int, seed: int) -> Timings:
         measured = world.measure(rng)
         stamp_ns = k * (1_000_000_000 // FPS)
         c0, t0 = time.thread_time(), time.perf_counter()
-        result = people_tracker.update(stamp_ns, measured)
+        result = people_tracker.update(stamp_ns, measured, view)  # as the service: judged against the camera's view
         t1, c1 = time.perf_counter(), time.thread_time()
         confirmed = result.confirmed()
         groups = proximity_groups([t.track_id for t in confirmed], np.array([[t.x, t.y] for t in confirmed]).reshape(-1, 2))
         c2, t2 = time.thread_time(), time.perf_counter()
-        group_result = group_tracker.update(stamp_ns, groups)
+        group_result = group_tracker.update(stamp_ns, groups, [t.track_id for t in confirmed])
         t3, c3 = time.perf_counter(), time.thread_time()
         if k >= warmup:
             t_people.append(t1 - t0)

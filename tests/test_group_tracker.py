@@ -1,5 +1,7 @@
 """Group tracks: stable ids under small member changes, new ids after large ones, confirmation, dropout, bad input."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -56,7 +58,7 @@ def test_confirmation_after_confirm_s_seen():
 
 
 def test_brief_miss_keeps_the_id_and_dropout_dissolves():
-    tracker = GroupTracker(GroupTrackerParams(dropout_s=0.5))
+    tracker = GroupTracker(GroupTrackerParams(dropout_s=0.5, confirm_s=0.0))  # confirmed at once: dropout_s applies
     gid = tracker.update(stamp(0), [("a", "b", "c")]).groups[0].group_id
     for k in range(1, 6):  # unseen 0.1 .. 0.5 s: still there
         r = tracker.update(stamp(k), [])
@@ -66,12 +68,28 @@ def test_brief_miss_keeps_the_id_and_dropout_dissolves():
     r = tracker.update(stamp(6), [])  # 0.6 s unseen
     assert r.groups == () and r.dissolved == (gid,)
     r = tracker.update(stamp(7), [("a", "b", "c")])
-    assert r.groups[0].group_id != gid and not r.groups[0].confirmed
+    assert r.groups[0].group_id != gid
     # and one seen again within the dropout continues
-    tracker = GroupTracker(GroupTrackerParams(dropout_s=0.5))
+    tracker = GroupTracker(GroupTrackerParams(dropout_s=0.5, confirm_s=0.0))
     gid = tracker.update(stamp(0), [("a", "b", "c")]).groups[0].group_id
     tracker.update(stamp(1), [])
     assert tracker.update(stamp(5), [("a", "b")]).groups[0].group_id == gid
+
+
+def test_a_tentative_group_unseen_for_longer_than_tentative_dropout_s_dissolves():
+    # A flickering pair (found every other frame) never becomes a group: its tentative track ends at
+    # each gap, so it is never "seen over confirm_s".
+    params = GroupTrackerParams(confirm_s=0.5, dropout_s=1.0, tentative_dropout_s=0.1)
+    tracker = GroupTracker(params)
+    ids = set()
+    for k in range(20):
+        r = tracker.update(stamp(k), [("a", "b")] if k % 3 == 0 else [])
+        ids.update(g.group_id for g in r.groups)
+        assert not r.confirmed()
+    assert len(ids) == 7  # a new track at each sighting (k = 0, 3, ..., 18)
+    tracker = GroupTracker(replace(params, tentative_dropout_s=1.0))  # the gaps bridged: confirmed at k = 6
+    confirmed = [bool(tracker.update(stamp(k), [("a", "b")] if k % 3 == 0 else []).confirmed()) for k in range(8)]
+    assert confirmed == [False] * 6 + [True] * 2
 
 
 def test_bad_input_older_frame_time_jump_and_malformed_groups():
@@ -110,3 +128,114 @@ def test_numpy_integer_stamps_are_stamps():
     r = tracker.update(np.int64(stamp(0)), [("a", "b")])
     assert not r.skipped and r.groups[0].first_seen_ns == stamp(0) and type(r.groups[0].first_seen_ns) is int
     assert tracker.update(np.int64(stamp(0)), [("a", "b")]).skipped
+
+
+def confirmed_groups(result) -> dict[str, tuple[str, ...]]:
+    """What a service publishes: confirmed tracks seen now or held."""
+    return {g.group_id: g.members for g in result.groups if g.confirmed and g.published}
+
+
+def test_a_confirmed_group_missed_for_a_frame_is_held_with_the_members_present():
+    tracker = GroupTracker(GroupTrackerParams(confirm_s=0.5, hold_s=0.3, dropout_s=1.0))
+    for k in range(6):
+        r = tracker.update(stamp(k), [("t1", "t2", "t3")], present=["t1", "t2", "t3"])
+    (gid,) = confirmed_groups(r)
+    r = tracker.update(stamp(6), [], present=["t1", "t2", "t3"])  # the grouping method missed it
+    assert confirmed_groups(r) == {gid: ("t1", "t2", "t3")} and r.groups[0].held and not r.groups[0].seen_now
+    r = tracker.update(stamp(7), [], present=["t1", "t3"])  # t2 not in this frame: held without them
+    assert confirmed_groups(r) == {gid: ("t1", "t3")}
+    r = tracker.update(stamp(8), [], present=["t1"])  # one left: no group to hold
+    assert confirmed_groups(r) == {}
+    assert tracker.update(stamp(9), [], present=["t1", "t2", "t3"]).groups[0].published is False  # 0.4 s > hold_s
+    r = tracker.update(stamp(10), [("t1", "t2", "t3")], present=["t1", "t2", "t3"])
+    assert confirmed_groups(r) == {gid: ("t1", "t2", "t3")}  # within dropout_s: the same id
+
+
+def test_a_held_group_never_shares_a_person_with_a_group_found_in_the_frame():
+    tracker = GroupTracker(GroupTrackerParams(confirm_s=0.0, hold_s=1.0, member_hold_s=0.0))
+    people = ["t1", "t2", "t3", "t4", "t5"]
+    r = tracker.update(stamp(0), [("t1", "t2", "t3"), ("t4", "t5")], present=people)
+    ids = {m: g for g, ms in confirmed_groups(r).items() for m in ms}
+    r = tracker.update(stamp(1), [("t3", "t4", "t5")], present=people)  # t3 joins the pair (Jaccard 2/3)
+    groups = confirmed_groups(r)
+    assert groups == {ids["t4"]: ("t3", "t4", "t5"), ids["t1"]: ("t1", "t2")}  # the held trio without t3
+    members = [m for ms in groups.values() for m in ms]
+    assert len(members) == len(set(members))
+
+
+def test_a_member_missing_for_a_frame_stays_a_member_for_member_hold_s():
+    tracker = GroupTracker(GroupTrackerParams(confirm_s=0.5, member_hold_s=0.3, hold_s=0.0))
+    people = ["t1", "t2", "t3", "t4"]
+    for k in range(6):
+        r = tracker.update(stamp(k), [("t1", "t2", "t3", "t4")], present=people)
+    (gid,) = confirmed_groups(r)
+    for k in (6, 7, 8):  # t4 found alone for 0.3 s: still a member
+        r = tracker.update(stamp(k), [("t1", "t2", "t3")], present=people)
+        assert confirmed_groups(r) == {gid: ("t1", "t2", "t3", "t4")}
+    r = tracker.update(stamp(9), [("t1", "t2", "t3")], present=people)  # 0.4 s: let go
+    assert confirmed_groups(r) == {gid: ("t1", "t2", "t3")}
+    # a member the frame does not have is not held, and one in another confirmed group is not either
+    tracker = GroupTracker(GroupTrackerParams(confirm_s=0.0, member_hold_s=1.0, hold_s=0.0))
+    tracker.update(stamp(0), [("t1", "t2", "t3"), ("t5", "t6")], present=people + ["t5", "t6"])
+    r = tracker.update(stamp(1), [("t1", "t2")], present=["t1", "t2", "t5", "t6"])
+    assert sorted(confirmed_groups(r).values()) == [("t1", "t2")]  # t3 absent; (t5, t6) missed, no hold_s
+    r = tracker.update(stamp(2), [("t1", "t2"), ("t3", "t5", "t6")], present=["t1", "t2", "t3", "t5", "t6"])
+    assert sorted(confirmed_groups(r).values()) == [("t1", "t2"), ("t3", "t5", "t6")]
+
+
+def test_a_pair_splitting_off_unconfirmed_does_not_take_members_from_a_confirmed_group():
+    # GROWL splits a group of four into two pairs for a frame: the new pair is not confirmed, so the
+    # four stay published whole while member_hold_s lasts.
+    tracker = GroupTracker(GroupTrackerParams(confirm_s=0.5, member_hold_s=1.0, hold_s=1.0))
+    people = ["t1", "t2", "t3", "t4"]
+    for k in range(6):
+        r = tracker.update(stamp(k), [("t1", "t2", "t3", "t4")], present=people)
+    (gid,) = confirmed_groups(r)
+    r = tracker.update(stamp(6), [("t1", "t2"), ("t3", "t4")], present=people)
+    assert confirmed_groups(r) == {gid: ("t1", "t2", "t3", "t4")}
+    (pair,) = [g for g in r.groups if not g.confirmed]  # seen, but its members are held: not published
+    assert pair.seen_now and not pair.published and len(pair.members) < 2
+    # the published groups and tentative ones never share a person (the groups payload refuses that)
+    r = tracker.update(stamp(7), [("t1", "t2"), ("t3", "t4", "t5")], present=people + ["t5"])
+    listed = [m for g in r.groups if g.published for m in g.members]
+    assert len(listed) == len(set(listed)) and ("t5",) not in [g.members for g in r.groups if g.published]
+    assert confirmed_groups(r) == {gid: ("t1", "t2", "t3", "t4")}
+
+
+class ScriptedGrouping:
+    """Test double for a grouping method: frame k's groups from a script (no probabilities)."""
+
+    model_id = "scripted"
+    sha256 = ""
+
+    def __init__(self, script: list[list[tuple[str, ...]]]) -> None:
+        self.script = script
+        self.k = 0
+
+    def predict_with_probabilities(self, frame):
+        groups = self.script[min(self.k, len(self.script) - 1)]
+        self.k += 1
+        return tuple(groups), None
+
+
+def test_grouper_payloads_with_holds_decode_and_keep_the_group_through_flicker():
+    # A group of four for 1 s, then a pair splits off for a frame, one member drops out for a frame,
+    # and the whole group is missed for a frame: the published partition stays the same and every
+    # payload passes the decoder's checks (a person in at most one of groups + tentative).
+    from common.messages import groups as groups_codec
+    from common.messages.people import People, PersonEntry
+    from services.grouper.step_payload import GrouperStep
+
+    four = ("t1", "t2", "t3", "t4")
+    script = [[four]] * 12 + [[("t1", "t2"), ("t3", "t4")], [("t1", "t2", "t3")], [], [four]]
+    step = GrouperStep("scripted", ScriptedGrouping(script), tracking=GroupTrackerParams())
+    people = tuple(PersonEntry(f"t{i}", float(i), 0.0, 0.0) for i in range(1, 6))
+    published = []
+    for k in range(len(script)):
+        out = step(People("r1", k, stamp(k), people, source="test"), stamp(k))
+        back = groups_codec.decode(groups_codec.encode(out))
+        published.append({g.id: g.members for g in back.groups})
+    confirmed_at = next(i for i, p in enumerate(published) if p)
+    assert confirmed_at == 10  # confirm_s = 1.0 s
+    assert all(p == published[confirmed_at] for p in published[confirmed_at:]), published
+    assert list(published[-1].values()) == [four]

@@ -125,7 +125,10 @@ def test_group_is_tentative_until_confirmed_then_keeps_its_id():
 
 
 def test_group_id_survives_a_brief_miss_and_a_member_change():
-    step = GrouperStep("pairs-below", PairsBelow(), tracking=AT_ONCE)
+    # holds off: a missed group is not published while it coasts, members are the frame's own (the holds
+    # are tested in tests/test_group_tracker.py)
+    no_holds = GroupTrackerParams(confirm_s=0.0, hold_s=0.0, member_hold_s=0.0)
+    step = GrouperStep("pairs-below", PairsBelow(), tracking=no_holds)
     four = [(0.0, 0.0, 0.0), (0.5, 0.0, 3.1), (0.2, 0.5, 0.0), (0.3, -0.5, 0.0), (3.0, 3.0, 0.0)]
     apart = [(x + 5.0, y, t) for x, y, t in four]  # nobody below x = 1: no group this frame
     three = [*four[:3], (4.0, 0.0, 0.0), (3.0, 3.0, 0.0)]  # p3 walked off: 3 of 4 stay

@@ -75,7 +75,9 @@ def pipeline(tmp_path_factory):
     try:
         p.start_router()
         p.start("detector", "-m", "services.detector", "--backend", "depth")
-        p.start("orientation", "-m", "services.orientation")
+        # The scene world teleports everyone every 0.5 s: a track published through a miss would be a ghost of
+        # the last scene (and, without a box, unmatched by the box-based score), so off, as --confirm-s 0 below.
+        p.start("orientation", "-m", "services.orientation", "--publish-coasting-s", "0")
         p.start("grouper", "-m", "services.grouper", "--method", "growl", "--confirm-s", "0")  # as the per-frame chain
         wait_services(p, set(SERVICES), 90)
         p.inbox = Inbox()
@@ -175,6 +177,7 @@ def test_the_services_group_exactly_as_the_offline_chain(pipeline):
     once every track the missed frame could have touched has ended or been confirmed in both
     (``HISTORY`` frames: a coasting track's lifetime plus its confirmation)."""
     import math
+    from dataclasses import replace
 
     from services.detector.backends import make_backend
     from services.grouper.group_tracking import GroupTrackerParams
@@ -183,7 +186,8 @@ def test_the_services_group_exactly_as_the_offline_chain(pipeline):
     from services.orientation.tracking import TrackerParams
     from services.pipeline.chain import build_chain
 
-    tracking = TrackerParams()  # the orientation service's defaults; the grouper's as started above (--confirm-s 0)
+    # the orientation service's defaults but --publish-coasting-s 0; the grouper's as started above (--confirm-s 0)
+    tracking = replace(TrackerParams(), publish_coasting_s=0.0)
     history = math.ceil(tracking.max_age_s * 10) + tracking.min_hits  # frames at the demo's 10 fps
     parts = (make_backend("depth"), OrientationModel.load(), "growl", make_method("growl"))
     chain = build_chain(*parts, tracking=tracking, group_tracking=GroupTrackerParams(confirm_s=0.0))

@@ -76,9 +76,15 @@ def frame_of(
 
 
 def ids_by_actor(out: people.People, boxes: dict) -> dict[str, str]:
-    """Published track id of each actor (matched by its detection box)."""
+    """Published track id of each detected actor (matched by its detection box; a track published
+    through a detector miss has none)."""
     by_box = {tuple(b): pid for pid, b in boxes.items()}
-    return {by_box[tuple(p.box)]: p.id for p in out.people}
+    return {by_box[tuple(p.box)]: p.id for p in out.people if p.box is not None}
+
+
+def coasting_ids(out: people.People) -> list[str]:
+    """Ids published without a detection: tracks missed in view within publish_coasting_s."""
+    return [p.id for p in out.people if p.detection is None]
 
 
 def run(step: OrientationStep, dets: Detections, cam: CameraFrame) -> people.People:
@@ -113,17 +119,25 @@ def test_ids_stay_with_a_walking_person_and_tracks_carry_age_hits_velocity():
 
 def test_a_two_frame_miss_keeps_the_id_and_an_expired_track_comes_back_with_a_new_one():
     step = OrientationStep(FacingCamera(), report=Events())
-    ids = []
+    ids, outs = [], []
     for k in range(10):
         dets, cam, boxes = frame_of(walkers(k), k, hide=("walker",) if k in (5, 6) else ())
-        ids.append(ids_by_actor(run(step, dets, cam), boxes))
-    assert "walker" not in ids[5] and "walker" not in ids[6]  # a coasting track is not published
+        outs.append(run(step, dets, cam))
+        ids.append(ids_by_actor(outs[-1], boxes))
+    assert "walker" not in ids[5] and "walker" not in ids[6]  # not detected ...
+    # ... but published through the miss (publish_coasting_s = 0.5 s), at the track's prediction
+    assert coasting_ids(outs[5]) == coasting_ids(outs[6]) == [ids[4]["walker"]]
+    walker6 = next(p for p in outs[6].people if p.detection is None)
+    x6, y6, _ = walkers(6)["walker"]
+    assert math.hypot(walker6.x - x6, walker6.y - y6) < 0.2 and walker6.depth_m is None
     assert ids[7]["walker"] == ids[4]["walker"] and ids[9]["walker"] == ids[4]["walker"]
     # the walker leaves for longer than max_age_s (1.5 s): their track ends; back, they get a new id
     first = ids[4]["walker"]
     for k in range(10, 27):
         dets, cam, boxes = frame_of(walkers(9), k, hide=("walker",))
-        ids.append(ids_by_actor(run(step, dets, cam), boxes))
+        out = run(step, dets, cam)
+        ids.append(ids_by_actor(out, boxes))
+        assert coasting_ids(out) == ([first] if k <= 14 else [])  # published 0.5 s after the last hit (k = 9)
     assert ids[-1]["stander"] == ids[4]["stander"]
     back = []
     for k in range(27, 30):
@@ -220,7 +234,8 @@ def test_an_empty_frame_lets_tracks_coast_with_one_event():
         dets, cam, boxes = frame_of(walkers(k), k)
         before = ids_by_actor(run(step, dets, cam), boxes)
     dets, cam, _ = frame_of(walkers(3), 3, hide=("walker", "stander"))
-    assert run(step, dets, cam).people == ()
+    out = run(step, dets, cam)  # nobody detected: both published through the miss, without detections
+    assert sorted(coasting_ids(out)) == sorted(before.values()) and len(out.people) == 2
     assert events.causes() == ["empty frame"] and "2 track(s) coast" in events.got[0][1]
     dets, cam, boxes = frame_of(walkers(4), 4)
     assert ids_by_actor(run(step, dets, cam), boxes) == before
@@ -234,9 +249,11 @@ def test_nan_positions_are_dropped_with_one_event_and_the_others_tracked():
     out = tracks.update(T0 + 2 * DT_NS, [good, MeasuredPerson(float("nan"), 1.0, 0.0), MeasuredPerson(4.0, float("inf"), 0.0)])
     assert [e.cause for e in out.events] == ["bad measurement"]
     assert "position (nan, 1.0) is not finite" in out.events[0].message and "1 more" in out.events[0].message
-    assert [p.input_index for p in out.published] == [0]
+    # the good one measured; the one at (3, 1), whose measurement was dropped, through the miss
+    assert [p.input_index for p in out.published] == [0, None]
+    assert out.published[1].x == pytest.approx(3.0, abs=0.05) and out.published[1].y == pytest.approx(1.0, abs=0.05)
     out = tracks.update(T0 + 3 * DT_NS, [MeasuredPerson(2.0, 0.0, float("nan"))])  # facing lost: the track's kept
-    assert [e.cause for e in out.events] == ["bad measurement"] and len(out.published) == 1
+    assert [e.cause for e in out.events] == ["bad measurement"] and [p.input_index for p in out.published] == [0, None]
     assert out.published[0].theta == pytest.approx(0.0) and out.published[0].x == 2.0
 
 
@@ -278,8 +295,35 @@ def test_serve_flags_and_env_overrides_make_the_tracker_params(monkeypatch):
     assert parse("--tracking", "off") is None
     got = parse("--min-hits", "2", "--max-age-s", "3", "--facing-time-constant-s", "0", "--fuse-heading", "on")
     assert (got.min_hits, got.max_age_s, got.orientation_time_constant_s, got.fuse_heading) == (2, 3.0, 0.0, True)
+    assert parse("--publish-coasting-s", "0").publish_coasting_s == 0.0
     monkeypatch.setenv("GROWL_TRACK_MIN_HITS", "1")
+    monkeypatch.setenv("GROWL_TRACK_PUBLISH_COASTING_S", "0.2")
     monkeypatch.setenv("GROWL_TRACKING", "on")
-    assert parse().min_hits == 1
+    assert parse().min_hits == 1 and parse().publish_coasting_s == 0.2
+    with pytest.raises(UserError, match="publish_coasting_s: must be a finite number"):
+        parse("--publish-coasting-s", "nan")
     with pytest.raises(UserError, match="min_hits: must be an integer >= 1"):
         parse("--min-hits", "0")
+
+
+def test_a_robot_that_looks_away_for_longer_than_max_age_gets_the_same_ids_back():
+    """The robot turns 120 deg away and back at 60 deg/s, 4 s away from two standing people (max_age_s is
+    1.5 s): out of the camera's view their tracks are kept in odom, not published, and paired again."""
+    room = {"a": (3.0, 0.5, math.pi), "b": (3.4, -0.7, 2.5)}
+    step = OrientationStep(FacingCamera(), report=Events())
+    rate = math.radians(60.0) * 0.1
+
+    def yaw(k: int) -> float:
+        return min(k * rate, math.radians(120)) if k < 30 else max(math.radians(120) - (k - 30) * rate, 0.0)
+
+    ids, published = [], []
+    for k in list(range(3)) + list(range(3, 55)):
+        pose = OdomPose(0.0, 0.0, yaw(max(k - 3, 0)), "odom")
+        dets, cam, boxes = frame_of(room, k, pose)
+        out = run(step, dets, cam)
+        ids.append(ids_by_actor(out, boxes))
+        published.append(len(out.people))
+    assert set(ids[2]) == {"a", "b"}
+    away = [i for i, d in enumerate(ids) if not d]
+    assert len(away) >= 30 and all(published[i] == 0 for i in away)  # > 3 s unseen, nobody published
+    assert ids[-1] == ids[2]

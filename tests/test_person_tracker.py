@@ -430,3 +430,110 @@ def test_sparse_gating_gives_the_dense_assignment(n, monkeypatch):
         assert sorted(got.matches) == expected
         assert set(got.unmatched_tracks) == set(range(n)) - {r for r, _ in expected}
         assert set(got.unmatched_measurements) == set(range(len(z))) - {c for _, c in expected}
+
+
+# --- where the camera could see: out of view and occluded tracks (visibility.TrackView) ---------------------------
+
+from common.camera import DEFAULT_CAMERA  # noqa: E402
+from services.orientation.tracking.kalman import cap_uncertainty  # noqa: E402
+from services.orientation.tracking.visibility import TrackView  # noqa: E402
+
+
+def test_track_view_field_of_view_and_occlusion_worked_examples():
+    view = TrackView.from_camera(DEFAULT_CAMERA)  # +-31.3 deg, camera at the origin looking along +x
+    assert view.left_rad == pytest.approx(math.atan2(319.5, 525.0))
+    pts = np.array([[3.0, 0.0], [3.0, 1.5], [3.0, 1.9], [-3.0, 0.0], [3.0, -1.5], [3.0, -1.9]])
+    # 1.5 m aside at 3 m is 26.6 deg, inside by more than the 0.4 m margin (6.8 deg at 3.35 m)? 26.6 + 6.8 > 31.3: no
+    np.testing.assert_array_equal(view.in_field_of_view(pts), [True, False, False, False, False, False])
+    assert view.in_field_of_view(np.array([[3.0, 1.0]]))[0]  # 18.4 deg + 7.2 deg margin < 31.3 deg
+    turned = TrackView.from_camera(DEFAULT_CAMERA, 1.0, 2.0, math.pi / 2)  # at (1, 2) looking along +y
+    assert turned.in_field_of_view(np.array([[1.0, 5.0]]))[0] and not turned.in_field_of_view(np.array([[4.0, 2.0]]))[0]
+    # behind a measured person (same bearing, 1.5 m nearer): occluded; beside them, or nearer, not
+    behind = np.array([[4.0, 0.1], [4.0, 1.5], [2.0, 0.0]])
+    np.testing.assert_array_equal(view.occluded(behind, np.array([[2.5, 0.0]])), [True, False, False])
+    np.testing.assert_array_equal(view.could_see(behind, np.array([[2.5, 0.0]])), [False, True, True])
+    assert not view.occluded(behind, np.zeros((0, 2))).any()
+
+
+def test_a_person_out_of_view_keeps_their_track_for_unseen_max_age_and_gets_the_id_back():
+    # The robot looks away (a turning robot): a standing person is out of view for 10 s, far beyond
+    # max_age_s = 1.5 s. In view again, they are paired with their old track at once.
+    params = TrackerParams(unseen_max_age_s=30.0)
+    tracker = PersonTracker(params)
+    toward = TrackView.from_camera(DEFAULT_CAMERA)
+    away = TrackView.from_camera(DEFAULT_CAMERA, yaw=math.pi)
+    for k in range(5):
+        r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.5, 0.0)], toward)
+    (t,) = r.tracks
+    for k in range(5, 105):
+        r = tracker.update(stamp(k), [], away)
+        assert [x.track_id for x in r.tracks] == [t.track_id]
+        assert not r.tracks[0].in_view and not r.tracks[0].seeable
+    r = tracker.update(stamp(105), [MeasuredPerson(3.1, 0.45, 0.0)], toward)
+    assert [(x.track_id, x.measurement_index) for x in r.tracks] == [(t.track_id, 0)]
+    # without a view the same gap is a miss in plain view: the track ended after max_age_s
+    tracker = PersonTracker(params)
+    for k in range(5):
+        tracker.update(stamp(k), [MeasuredPerson(3.0, 0.5, 0.0)])
+    for k in range(5, 105):
+        r = tracker.update(stamp(k), [])
+    assert r.tracks == ()
+    # and an out-of-view track still ends after unseen_max_age_s
+    tracker = PersonTracker(TrackerParams(unseen_max_age_s=5.0))
+    for k in range(5):
+        tracker.update(stamp(k), [MeasuredPerson(3.0, 0.5, 0.0)], toward)
+    alive = [bool(tracker.update(stamp(k), [], away).tracks) for k in range(5, 60)]
+    assert alive.index(False) == 50  # the last hit at k=4; 5.0 s later (k=54) it still lives, at k=55 it ends
+
+
+def test_a_missed_track_in_plain_view_still_ends_after_max_age_even_with_a_long_unseen_max_age():
+    tracker = PersonTracker(TrackerParams(max_age_s=1.0, unseen_max_age_s=30.0))
+    view = TrackView.from_camera(DEFAULT_CAMERA)
+    for k in range(5):
+        tracker.update(stamp(k), [MeasuredPerson(3.0, 0.0, 0.0)], view)
+    alive = [bool(tracker.update(stamp(k), [], view).tracks) for k in range(5, 20)]
+    assert alive.index(False) == 10  # 1.0 s after the last hit
+
+
+def test_a_person_hidden_behind_a_nearer_one_keeps_their_track():
+    params = TrackerParams(unseen_max_age_s=30.0)
+    tracker = PersonTracker(params)
+    view = TrackView.from_camera(DEFAULT_CAMERA)
+    front, back = MeasuredPerson(2.0, 0.0, 0.0), MeasuredPerson(4.0, 0.1, 0.0)
+    for k in range(5):
+        r = tracker.update(stamp(k), [front, back], view)
+    ids = {round(t.x): t.track_id for t in r.tracks}
+    for k in range(5, 55):  # 5 s behind the front person, who stays measured
+        r = tracker.update(stamp(k), [front], view)
+        assert len(r.tracks) == 2
+    r = tracker.update(stamp(55), [front, MeasuredPerson(4.0, 0.2, 0.0)], view)
+    assert {round(t.x): t.track_id for t in r.tracks} == ids
+
+
+def test_out_of_view_velocity_decays_and_uncertainty_is_capped():
+    # A walker (1 m/s) goes out of view: with coast_velocity_time_constant_s = 1 s the track moves at
+    # most about 1 m more, not 10 m in 10 s; its position uncertainty stays at max_position_std_m.
+    params = TrackerParams(unseen_max_age_s=30.0, coast_velocity_time_constant_s=1.0, max_position_std_m=0.3)
+    tracker = PersonTracker(params)
+    toward, away = TrackView.from_camera(DEFAULT_CAMERA), TrackView.from_camera(DEFAULT_CAMERA, yaw=math.pi)
+    for k in range(30):
+        r = tracker.update(stamp(k), [MeasuredPerson(2.0, -1.0 + 0.1 * k, 0.0)], toward)
+    y_last = r.tracks[0].y
+    for k in range(30, 130):
+        r = tracker.update(stamp(k), [], away)
+    assert 0.5 < r.tracks[0].y - y_last < 1.2 and r.tracks[0].speed_mps < 0.01
+    cov = tracker._table.cov[0]
+    assert max(cov[0, 0], cov[1, 1]) == pytest.approx(0.09, rel=1e-6)
+
+
+def test_cap_uncertainty_scales_only_what_exceeds_the_caps_and_stays_positive_definite():
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(6, 4, 4))
+    p = a @ np.swapaxes(a, 1, 2) * 5 + np.eye(4) * 0.01
+    capped = cap_uncertainty(p, 0.09, 1.0)
+    assert (np.maximum(capped[:, 0, 0], capped[:, 1, 1]) <= 0.09 + 1e-12).all()
+    assert (np.maximum(capped[:, 2, 2], capped[:, 3, 3]) <= 1.0 + 1e-12).all()
+    assert (np.linalg.eigvalsh(capped) > 0).all()
+    np.testing.assert_allclose(capped, np.swapaxes(capped, 1, 2))
+    small = np.eye(4)[None] * 0.01
+    np.testing.assert_array_equal(cap_uncertainty(small, 0.09, 1.0), small)  # under the caps: unchanged

@@ -9,6 +9,15 @@ a track unseen for more than ``dropout_s`` dissolves. A track is confirmed once 
 over ``confirm_s`` (first to last sighting), so that a one-frame grouping error is never published
 as a group.
 
+Holding (``hold_s``, ``member_hold_s``; 0 = off): a grouping method run frame by frame flickers at
+the margin (a member at the back of a formation drops out of its group for a frame, a pair is
+found in every other frame), and each flicker changes the published partition twice. A confirmed
+track missed in a frame stays published (``GroupTrack.held``) with its last members for up to
+``hold_s`` after its last sighting; a member missing from its track's group stays a member for up
+to ``member_hold_s`` after it was last seen in it. Either only with people who are in this frame
+(``present``) and in no group found in it: a hold never puts one person in two groups, nor
+publishes someone the frame does not have.
+
 Like the person trackers, ``update`` never raises on a frame: a stamp not newer than the last is
 skipped, a jump of more than ``max_time_jump_s`` resets the tracks, and malformed groups (fewer than
 two distinct members, a member already in another group of the frame) are dropped, each with a
@@ -19,8 +28,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass, fields
+from collections.abc import Collection, Sequence
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -48,12 +57,23 @@ class GroupTrackerParams:
     - ``confirm_s``: seconds from a track's first to its last sighting before it is confirmed.
     - ``dropout_s``: seconds a track may go unseen before it dissolves.
     - ``max_time_jump_s``: a frame newer than the last by more than this resets every track.
+    - ``hold_s``: seconds a confirmed track missed in a frame stays published with its last members
+      (those present and in no group found in the frame); 0: a track is published only when seen.
+    - ``member_hold_s``: seconds a member missing from its track's group stays a published member
+      (while present and in no other group found in the frame); 0: members are the frame's own.
+    - ``tentative_dropout_s``: seconds a track not yet confirmed may go unseen before it dissolves
+      (at most ``dropout_s``): a grouping that flickers (a pair split off a group every few
+      frames) would otherwise keep its tentative track alive across the gaps until it is "seen
+      over ``confirm_s``" and published.
     """
 
     min_jaccard: float = 0.5
     confirm_s: float = 1.0
-    dropout_s: float = 1.0
+    dropout_s: float = 1.5
     max_time_jump_s: float = 2.0
+    hold_s: float = 1.0
+    member_hold_s: float = 1.5
+    tentative_dropout_s: float = 0.1
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -70,8 +90,13 @@ class GroupTrackerParams:
 class GroupTrack:
     """One live group track after a frame.
 
-    ``members`` are those of its last sighting; ``input_index`` is the index of the frame's group
-    that continued it, or None when it was not seen in this frame.
+    ``members`` are those of its last sighting plus any held members; ``input_index`` is the index
+    of the frame's group that continued it, or None when it was not seen in this frame; ``held``:
+    not seen in this frame but published all the same (``hold_s``), with ``members`` those of its
+    last members the frame has. ``published``: what a service lists this frame, as a group if
+    ``confirmed``, else as tentative. The published tracks' ``members`` are disjoint: a tentative
+    track seen in the frame lists only its members that no confirmed track holds, and is not
+    published when fewer than two are left.
     """
 
     group_id: str
@@ -81,6 +106,8 @@ class GroupTrack:
     age_s: float
     confirmed: bool
     input_index: int | None
+    held: bool = False
+    published: bool = False
 
     @property
     def seen_now(self) -> bool:
@@ -108,6 +135,7 @@ class _Track:
     first_seen_ns: int
     last_seen_ns: int
     confirmed: bool
+    member_seen_ns: dict[str, int] = field(default_factory=dict)  # member -> last frame it was seen in this group
 
 
 def jaccard_matrix(a: Sequence[frozenset[str]], b: Sequence[frozenset[str]]) -> np.ndarray:
@@ -175,8 +203,14 @@ class GroupTracker:
         self._last_groups = ()
         return GroupTrackingResult(self._clock.last_stamp_ns, (), dissolved, (f"{reason}: group tracks reset",))
 
-    def update(self, stamp_ns: int, groups: Sequence[Sequence[str]]) -> GroupTrackingResult:
-        """Advance the group tracks to ``stamp_ns`` (ns) with this frame's groups of member track ids."""
+    def update(
+        self, stamp_ns: int, groups: Sequence[Sequence[str]], present: Collection[str] | None = None
+    ) -> GroupTrackingResult:
+        """Advance the group tracks to ``stamp_ns`` (ns) with this frame's groups of member track ids.
+
+        ``present``: the ids of this frame's people; a held group or member must be among them
+        (None: anyone may be held).
+        """
         verdict = self._clock.advance(stamp_ns)
         reasons = [verdict.reason] if verdict.reason else []
         if verdict.action == "skip":
@@ -202,30 +236,70 @@ class GroupTracker:
             if row is None:
                 continue
             t = self._tracks[row]
+            for m in members:
+                t.member_seen_ns[m] = stamp_ns
             t.members, t.last_seen_ns = members, stamp_ns
             t.confirmed = t.confirmed or (stamp_ns - t.first_seen_ns) / NS_PER_S >= prm.confirm_s
             seen_rows[row] = index
+        # People a hold may not claim: members of the groups published this frame. A group not yet
+        # confirmed (e.g. two members splitting off for a frame) does not take them from a confirmed one.
+        taken = {m for k, (_, members) in enumerate(kept) for m in members if self._confirmed_after(k, matched_track_of)}
+        here = None if present is None else set(present)
+        for row in seen_rows:
+            t = self._tracks[row]
+            if t.confirmed:
+                kept_on = self._held_members(t, stamp_ns, taken, here, set(t.members))
+                taken.update(kept_on)  # one person in one group: a later track cannot hold them too
+                t.members = tuple(sorted(t.members + kept_on))
 
-        survivors: list[tuple[_Track, int | None]] = []
+        survivors: list[tuple[_Track, int | None, tuple[str, ...] | None]] = []
         for row, t in enumerate(self._tracks):
-            if row in seen_rows or (stamp_ns - t.last_seen_ns) / NS_PER_S <= prm.dropout_s:
-                survivors.append((t, seen_rows.get(row)))
+            since_s = (stamp_ns - t.last_seen_ns) / NS_PER_S
+            if row in seen_rows:
+                survivors.append((t, seen_rows[row], None))
+            elif since_s <= (prm.dropout_s if t.confirmed else min(prm.dropout_s, prm.tentative_dropout_s)):
+                held = None
+                if t.confirmed and since_s <= prm.hold_s:
+                    keep = tuple(m for m in t.members if m not in taken and (here is None or m in here))
+                    if len(keep) >= 2:
+                        held = keep
+                        taken.update(keep)
+                survivors.append((t, None, held))
             else:
                 dissolved.append(t.group_id)
         for k, (index, members) in enumerate(kept):
             if k not in matched_track_of:
-                survivors.append((_Track(new_group_id(), members, stamp_ns, stamp_ns, prm.confirm_s <= 0), index))
-        self._tracks = [t for t, _ in survivors]
-        self._last_groups = tuple(
-            GroupTrack(
-                t.group_id,
-                t.members,
-                t.first_seen_ns,
-                t.last_seen_ns,
-                (stamp_ns - t.first_seen_ns) / NS_PER_S,
-                t.confirmed,
-                index,
-            )
-            for t, index in survivors
-        )
+                track = _Track(new_group_id(), members, stamp_ns, stamp_ns, prm.confirm_s <= 0, dict.fromkeys(members, stamp_ns))
+                survivors.append((track, index, None))
+        self._tracks = [t for t, _, _ in survivors]
+        self._last_groups = tuple(self._output(t, index, held, taken, stamp_ns) for t, index, held in survivors)
         return GroupTrackingResult(stamp_ns, self._last_groups, tuple(dissolved), tuple(reasons))
+
+    @staticmethod
+    def _output(t: _Track, index: int | None, held: tuple[str, ...] | None, taken: set[str], stamp_ns: int) -> GroupTrack:
+        """One track's record after the frame; ``taken``: everyone in a confirmed group published in it."""
+        members, published = t.members, index is not None or held is not None
+        if held is not None:
+            members = held
+        elif index is not None and not t.confirmed:
+            members = tuple(m for m in t.members if m not in taken)  # a confirmed track holds the others
+            published = len(members) >= 2
+        age_s = (stamp_ns - t.first_seen_ns) / NS_PER_S
+        return GroupTrack(
+            t.group_id, members, t.first_seen_ns, t.last_seen_ns, age_s, t.confirmed, index, held is not None, published
+        )
+
+    def _confirmed_after(self, k: int, matched_track_of: dict[int, int]) -> bool:
+        """Whether the frame's ``k``-th usable group belongs to a confirmed track after this frame."""
+        row = matched_track_of.get(k)
+        return self.params.confirm_s <= 0 if row is None else self._tracks[row].confirmed
+
+    def _held_members(self, t: _Track, stamp_ns: int, taken: set[str], here: set[str] | None, seen: set[str]) -> tuple[str, ...]:
+        """Members of ``t`` missing from its group this frame that ``member_hold_s`` keeps (sorted);
+        forgets those held too long."""
+        hold_s = self.params.member_hold_s
+        for m in [m for m, ns in t.member_seen_ns.items() if (stamp_ns - ns) / NS_PER_S > hold_s]:
+            del t.member_seen_ns[m]
+        if hold_s <= 0:
+            return ()
+        return tuple(sorted(m for m in t.member_seen_ns if m not in seen and m not in taken and (here is None or m in here)))

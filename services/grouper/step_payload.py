@@ -115,15 +115,15 @@ class GrouperStep:
         members, probs = self._group(state, frame, msg.stamp_ns)
         state.last_stamp_ns = msg.stamp_ns
         probs = self._checked(probs, n)
-        result = state.tracker.update(msg.stamp_ns, members)
+        result = state.tracker.update(msg.stamp_ns, members, frame.ids)
         for reason in result.reasons:
             log.info("robot %s: %s", msg.robot, reason)
         entry = _entry_maker(frame, probs)
         confirmed: list[GroupEntry] = []
         tentative: list[GroupEntry] = []
         for track in result.groups:
-            if not track.seen_now:
-                continue  # coasting through a brief miss: keeps its id, not published
+            if not track.published:
+                continue  # coasting through a brief miss: keeps its id, not published unless held
             made = entry(track.group_id, track.members, track.first_seen_ns, track.age_s)
             (confirmed if track.confirmed else tentative).append(made)
         return self._payload(msg, frame, received_ns, probs, tuple(confirmed), tuple(tentative))

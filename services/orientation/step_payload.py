@@ -105,7 +105,7 @@ class OrientationStep:
             odom = dets.odom if dets.odom is not None else depth.odom
             pose = None if odom is None else Pose2D(odom.x, odom.y, odom.yaw)
             measured = [MeasuredPerson(p.x, p.y, p.theta) for p in placed]
-            tracks = state.update(dets.stamp_ns, measured, pose, ROBOT_FRAME if odom is None else odom.frame_id)
+            tracks = state.update(dets.stamp_ns, measured, pose, ROBOT_FRAME if odom is None else odom.frame_id, camera)
             for event in tracks.events:
                 self.report(event.cause, f"robot {dets.robot!r} seq {dets.seq}: {event.message}")
             people, frame_id = _tracked(placed, tracks), tracks.frame_id
@@ -135,11 +135,15 @@ def _untracked(placed: list[PlacedPerson]) -> tuple[PersonEntry, ...]:
 
 def _tracked(placed: list[PlacedPerson], tracks: FrameTracks) -> tuple[PersonEntry, ...]:
     """The frame's confirmed, measured tracks as people (in detection order): track id, the measured
-    position in the tracks' frame, the track's facing, the detection it was measured from."""
+    position in the tracks' frame, the track's facing, the detection it was measured from; then
+    the tracks briefly missed in view (``publish_coasting_s``), at their prediction, no detection."""
     out = []
     for t in tracks.published:
-        p = placed[t.input_index]
         info = TrackInfo(age_s=t.track.age_s, hits=t.track.hits, vx=t.track.vx, vy=t.track.vy)
+        if t.input_index is None:  # missed by the detector this frame: the track's prediction, no detection
+            out.append(PersonEntry(t.track.track_id, t.x, t.y, t.theta, None, None, info))
+            continue
+        p = placed[t.input_index]
         out.append(PersonEntry(t.track.track_id, t.x, t.y, t.theta, p.detection, _depth(p), info))
     return tuple(out)
 

@@ -77,6 +77,13 @@ def add_tracking_arguments(parser: argparse.ArgumentParser) -> None:
         help="seconds a track survives unmeasured, e.g. occluded (env GROWL_TRACK_MAX_AGE_S; default %(default)s)",
     )
     parser.add_argument(
+        "--publish-coasting-s",
+        type=float,
+        default=float(env("GROWL_TRACK_PUBLISH_COASTING_S", str(d.publish_coasting_s))),
+        help="seconds a person missed in view is still published at the track's prediction, 0 = off "
+        "(env GROWL_TRACK_PUBLISH_COASTING_S; default %(default)s)",
+    )
+    parser.add_argument(
         "--facing-time-constant-s",
         type=float,
         default=float(env("GROWL_FACING_TIME_CONSTANT_S", str(d.orientation_time_constant_s))),
@@ -99,6 +106,7 @@ def tracking_from_args(args: argparse.Namespace) -> TrackerParams | None:
             TrackerParams(),
             min_hits=args.min_hits,
             max_age_s=args.max_age_s,
+            publish_coasting_s=args.publish_coasting_s,
             orientation_time_constant_s=args.facing_time_constant_s,
             fuse_heading=args.fuse_heading == "on",
         )

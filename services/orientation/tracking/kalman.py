@@ -52,6 +52,24 @@ def predict(x: np.ndarray, p: np.ndarray, dt: float, acceleration_psd: float) ->
     return x @ f.T, f @ p @ f.T + process_noise(dt, acceleration_psd)
 
 
+def cap_uncertainty(p: np.ndarray, max_position_var: float, max_velocity_var: float) -> np.ndarray:
+    """Covariances whose position and velocity variances are scaled down to at most the caps.
+
+    A track that coasts for many seconds (out of view) would otherwise grow a covariance so wide
+    that its gate takes anyone nearby and the ``ln det S`` term, not the distance, decides between
+    two such tracks. Each covariance is congruence-scaled, ``D P D`` with ``D`` diagonal (one factor
+    for the position block, one for the velocity block), so it stays symmetric positive definite and
+    keeps its correlations. ``p`` is (n, 4, 4); returns a new array.
+    """
+    pos = np.maximum(p[:, 0, 0], p[:, 1, 1])
+    vel = np.maximum(p[:, 2, 2], p[:, 3, 3])
+    sp = np.sqrt(np.minimum(1.0, max_position_var / np.maximum(pos, 1e-300)))
+    sv = np.sqrt(np.minimum(1.0, max_velocity_var / np.maximum(vel, 1e-300)))
+    d = np.stack([sp, sp, sv, sv], axis=1)  # (n, 4)
+    out: np.ndarray = p * d[:, :, None] * d[:, None, :]
+    return out
+
+
 def innovation_covariance(p: np.ndarray, measurement_var: float) -> np.ndarray:
     """(n, 2, 2) covariance of each track's predicted measurement: H P H^T + R."""
     return p[:, POSITION, POSITION] + measurement_var * np.eye(2)

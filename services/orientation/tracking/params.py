@@ -22,7 +22,11 @@ class TrackerParams:
     - ``measurement_std_m``: standard deviation of a measured floor position, m, per axis (the
       depth placement is within about 0.15 m at 3 m).
     - ``initial_velocity_std_mps``: standard deviation of the velocity of a newborn track, m/s
-      (people walk at up to about 1.5 m/s).
+      (people walk at up to about 1.5 m/s); also the cap on a coasting track's velocity
+      uncertainty when ``max_position_std_m`` is set.
+    - ``max_position_std_m``: cap on a track's predicted position standard deviation, m (0: no
+      cap). A track that coasts out of view for 15 s would otherwise be metres wide, and its gate
+      would take whoever comes into view near it (``kalman.cap_uncertainty``).
 
     Association (``association.py``):
 
@@ -37,7 +41,21 @@ class TrackerParams:
     - ``min_hits``: measurements a track needs before it is confirmed (sticky once reached).
     - ``tentative_max_misses``: frames a track that is not yet confirmed may go unmeasured before
       it is deleted (0: deleted at its first miss, so a one-frame false detection never lingers).
-    - ``max_age_s``: seconds a confirmed track may coast unmeasured (occlusion) before it expires.
+    - ``max_age_s``: seconds a confirmed track may go unmeasured while the camera could have seen
+      it (``visibility.TrackView``: in the field of view and not hidden behind a nearer person)
+      before it expires. Without a view every miss counts.
+    - ``unseen_max_age_s``: seconds a confirmed track may coast in all, most of it where the
+      camera could not see it (out of view, occluded), before it expires: a turning robot looks
+      away from a group for most of each turn, and the group is still there when it looks back.
+    - ``publish_coasting_s``: a confirmed track missed inside the camera's field of view (a
+      detector miss, a brief occlusion) is still published, at its predicted position and without a detection, for up to
+      this many seconds since its last measurement (0: only measured tracks are published). One
+      missed frame would otherwise take the person out of the payload and out of their group.
+    - ``coast_velocity_time_constant_s``: while a track coasts out of the camera's field of view,
+      its velocity decays with this time constant, s (0: kept), so that a long coast moves the
+      track by at most about speed times the constant: a standing person's velocity estimate is
+      noise, and extrapolating it for 15 s would carry the track metres away. (In view, a walker
+      missed for a few frames keeps walking.)
     - ``max_time_jump_s``: a frame newer than the last one by more than this resets every track
       (the stream was paused or replayed; predictions over such a gap mean nothing).
 
@@ -62,11 +80,15 @@ class TrackerParams:
     acceleration_psd: float = 0.5
     measurement_std_m: float = 0.15
     initial_velocity_std_mps: float = 1.0
+    max_position_std_m: float = 0.3
     gate_chi2: float = 9.21
     gate_max_distance_m: float = 1.5
     min_hits: int = 3
     tentative_max_misses: int = 0
     max_age_s: float = 1.5
+    unseen_max_age_s: float = 30.0
+    coast_velocity_time_constant_s: float = 1.0
+    publish_coasting_s: float = 0.5
     max_time_jump_s: float = 2.0
     orientation_time_constant_s: float = 0.1
     fuse_heading: bool = False
@@ -85,6 +107,7 @@ class TrackerParams:
             "gate_chi2",
             "gate_max_distance_m",
             "max_age_s",
+            "unseen_max_age_s",
             "max_time_jump_s",
         )
         for name in positive:
@@ -93,6 +116,9 @@ class TrackerParams:
         for name in (
             "acceleration_psd",
             "orientation_time_constant_s",
+            "max_position_std_m",
+            "coast_velocity_time_constant_s",
+            "publish_coasting_s",
             "heading_fusion_min_speed_mps",
             "heading_fusion_max_speed_mps",
         ):

@@ -24,6 +24,7 @@ from services.orientation.tracking.measurement import MeasuredPerson, screen
 from services.orientation.tracking.params import TrackerParams
 from services.orientation.tracking.result import TrackedPerson, TrackingResult
 from services.orientation.tracking.track_table import TrackTable
+from services.orientation.tracking.visibility import TrackView
 
 # One counter for the whole process: two trackers in one process (two robots) never hand out the
 # same id, and a reset tracker never gives an old id to a new person.
@@ -55,8 +56,14 @@ class PersonTracker:
         self._last_tracks = ()
         return TrackingResult(self._clock.last_stamp_ns, (), ended, (f"{reason}: tracks reset",), skipped=False)
 
-    def update(self, stamp_ns: int, people: Sequence[MeasuredPerson]) -> TrackingResult:
-        """Advance the tracks to ``stamp_ns`` (ns) with this frame's measured people."""
+    def update(self, stamp_ns: int, people: Sequence[MeasuredPerson], view: TrackView | None = None) -> TrackingResult:
+        """Advance the tracks to ``stamp_ns`` (ns) with this frame's measured people.
+
+        ``view`` says where the camera could see this frame (``visibility.TrackView``, in the
+        tracks' frame): a confirmed track missed where it could not be seen (out of view, behind a
+        nearer person) survives up to ``unseen_max_age_s``; one missed where it could be seen, up
+        to ``max_age_s``. Without a view every miss counts as seen.
+        """
         verdict = self._clock.advance(stamp_ns)
         reasons: list[str] = [verdict.reason] if verdict.reason else []
         if verdict.action == "skip":
@@ -92,9 +99,23 @@ class PersonTracker:
             )
 
         if a.unmatched_tracks:
-            table.misses[list(a.unmatched_tracks)] += 1
+            missed = np.array(a.unmatched_tracks, dtype=np.int64)
+            table.misses[missed] += 1
+            in_view = np.ones(len(missed), dtype=bool)
+            seen = in_view
+            if view is not None:
+                in_view = view.in_field_of_view(table.state[missed, :2])
+                seen = in_view & ~view.occluded(table.state[missed, :2], z)
+            table.missed_in_view_s[missed[seen]] += verdict.dt_s
+            table.in_view[missed] = in_view
+            table.seeable[missed] = seen
+            table.damp_velocity(missed[~seen], verdict.dt_s)  # a detector miss in plain view: the walker walks on
         unseen_s = (stamp_ns - table.last_hit_ns) / NS_PER_S
-        alive = (unseen_s <= prm.max_age_s) & (table.confirmed | (table.misses <= prm.tentative_max_misses))
+        alive = (
+            (table.missed_in_view_s <= prm.max_age_s + 1e-9)
+            & (unseen_s <= max(prm.unseen_max_age_s, prm.max_age_s))
+            & (table.confirmed | (table.misses <= prm.tentative_max_misses))
+        )
         ended.extend(table.keep(alive))
 
         born = [kept[c] for c in a.unmatched_measurements]

@@ -15,6 +15,9 @@ class TrackedPerson:
     the track this frame, or None while it coasts (then ``x``, ``y`` are the prediction).
     ``theta`` is the smoothed facing (None if the track never had a finite one); ``external_id`` is
     the id carried by the last measurement that updated the track (None if it carried none).
+    ``in_view``: the track was measured this frame, or its prediction lies inside the camera's
+    field of view; ``seeable``: also not hidden behind a nearer person (both always True without a
+    view).
     """
 
     track_id: str
@@ -29,6 +32,8 @@ class TrackedPerson:
     time_since_update_s: float
     measurement_index: int | None
     external_id: str | None
+    in_view: bool = True
+    seeable: bool = True
 
     @property
     def speed_mps(self) -> float:

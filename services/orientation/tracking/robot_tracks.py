@@ -5,9 +5,11 @@ judged against: the last stamp, the coordinate frame the tracks live in (``robot
 frame a camera frame's pose names) and the last robot pose. ``RobotTracks.update`` takes one frame's
 placed people in the robot frame, moves them into the odometry frame when the frame carries a pose,
 and advances the tracker. What the service publishes is ``FrameTracks.published``: the tracks that
-are confirmed **and** measured in this frame. A tentative track never reaches the grouper (that is
-what removes one-frame false detections), and a coasting track is not published either (its
-position would be a prediction and it has no detection box this frame).
+are confirmed **and** measured in this frame, and those missed for at most
+``TrackerParams.publish_coasting_s`` inside the camera's field of view (a detector miss, or a
+brief occlusion: published at the prediction, without a detection). A tentative track never reaches the grouper (that is what
+removes one-frame false detections); a track out of view or hidden behind someone nearer is kept
+(up to ``unseen_max_age_s``) but not published.
 
 Every unusual frame comes back as one ``TrackingEvent`` per cause, with a line that names it, so
 the service logs and counts it and keeps going:
@@ -32,12 +34,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from common.camera import CameraModel
 from common.frame_clock import NS_PER_S
 from services.orientation.tracking.measurement import MeasuredPerson
 from services.orientation.tracking.odom import Pose2D, PoseJumpLimits, people_to_odom, pose_jump_reason
 from services.orientation.tracking.params import TrackerParams
 from services.orientation.tracking.person_tracker import PersonTracker
 from services.orientation.tracking.result import TrackedPerson
+from services.orientation.tracking.visibility import TrackView
 
 ROBOT_FRAME = "robot"
 CAUSES = ("stale frame", "time jump", "frame change", "pose jump", "empty frame", "bad measurement")
@@ -55,9 +59,11 @@ class TrackingEvent:
 class PublishedTrack:
     """A confirmed track measured in this frame: the index of its measurement in the frame's input
     list, the measured position (m, in the tracks' frame), the track's facing (smoothed if the
-    parameters say so) and the track itself (id, age, hits, velocity)."""
+    parameters say so) and the track itself (id, age, hits, velocity). Or one missed where the
+    camera could see it, within ``publish_coasting_s``: ``input_index`` None and its predicted
+    position."""
 
-    input_index: int
+    input_index: int | None
     x: float
     y: float
     theta: float
@@ -86,9 +92,18 @@ class RobotTracks:
         self.pose: Pose2D | None = None
 
     def update(
-        self, stamp_ns: int, people: Sequence[MeasuredPerson], pose: Pose2D | None = None, frame_id: str = ROBOT_FRAME
+        self,
+        stamp_ns: int,
+        people: Sequence[MeasuredPerson],
+        pose: Pose2D | None = None,
+        frame_id: str = ROBOT_FRAME,
+        camera: CameraModel | None = None,
     ) -> FrameTracks:
-        """Track one frame's people (robot frame); ``pose`` is the robot's pose in ``frame_id``, or None."""
+        """Track one frame's people (robot frame); ``pose`` is the robot's pose in ``frame_id``, or None.
+
+        ``camera`` (the frame's camera model) tells the tracker where the camera could see: a track
+        out of its view or behind a nearer person is not ended by the miss (``TrackView``).
+        """
         frame_id = frame_id if pose is not None else ROBOT_FRAME
         last = self.last_stamp_ns
         if last is not None and stamp_ns <= last:
@@ -111,7 +126,11 @@ class RobotTracks:
         self.last_stamp_ns, self.frame_id, self.pose = stamp_ns, frame_id, pose
 
         placed = people_to_odom(pose, people) if pose is not None else list(people)
-        result = self.tracker.update(stamp_ns, placed)
+        view = None
+        if camera is not None:
+            at = pose if pose is not None and pose.is_finite() else Pose2D(0.0, 0.0, 0.0)
+            view = TrackView.from_camera(camera, at.x, at.y, at.yaw)
+        result = self.tracker.update(stamp_ns, placed, view)
         reasons = list(result.reasons)
         if time_jump and reasons:
             events.append(TrackingEvent("time jump", reasons.pop(0)))
@@ -124,10 +143,14 @@ class RobotTracks:
             events.append(TrackingEvent("empty frame", coast[0]))
 
         published = []
+        hold_s = self.params.publish_coasting_s
         for t in result.tracks:
             i = t.measurement_index
-            if not t.confirmed or i is None or t.theta is None:
+            if not t.confirmed or t.theta is None:
                 continue
-            published.append(PublishedTrack(i, placed[i].x, placed[i].y, t.theta, t))
-        published.sort(key=lambda p: p.input_index)
+            if i is not None:
+                published.append(PublishedTrack(i, placed[i].x, placed[i].y, t.theta, t))
+            elif t.in_view and t.time_since_update_s <= hold_s + 1e-9:
+                published.append(PublishedTrack(None, t.x, t.y, t.theta, t))  # a detector miss: the prediction
+        published.sort(key=lambda p: (p.input_index is None, p.input_index or 0))
         return FrameTracks(frame_id, tuple(published), tuple(events))

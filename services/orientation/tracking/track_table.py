@@ -30,6 +30,9 @@ class TrackTable:
         self.facing_ns = np.zeros(0, dtype=np.int64)
         self.hits = np.zeros(0, dtype=np.int64)
         self.misses = np.zeros(0, dtype=np.int64)
+        self.in_view = np.zeros(0, dtype=bool)  # measured, or predicted inside the field of view, in the last frame
+        self.seeable = np.zeros(0, dtype=bool)  # ... and not hidden behind a nearer person
+        self.missed_in_view_s = np.zeros(0)  # time unmeasured since the last hit while the camera could see the track
         self.confirmed = np.zeros(0, dtype=bool)
         self.facing = np.zeros((0, 2))
         self.has_facing = np.zeros(0, dtype=bool)
@@ -40,7 +43,16 @@ class TrackTable:
 
     def predict(self, dt_s: float) -> None:
         if len(self) and dt_s > 0:
-            self.state, self.cov = kalman.predict(self.state, self.cov, dt_s, self.params.acceleration_psd)
+            prm = self.params
+            self.state, self.cov = kalman.predict(self.state, self.cov, dt_s, prm.acceleration_psd)
+            if prm.max_position_std_m > 0:
+                self.cov = kalman.cap_uncertainty(self.cov, prm.max_position_std_m**2, prm.initial_velocity_std_mps**2)
+
+    def damp_velocity(self, rows: np.ndarray, dt_s: float) -> None:
+        """Decay the velocity of the coasting tracks at ``rows`` over ``dt_s`` (``coast_velocity_time_constant_s``)."""
+        tau = self.params.coast_velocity_time_constant_s
+        if len(rows) and tau > 0 and dt_s > 0:
+            self.state[rows, 2:] *= np.exp(-dt_s / tau)
 
     def innovation_covariance(self) -> np.ndarray:
         return kalman.innovation_covariance(self.cov, self.params.measurement_std_m**2)
@@ -54,6 +66,9 @@ class TrackTable:
         self.cov[rows] = p
         self.hits[rows] += 1
         self.misses[rows] = 0
+        self.missed_in_view_s[rows] = 0.0
+        self.in_view[rows] = True
+        self.seeable[rows] = True
         self.last_hit_ns[rows] = stamp_ns
         self.confirmed[rows] |= self.hits[rows] >= self.params.min_hits
 
@@ -100,6 +115,9 @@ class TrackTable:
         self.facing_ns = np.concatenate([self.facing_ns, stamps])
         self.hits = np.concatenate([self.hits, np.ones(n, dtype=np.int64)])
         self.misses = np.concatenate([self.misses, np.zeros(n, dtype=np.int64)])
+        self.missed_in_view_s = np.concatenate([self.missed_in_view_s, np.zeros(n)])
+        self.in_view = np.concatenate([self.in_view, np.ones(n, dtype=bool)])
+        self.seeable = np.concatenate([self.seeable, np.ones(n, dtype=bool)])
         self.confirmed = np.concatenate([self.confirmed, np.full(n, self.params.min_hits <= 1)])
         self.facing = np.concatenate([self.facing, np.zeros((n, 2))])
         self.has_facing = np.concatenate([self.has_facing, np.zeros(n, dtype=bool)])
@@ -121,6 +139,9 @@ class TrackTable:
             "facing_ns",
             "hits",
             "misses",
+            "missed_in_view_s",
+            "in_view",
+            "seeable",
             "confirmed",
             "facing",
             "has_facing",
@@ -143,6 +164,8 @@ class TrackTable:
         hits = self.hits.tolist()
         confirmed = self.confirmed.tolist()
         has_facing = self.has_facing.tolist()
+        seeable = self.seeable.tolist()
+        in_view = self.in_view.tolist()
         return tuple(
             TrackedPerson(
                 self.ids[i],
@@ -157,6 +180,8 @@ class TrackTable:
                 since[i],
                 self.measured_index[i],
                 self.external_ids[i],
+                in_view[i],
+                seeable[i],
             )
             for i in range(len(self))
         )
