@@ -28,6 +28,7 @@ the report ends with the difference to the direct run.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import shlex
 import statistics
@@ -51,7 +52,7 @@ from common.ros.types import cdr_encoding, serialize
 from common.runtime.inbox import Inbox
 from common.runtime.local_pipeline import SERVICES, LocalPipeline
 from common.truth_match import relabel
-from services.sources.demo_camera import DemoFrame, DemoScenario
+from services.sources.demo_camera import DemoFrame, DemoWorld
 from services.sources.pacing import Pacer, wait_for_subscriber
 
 # the run store (the ``pipeline`` section's own JSON, benchmarks/results/pipeline.json, is built from it)
@@ -77,14 +78,15 @@ def pct(values: list[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else float("nan")
 
 
-def render_frames(n_scenes: int, seed: int) -> list[DemoFrame]:
-    """One frame per scene (each scene re-used for ``hold`` frames keeps the source cheap)."""
-    scenario = DemoScenario(seed=seed, rate_hz=1.0, hold_s=1.0)
-    it = scenario.frames()
-    return [next(it) for _ in range(n_scenes)]
+def render_frames(n_frames: int, seed: int) -> list[DemoFrame]:
+    """``n_frames`` consecutive frames (10 fps of world time) of the continuous demo world, rendered
+    once and cycled: a stream the trackers can follow, as the demo camera's is. Independent frames
+    (one scene each) would never let a group track be confirmed, so every F1 would read as 0."""
+    return list(itertools.islice(DemoWorld(seed=seed, rate_hz=10.0).frames(), n_frames))
 
 
 ROS_CAMERA = "ros-camera"
+FRAMES = 100  # 10 s of the continuous world, cycled
 DIRECT_FIRST_HOP = "camera -> detector (transport)"
 ROS_FIRST_HOP = "ROS topics -> detector (via ros-camera)"
 ROS_TYPES = {"depth": "sensor_msgs/msg/Image", "color": "sensor_msgs/msg/Image", "info": "sensor_msgs/msg/CameraInfo"}
@@ -113,7 +115,7 @@ def run(rate: float, duration: float, backend: str, warmup: float, seed: int, lo
 
     if ros_camera and backend == "truth":
         raise ValueError("bench_pipeline --ros-camera: ROS images carry no ground truth; use a real detector backend (depth)")
-    frames = render_frames(12, seed)
+    frames = render_frames(FRAMES, seed)
     lp = LocalPipeline(log_dir, prefix="bench")
     received: list[tuple[int, Groups]] = []
     lock = threading.Lock()
@@ -352,9 +354,10 @@ def pipeline_section(data: dict) -> str:
         "",
         "Router + detector + orientation + grouper as separate processes on one 2-core machine shared with other",
         "jobs; 640x480 synthetic RGB-D frames (JPEG colour, raw depth) published by the benchmark. Measured by",
-        f"`{runs[0]['command']}`; medians of the run (p50) and 95th percentiles. F1 here is over the 12",
-        "distinct pre-rendered frames the benchmark cycles through (a speed run, not an accuracy run; the",
-        "integration test scores 100 distinct frames).",
+        f"`{runs[0]['command']}`; medians of the run (p50) and 95th percentiles. F1 here is over the",
+        f"{FRAMES} consecutive pre-rendered frames of the continuous demo world (10 s) the benchmark cycles through,",
+        "scored per frame on the published (confirmed) groups; each jump back to the first frame makes the",
+        "trackers start again (a speed run, not an accuracy run: RESULTS section tracking scores the demo).",
         "",
         "| rate (fps) | backend | groups/s | latency p50 / p95 (ms) | latency growth (ms) | dropped (det/ori/grp) | F1@2/3 |",
         "|---|---|---|---|---|---|---|",
