@@ -157,11 +157,12 @@ def confirmation_cost(seed: int, tau_s: float, hold_s: float = 0.5, window: rang
     frames = list(itertools.islice(DemoScenario(seed=seed, rate_hz=10.0, hold_s=hold_s).frames(), window.stop))
     msgs = [camera_frame_message(fr, "bench", i, 10**18 + i * FRAME_NS, DEFAULT_CAMERA) for i, fr in enumerate(frames)]
     settings: list[tuple[str, TrackerParams | None]] = [("per-frame people (no tracking)", None)]
+    # Scenes teleport everyone: a track published through a miss would be a ghost of the last scene, and
+    # without a box the box-matched score counts it as a stranger; off, as in the integration test.
+    scene_world = TrackerParams(publish_coasting_s=0.0, orientation_time_constant_s=tau_s)
     for hits in (1, 2, 3):
-        settings.append((f"min_hits {hits}", TrackerParams(min_hits=hits, orientation_time_constant_s=tau_s, fuse_heading=False)))
-    settings.append(
-        ("min_hits 3 + heading fusion", TrackerParams(min_hits=3, orientation_time_constant_s=tau_s, fuse_heading=True))
-    )
+        settings.append((f"min_hits {hits}", replace(scene_world, min_hits=hits, fuse_heading=False)))
+    settings.append(("min_hits 3 + heading fusion", replace(scene_world, min_hits=3, fuse_heading=True)))
     rows = []
     for label, tracking in settings:
         chain = build_chain(make_backend("depth"), estimator, tracking=tracking)

@@ -10,8 +10,8 @@ depth frame's metadata (no image), the placed people (``orient_and_place``'s out
 frame's truth. ``score`` replays those frames through a fresh ``OrientationStep`` with tracking
 (its ``orient_and_place`` answered from the store, everything else the service's own code) and
 the grouper's ``GrouperStep``, and scores them with ``bench_tracking_demo.score_run``: the same
-figures as the benchmark for the same parameters (checked by ``--check``: the replayed default
-figures equal a full run's). Parameters are set with ``--set person.NAME=VALUE`` (``TrackerParams``)
+figures as the benchmark for the same parameters (tests/test_tracking_replay.py: a replay gives
+the frames a full run gives). Parameters are set with ``--set person.NAME=VALUE`` (``TrackerParams``)
 or ``--set group.NAME=VALUE`` (``GroupTrackerParams``).
 
 Tuning uses validation worlds only (seeds other than the benchmark's reported 0 and 1).
@@ -124,7 +124,12 @@ def load(seed: int, motion: str, seconds: float, rate: float, cache: Path) -> li
 
 
 def replay(
-    frames: Sequence[dict[str, Any]], person: Any, group: Any, models: dict[str, Any], temporal: bool = False
+    frames: Sequence[dict[str, Any]],
+    person: Any,
+    group: Any,
+    models: dict[str, Any],
+    temporal: bool = False,
+    temporal_time_constant_s: float | None = None,
 ) -> demo_bench.VariantRun:
     """The tracked variant (or tracked+temporal) of ``bench_tracking_demo.run_world`` on stored frames."""
     from services.grouper.step_payload import GrouperStep
@@ -139,7 +144,8 @@ def replay(
     orient = OrientationStep(models["orientation"], tracking=person)
     options = {**models["options"], "tracking": group}
     if temporal:
-        options["temporal_time_constant_s"] = models["temporal_options"]["temporal_time_constant_s"]
+        default_tau = models["temporal_options"]["temporal_time_constant_s"]
+        options["temporal_time_constant_s"] = temporal_time_constant_s or default_tau
     grouper = GrouperStep(models["method"], models["grouping"], **options)
     run = demo_bench.VariantRun()
     with _orient_and_place_as(stored):
@@ -194,7 +200,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--rate", type=float, default=10.0)
     ap.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
     ap.add_argument("--set", dest="settings", nargs="*", default=[])
-    ap.add_argument("--temporal", action="store_true")
+    ap.add_argument("--temporal", action="store_true", help="the grouper's temporal mode (the tracking+temporal variant)")
+    ap.add_argument("--temporal-time-constant-s", type=float, default=None, help="its memory (default: the service's)")
     ap.add_argument("--per-world", action="store_true", help="print each world's figures, not only the means")
     args = ap.parse_args(argv)
     models = demo_bench.load_models()
@@ -207,7 +214,8 @@ def main(argv: list[str] | None = None) -> None:
     by_motion: dict[str, list[dict[str, Any]]] = {}
     for motion in args.motions:
         for seed in args.seeds:
-            run = replay(load(seed, motion, args.seconds, args.rate, args.cache), person, group, models, args.temporal)
+            frames = load(seed, motion, args.seconds, args.rate, args.cache)
+            run = replay(frames, person, group, models, args.temporal, args.temporal_time_constant_s)
             scores = demo_bench.score_run(run, person.max_age_s)
             by_motion.setdefault(motion, []).append(scores)
             if args.per_world:
