@@ -80,6 +80,9 @@ SECTIONS: dict[str, Section] = {
     "temporal-grouping": Section("benchmarks.results_temporal:temporal_data", "benchmarks.results_temporal:temporal_section"),
     "tracking": Section("benchmarks.bench_tracking_demo:tracking_data", "benchmarks.bench_tracking_demo:tracking_section"),
     "fuzz": Section("benchmarks.bench_fuzz:fuzz_data", "benchmarks.bench_fuzz:fuzz_section"),
+    "ros-camera": Section("benchmarks.bench_ros_camera:ros_camera_data", "benchmarks.bench_ros_camera:ros_camera_section"),
+    "ros-bridge": Section("benchmarks.bench_ros_bridge:ros_bridge_data", "benchmarks.bench_ros_bridge:ros_bridge_section"),
+    "live-view": Section("benchmarks.bench_live_view:live_view_data", "benchmarks.bench_live_view:live_view_section"),
     # what was tried and learnt, moved from the README (hand-written: --section research-log --text FILE)
     "research-log": Section(None, TEXT_RENDERER),
 }
