@@ -388,3 +388,61 @@ def test_record_refuses_an_existing_output_or_a_missing_folder(tmp_path):
             code = dispatch("python -m services.sources", COMMANDS, None, ["record", "--out", str(out), "--duration", "1"])
         assert code == 2 and wanted in err.getvalue() and str(out.parent) in err.getvalue(), err.getvalue()
     assert existing.read_bytes() == b"an earlier run"
+
+
+def test_bad_options_are_refused_by_name_before_the_file_is_read(tmp_path, camera_payloads):
+    rosbag = tmp_path / "robot_bag"
+    realsense_bag(rosbag, n=2)
+    cases = [  # each: one line naming the option and what was wrong, not a warning per frame then "no frame"
+        (("--height-m", "20", "--pitch-deg", "5"), "--height-m (or env GROWL_CAMERA_HEIGHT) 20: the optical centre's height"),
+        (("--height-m", "1.1", "--pitch-deg", "100"), "--pitch-deg: a downward tilt of 1.745 rad (100.0 deg) is outside +-1.5"),
+        (("--height-m", "1.1", "--pitch-deg", "5", "--max-gap-ms", "-5"), "--max-gap-ms must be >= 0 milliseconds, got -5.0"),
+        (("--height-m", "1.1", "--pitch-deg", "5", "--groups-timeout", "0"), "--groups-timeout must be > 0 seconds, got 0.0"),
+        (("--height-m", "1.1", "--pitch-deg", "5", "--wait-subscriber", "-1"), "--wait-subscriber must be >= 0 seconds"),
+    ]  # fmt: skip
+    for argv, wanted in cases:
+        code, err = run_bag(str(rosbag), *argv)
+        assert code == 2 and err.count("\n") == 1 and wanted in err, (argv, err)
+    assert "--groups-timeout" not in run_bag(str(rosbag), *cases[2][0])[1]  # only the option that is wrong
+
+
+def test_a_directory_that_is_no_rosbag2_directory_says_so(tmp_path):
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    (folder / "0001.png").write_bytes(b"\x89PNG")
+    code, err = run_bag(str(folder))
+    assert code == 2 and f"{folder}: a directory without metadata.yaml, so not a rosbag2 directory" in err, err
+
+
+def test_naming_one_topic_of_a_recording_keeps_its_other_topics(tmp_path, camera_payloads):
+    path = record(tmp_path / "run.mcap", camera_payloads[:2])
+    code, err = run_bag(str(path), "--depth-topic", TOPICS.depth_info)
+    assert code == 2 and f"topic {TOPICS.depth_info} (--depth-topic) holds sensor_msgs/msg/CameraInfo" in err, err
+    assert "--info-topic" not in err and "/camera/camera/" not in err, err  # not RealSense's topics for the others
+    code, err = run_bag(str(path), "--depth-topic", "/growl/r1/camera/depth/image")  # a typo: only it is missing
+    assert code == 2 and "has no topic /growl/r1/camera/depth/image (--depth-topic);" in err, err
+
+
+def test_a_recording_that_received_nothing_says_where_it_listened(tmp_path):
+    import socket
+
+    with socket.socket() as s:  # a loopback port nobody listens on: a peer session opens, nothing arrives
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "empty.mcap"
+    argv = ["record", "--out", str(out), "--duration", "0.5", "--connect", f"tcp/127.0.0.1:{port}", "--namespace", "nobody"]
+    done = subprocess.run([sys.executable, "-m", "services.sources", *argv], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and out.is_file(), done.stderr
+    assert "nothing arrived on nobody/robot/camera/rgbd, nobody/robot/detections" in done.stderr, done.stderr
+    assert f"on the router tcp/127.0.0.1:{port} and namespace nobody?" in done.stderr, done.stderr
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux /proc, where no file can be created")
+def test_record_into_a_folder_it_cannot_write_names_that_folder(tmp_path):
+    import contextlib
+    import io
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        code = dispatch("python -m services.sources", COMMANDS, None, ["record", "--out", "/proc/run.mcap", "--duration", "1"])
+    assert code == 2 and "--out: cannot write in /proc (" in err.getvalue() and ".partial-" not in err.getvalue(), err.getvalue()

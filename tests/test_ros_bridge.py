@@ -293,6 +293,13 @@ def test_several_robots_need_the_robot_in_the_prefix() -> None:
         selection_from_args(parse("--robot", "a", "--ros-prefix", "ros/a b"))
 
 
+def test_a_prefix_written_as_a_ros_topic_is_the_bridge_s_key() -> None:
+    # zenoh-bridge-ros2dds maps ROS topic /bot1/ros/r1/markers to key bot1/ros/r1/markers
+    args = parse("--robot", "a,b", "--ros-prefix", "/bot1/ros/{robot}/")
+    assert args.ros_prefix == "bot1/ros/{robot}" and selection_from_args(args).robots == ("a", "b")
+    assert parse().ros_prefix == "ros/{robot}"
+
+
 # -- the benchmark -------------------------------------------------------------------------------------
 
 

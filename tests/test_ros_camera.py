@@ -483,6 +483,44 @@ def test_cli_requires_the_mount_and_converts_degrees(monkeypatch: pytest.MonkeyP
     assert mount_from_args(cli_args("--camera-height", "0.9", "--camera-pitch", "-0.05")) == (0.9, -0.05)
 
 
+def test_cli_refuses_a_mount_outside_the_camera_frame_limits_by_flag(monkeypatch: pytest.MonkeyPatch) -> None:
+    from common.cli import UserError
+    from services.sources.cli.ros_camera import mount_from_args
+
+    for env in ("GROWL_CAMERA_HEIGHT", "GROWL_CAMERA_PITCH"):
+        monkeypatch.delenv(env, raising=False)
+    # a camera frame refuses these (common/messages/limits.py): at start, not one warning per frame
+    for argv, pattern in (
+        (
+            ("--camera-height", "20", "--pitch-deg", "5"),
+            r"--camera-height \(or env GROWL_CAMERA_HEIGHT\) 20: .* within 0.01-10 m",
+        ),
+        (("--camera-height", "0.001", "--pitch-deg", "5"), r"--camera-height .*0.001: .* within 0.01-10 m"),
+        (("--camera-height", "-1", "--pitch-deg", "5"), r"--camera-height .*-1: .* within 0.01-10 m"),
+        (("--camera-height", "1.2", "--pitch-deg", "88"), r"--pitch-deg: a downward tilt of 1.536 rad \(88.0 deg\) is outside"),
+        (("--camera-height", "1.2", "--camera-pitch", "1.55"), r"--camera-pitch \(or env GROWL_CAMERA_PITCH\): .*1.55 rad"),
+        (("--camera-height", "1.2", "--camera-pitch", "nan"), r"--camera-pitch .*nan rad"),
+    ):
+        with pytest.raises(UserError, match=pattern):
+            mount_from_args(cli_args(*argv))
+    assert mount_from_args(cli_args("--camera-height", "10", "--camera-pitch", "-1.5")) == (10.0, -1.5)  # the limits pass
+
+
+def test_cli_help_says_the_mount_is_required_and_bad_pairing_options_are_named() -> None:
+    from common.cli import UserError
+    from services.sources.cli import ros_camera as cli
+
+    parser = argparse.ArgumentParser()
+    cli.add_arguments(parser)
+    text = parser.format_help()
+    assert "default: from each frame" not in text and "GROWL_CAMERA_HEIGHT; required" in text, text
+    mount = ("--camera-height", "1.2", "--pitch-deg", "5")
+    with pytest.raises(UserError, match=r"^ros-camera: --max-gap-ms must be >= 0 milliseconds, got -1.0$"):
+        cli.run(cli_args(*mount, "--max-gap-ms", "-1"))
+    with pytest.raises(UserError, match=r"^ros-camera: --buffer must be >= 1 message per topic, got 0$"):
+        cli.run(cli_args(*mount, "--buffer", "0"))
+
+
 def test_cli_topic_keys() -> None:
     from common.cli import UserError
     from services.sources.cli.ros_camera import COLOUR_TOPIC, topic_key

@@ -115,7 +115,8 @@ def choose_topics(topics: dict[str, str], options: BagOptions, where: str) -> Ba
         robot = recorded[0] if recorded else None
     else:
         named = _RECORDED_DEPTH.match(options.depth_topic)
-        robot = named.group(1) if named else None
+        # another depth topic named in a recording of one robot: the other topics stay the recording's
+        robot = named.group(1) if named else (recorded[0] if len(recorded) == 1 else None)
     defaults: tuple[str | None, str, str]
     meta = None
     if robot is not None:  # a recording made by ``record``
@@ -192,6 +193,10 @@ class BagSource:
         self.options = options
         if not self.path.exists():
             raise BagError(f"{self.path}: no such file or directory")
+        if self.path.is_dir() and not (self.path / "metadata.yaml").is_file():
+            raise BagError(
+                f"{self.path}: a directory without metadata.yaml, so not a rosbag2 directory (give an MCAP file or a bag)"
+            )
         try:
             self.reader = AnyReader([self.path])
             self.reader.open()

@@ -183,7 +183,10 @@ class McapRecording:
         self.single_file = self.out.suffix == ".mcap"
         self.staging = self.out.parent / f".{self.out.name}.partial-{os.getpid()}"
         self.bag_dir = self.staging / (self.out.stem if self.single_file else self.out.name)
-        self.staging.mkdir()
+        try:
+            self.staging.mkdir()
+        except OSError as exc:  # say so about the folder asked for, not about the hidden staging name
+            raise OSError(f"cannot write in {self.out.parent} ({exc.strerror or exc}), recording to {self.out}") from None
         self.writer = Writer(self.bag_dir, version=9, storage_plugin=StoragePlugin.MCAP)
         if compress:
             self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)

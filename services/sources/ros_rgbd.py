@@ -32,6 +32,7 @@ registered, i.e. aligned, to the colour camera) and the camera info must be the 
 from __future__ import annotations
 
 import collections
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,6 +40,7 @@ import numpy as np
 
 from common.messages.camera_frame import CameraFrame, decode_camera
 from common.messages.codec import MessageError, as_stamp
+from common.messages.limits import LIMITS
 from common.ros.images import colour_to_rgb, compressed_to_rgb, depth_to_mm, intrinsics_from_camera_info
 from common.ros.types import RosMessageError, stamp_ns_of
 
@@ -228,6 +230,23 @@ def colour_rgb(msg: Any, where: str = "colour") -> np.ndarray:
     if getattr(msg, "__msgtype__", "") == COMPRESSED_TYPE:
         return compressed_to_rgb(msg, f"{where} (CompressedImage)")
     return colour_to_rgb(msg, where)
+
+
+def check_mount(height_m: float | None, pitch_rad: float | None, height_flag: str, pitch_flag: str) -> None:
+    """``ValueError`` naming the flag when a given mount value is outside what a camera frame may
+    carry (docs/PROTOCOL.md, "Limits"); ``None`` (not given) passes. Checked once at start, since
+    every frame with such a mount would be refused, one warning at a time."""
+    low, high = LIMITS.camera_height_m
+    if height_m is not None and not low <= height_m <= high:
+        raise ValueError(
+            f"{height_flag} {height_m:g}: the optical centre's height above the floor must be within {low:g}-{high:g} m"
+        )
+    limit = LIMITS.pitch_abs_rad
+    if pitch_rad is not None and not abs(pitch_rad) <= limit:
+        raise ValueError(
+            f"{pitch_flag}: a downward tilt of {pitch_rad:.4g} rad ({math.degrees(pitch_rad):.1f} deg) is outside "
+            f"+-{limit:g} rad (+-{math.degrees(limit):.1f} deg; 0 = level, positive = looking down)"
+        )
 
 
 def frame_from_ros(rgbd: RgbdSet, *, robot: str, seq: int, height_m: float, pitch_rad: float, source: str) -> CameraFrame:

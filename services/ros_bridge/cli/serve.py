@@ -27,7 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--ros-prefix",
         default=os.environ.get("GROWL_ROS_PREFIX", DEFAULT_PREFIX),
-        help="key prefix of the ROS messages; {robot} is each payload's robot (env GROWL_ROS_PREFIX; default %(default)s)",
+        type=prefix_key,
+        help="key prefix of the ROS messages, e.g. bot1/ros/{robot}; {robot} is each payload's robot; a leading '/' "
+        "(ROS topic style) is dropped (env GROWL_ROS_PREFIX; default %(default)s)",
     )
     env_names = [item for item in os.environ.get("GROWL_ROS_FRAME_NAMES", "").split(",") if item.strip()]
     parser.add_argument(
@@ -51,6 +53,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                 "robot id, a comma list of ids, or '*' for every robot of the namespace (env GROWL_ROS_ROBOTS, "
                 "else GROWL_GROUPER_ROBOTS, else GROWL_ROBOT; default %(default)s)"
             )
+
+
+def prefix_key(text: str) -> str:
+    """The Zenoh key prefix of ``--ros-prefix``: written as a ROS topic (``/ros/{robot}``) or as a
+    key (``ros/{robot}``), the bridge's key has no leading or trailing '/'."""
+    return text.strip("/")
 
 
 def parse_frame_names(items: list[str]) -> dict[str, str]:

@@ -127,9 +127,20 @@ def run(args: argparse.Namespace) -> int:
     from common.messages import camera_frame
     from services.sources.bag_player import BagOptions, BagSource, PlayedFrame, frame_payload
     from services.sources.pacing import declare_source_publisher, stop_on_signals
+    from services.sources.ros_rgbd import check_mount
 
-    if not args.groups_timeout > 0 or not args.max_gap_ms >= 0:
-        raise UserError("--groups-timeout must be > 0 and --max-gap-ms >= 0")
+    if not args.groups_timeout > 0:  # NaN too
+        raise UserError(f"--groups-timeout must be > 0 seconds, got {args.groups_timeout}")
+    if not args.max_gap_ms >= 0:
+        raise UserError(f"--max-gap-ms must be >= 0 milliseconds, got {args.max_gap_ms}")
+    if not args.wait_subscriber >= 0:
+        raise UserError(f"--wait-subscriber must be >= 0 seconds, got {args.wait_subscriber}")
+    pitch_rad = _env_float("GROWL_CAMERA_PITCH") if args.pitch_deg is None else math.radians(args.pitch_deg)
+    pitch_flag = "--pitch-deg" if args.pitch_deg is not None else "env GROWL_CAMERA_PITCH"
+    try:  # before the file is read: every frame would be refused with such a mount
+        check_mount(args.height_m, pitch_rad, "--height-m (or env GROWL_CAMERA_HEIGHT)", pitch_flag)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
     keys = keys_from_args(args)
     options = BagOptions(
         rgb_topic=args.rgb_topic,
@@ -139,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
         colour=not args.no_colour,
         robot=keys.robot,
         height_m=args.height_m,
-        pitch_rad=_env_float("GROWL_CAMERA_PITCH") if args.pitch_deg is None else math.radians(args.pitch_deg),
+        pitch_rad=pitch_rad,
         max_gap_ns=round(args.max_gap_ms * 1e6),
     )
     sent, timeouts, passes = 0, 0, 0

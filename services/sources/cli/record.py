@@ -153,6 +153,14 @@ def run(args: argparse.Namespace) -> int:
     counts = recorder.counts
     size = path.stat().st_size if path.is_file() else sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
     problems = {k: v for k, v in sorted(counts.items()) if k.startswith(("rejected", "dropped"))}
+    if not any(counts[k] for k in KINDS) and not problems:  # an empty file is kept, but say why it may be empty
+        log.warning(
+            "nothing arrived on %s in %.1f s: is the pipeline running, on the router %s and namespace %s?",
+            ", ".join(key_of[k] for k in KINDS),
+            seconds,
+            args.connect,
+            keys.namespace,
+        )
     print(
         f"recorded {', '.join(f'{counts[k]} {k}' for k in KINDS)} payloads ({recording.messages} messages, "
         f"{size / 1e6:.1f} MB, {seconds:.1f} s) to {path}" + (f"; skipped {problems}" if problems else ""),

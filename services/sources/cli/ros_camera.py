@@ -15,6 +15,7 @@ import argparse
 import math
 
 from common.cli import UserError
+from common.messages.limits import LIMITS
 from common.runtime.service import setup_logging
 from common.runtime.service_args import add_camera_pose_arguments, add_service_arguments, keys_from_args
 from common.runtime.zenoh_config import settings_from_args
@@ -52,6 +53,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--depth-format", choices=("raw", "png"), default="raw", help="depth encoding (default %(default)s)")
     parser.add_argument("--source", default="ros", help="the camera frames' source field (default %(default)s)")
     add_camera_pose_arguments(parser)
+    for action in parser._actions:  # a ROS image carries no mount, so here they are required, not overrides
+        if action.dest == "camera_height":
+            low, high = LIMITS.camera_height_m
+            action.help = f"optical centre height above the floor, metres, {low:g}-{high:g} (env GROWL_CAMERA_HEIGHT; required)"
+        elif action.dest == "camera_pitch":
+            limit = LIMITS.pitch_abs_rad
+            action.help = f"downward tilt, radians, within +-{limit:g} (env GROWL_CAMERA_PITCH; it or --pitch-deg required)"
     add_service_arguments(parser)
 
 
@@ -78,23 +86,27 @@ def mount_from_args(args: argparse.Namespace) -> tuple[float, float]:
             "0 = level, positive = looking down)"
         )
     pitch = math.radians(args.pitch_deg) if args.pitch_deg is not None else float(args.camera_pitch)
+    from services.sources.ros_rgbd import check_mount
+
+    pitch_flag = "--pitch-deg" if args.pitch_deg is not None else "--camera-pitch (or env GROWL_CAMERA_PITCH)"
+    try:  # the camera frame's limits, before any frame comes: else every frame would be refused
+        check_mount(float(args.camera_height), pitch, "--camera-height (or env GROWL_CAMERA_HEIGHT)", pitch_flag)
+    except ValueError as exc:
+        raise UserError(f"ros-camera: {exc}") from None
     return float(args.camera_height), pitch
 
 
 def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
-    from common.camera import CameraModel
     from services.sources.ros_camera import run_ros_camera
     from services.sources.ros_camera_step import IMAGE_TYPE, RosCameraTopics
     from services.sources.ros_rgbd import COMPRESSED_TYPE
 
     height_m, pitch_rad = mount_from_args(args)
-    try:  # the mount's own checks (height > 0, |pitch| < pi/2) before any frame comes
-        CameraModel(fx=1.0, fy=1.0, cx=0.0, cy=0.0, width=1, height=1, height_m=height_m, pitch_rad=pitch_rad)
-    except ValueError as exc:
-        raise UserError(f"ros-camera: {exc}") from None
-    if args.max_gap_ms < 0 or args.buffer < 1:
-        raise UserError(f"ros-camera: --max-gap-ms must be >= 0 and --buffer >= 1, got {args.max_gap_ms}, {args.buffer}")
+    if not args.max_gap_ms >= 0:  # NaN too
+        raise UserError(f"ros-camera: --max-gap-ms must be >= 0 milliseconds, got {args.max_gap_ms}")
+    if args.buffer < 1:
+        raise UserError(f"ros-camera: --buffer must be >= 1 message per topic, got {args.buffer}")
     colour: str | None = None
     colour_type = IMAGE_TYPE
     if args.compressed_topic is not None:
