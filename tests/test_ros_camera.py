@@ -526,7 +526,7 @@ def test_cli_topic_keys() -> None:
     from services.sources.cli.ros_camera import COLOUR_TOPIC, topic_key
 
     assert topic_key("/camera/camera/color/image_raw", "--colour-topic") == COLOUR_TOPIC
-    for bad in ("", "/", "a//b", "a b", "a/#"):
+    for bad in ("", "/", "a//b", "a b", "a/#", "camera/*/image_raw", "camera/**"):
         with pytest.raises(UserError, match=r"--depth-topic: .* is not a topic name or Zenoh key"):
             topic_key(bad, "--depth-topic")
     with pytest.raises(SystemExit):  # argparse: one colour source at most

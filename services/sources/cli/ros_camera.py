@@ -64,9 +64,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def topic_key(topic: str, flag: str) -> str:
-    """The Zenoh key of a ROS topic as zenoh-bridge-ros2dds maps it: without the leading '/'."""
+    """The Zenoh key of a ROS topic as zenoh-bridge-ros2dds maps it: without the leading '/'. A
+    wildcard is refused: one key must carry one topic, else depth images of two cameras would mix."""
     key = topic.strip().strip("/")
-    if not key or "//" in key or any(c in key for c in " #?$"):
+    if not key or "//" in key or any(c in key for c in " #?$*"):
         raise UserError(f"{flag}: {topic!r} is not a topic name or Zenoh key (e.g. {DEPTH_TOPIC})")
     return key
 
