@@ -446,3 +446,25 @@ def test_record_into_a_folder_it_cannot_write_names_that_folder(tmp_path):
     with contextlib.redirect_stderr(err):
         code = dispatch("python -m services.sources", COMMANDS, None, ["record", "--out", "/proc/run.mcap", "--duration", "1"])
     assert code == 2 and "--out: cannot write in /proc (" in err.getvalue() and ".partial-" not in err.getvalue(), err.getvalue()
+
+
+def test_a_file_of_which_nothing_pairs_is_an_error_that_says_which_option_helps(tmp_path):
+    rosbag = tmp_path / "robot_bag"
+    realsense_bag(rosbag, n=4)  # colour stamps 2 ms after depth
+    mount = ("--height-m", "1.1", "--pitch-deg", "5", "--wait-subscriber", "0", "--connect", "tcp/127.0.0.1:9")
+    code, err = run_bag(str(rosbag), *mount, "--max-gap-ms", "1")
+    assert code == 2 and err.count("\n") == 1, err
+    assert f"{rosbag}: no frame could be played: no depth image on {REALSENSE[1]} had a colour image on {REALSENSE[0]}" in err
+    assert "within --max-gap-ms 1 (4 depth and 3 colour images unpaired)" in err and "--no-colour" in err, err
+    # the camera info topic is there but holds nothing
+    from rosbags.rosbag2 import Writer
+
+    no_info = tmp_path / "no_info"
+    with Writer(no_info, version=9) as writer:
+        depth_c = writer.add_connection(REALSENSE[1], "sensor_msgs/msg/Image", typestore=typestore())
+        writer.add_connection(REALSENSE[2], "sensor_msgs/msg/CameraInfo", typestore=typestore())
+        for i in range(2):
+            t = T0 + i * 33_333_333
+            writer.write(depth_c, t, serialize(array_to_image(np.full((48, 64), 900, np.uint16), "16UC1", t, "cam")))
+    code, err = run_bag(str(no_info), *mount, "--no-colour")
+    assert code == 2 and f"{REALSENSE[2]} (--info-topic) holds no camera info message" in err, err

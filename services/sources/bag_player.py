@@ -294,6 +294,23 @@ class BagSource:
                     self.counters["frames"] += 1
                     yield played
 
+    def why_no_frame(self) -> str:
+        """After ``frames()`` gave none: what the file lacked, in the words of the options that
+        change it (the first message that did not decode or convert, else the pairing's counts)."""
+        if self.first_error is not None:
+            return self.first_error
+        t, c = self.topics, self.pairer.counters
+        gap_ms = self.options.max_gap_ns / 1e6
+        if c["waiting_for_info"]:
+            return f"{t.info} (--info-topic) holds no camera info message, so no frame has intrinsics"
+        if c["unpaired_depth"] or c["unpaired_colour"]:
+            return (
+                f"no depth image on {t.depth} had a colour image on {t.rgb} within --max-gap-ms {gap_ms:g} "
+                f"({c['unpaired_depth']} depth and {c['unpaired_colour']} colour images unpaired): compare their "
+                "header stamps, raise --max-gap-ms, or play depth alone with --no-colour"
+            )
+        return f"{t.depth} (--depth-topic) holds no depth image that could be paired"
+
     def _convert(self, rgbd: RgbdSet) -> PlayedFrame | None:
         o = self.options
         stamp = message_stamp_ns(rgbd.depth)

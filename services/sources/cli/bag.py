@@ -210,8 +210,8 @@ def run(args: argparse.Namespace) -> int:
         if watcher is not None:
             watcher.sub.undeclare()
     seconds = 0.0 if first_sent is None else time.monotonic() - first_sent  # from the first frame sent
-    if sent == 0 and first.first_error:
-        raise UserError(f"{args.file}: no frame could be played: {first.first_error}")
+    if sent == 0 and not stop.is_set():  # stopped before the first frame is no error; a file with none is
+        raise UserError(f"{args.file}: no frame could be played: {first.why_no_frame()}")
     skipped = {k: v for k, v in sorted(counters.items()) if v and k not in ("frames", "paired", "depth_only")}
     print(
         f"played {sent} frames of {args.file} in {seconds:.1f} s ({sent / max(seconds, 1e-9):.1f} frames/s)"
