@@ -300,6 +300,14 @@ def test_a_prefix_written_as_a_ros_topic_is_the_bridge_s_key() -> None:
     assert parse().ros_prefix == "ros/{robot}"
 
 
+def test_a_bad_environment_value_is_named_not_a_traceback(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("GROWL_MAX_ROBOTS", "many")
+    with pytest.raises(SystemExit, match=r"env GROWL_MAX_ROBOTS must be an integer, got 'many'"):
+        parse()
+    monkeypatch.setenv("GROWL_MAX_ROBOTS", "8")
+    assert parse().max_robots == 8
+
+
 # -- the benchmark -------------------------------------------------------------------------------------
 
 

@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--max-robots",
         type=int,
-        default=int(os.environ.get("GROWL_MAX_ROBOTS", DEFAULT_MAX_KEYS)),
+        default=env_int("GROWL_MAX_ROBOTS", DEFAULT_MAX_KEYS),
         help="with --robot '*': most robots served; further ones are refused (env GROWL_MAX_ROBOTS; default %(default)s)",
     )
     add_service_arguments(parser)
@@ -53,6 +53,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                 "robot id, a comma list of ids, or '*' for every robot of the namespace (env GROWL_ROS_ROBOTS, "
                 "else GROWL_GROUPER_ROBOTS, else GROWL_ROBOT; default %(default)s)"
             )
+
+
+def env_int(name: str, default: int) -> int:
+    """An integer environment variable; ``SystemExit`` naming it when it is not one (no traceback)."""
+    value = os.environ.get(name, "").strip()
+    try:
+        return int(value) if value else default
+    except ValueError:
+        raise SystemExit(f"{PROG}: env {name} must be an integer, got {value!r}") from None
 
 
 def prefix_key(text: str) -> str:
