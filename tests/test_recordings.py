@@ -412,6 +412,12 @@ def test_a_directory_that_is_no_rosbag2_directory_says_so(tmp_path):
     (folder / "0001.png").write_bytes(b"\x89PNG")
     code, err = run_bag(str(folder))
     assert code == 2 and f"{folder}: a directory without metadata.yaml, so not a rosbag2 directory" in err, err
+    assert "it holds" not in err, err
+    rosbag = tmp_path / "robot_bag"  # a bag that lost its metadata.yaml: its .db3 file plays alone
+    realsense_bag(rosbag, n=2)
+    (rosbag / "metadata.yaml").unlink()
+    code, err = run_bag(str(rosbag), "--height-m", "1.1", "--pitch-deg", "5")
+    assert code == 2 and "; it holds robot_bag.db3: give one of those files" in err, err
 
 
 def test_naming_one_topic_of_a_recording_keeps_its_other_topics(tmp_path, camera_payloads):

@@ -194,8 +194,11 @@ class BagSource:
         if not self.path.exists():
             raise BagError(f"{self.path}: no such file or directory")
         if self.path.is_dir() and not (self.path / "metadata.yaml").is_file():
+            # a bag whose metadata.yaml is lost: its storage files still play one by one
+            inside = sorted(p.name for p in self.path.iterdir() if p.suffix in (".mcap", ".db3"))[:3]
+            hint = f"; it holds {', '.join(inside)}: give one of those files" if inside else ""
             raise BagError(
-                f"{self.path}: a directory without metadata.yaml, so not a rosbag2 directory (give an MCAP file or a bag)"
+                f"{self.path}: a directory without metadata.yaml, so not a rosbag2 directory (give an MCAP file or a bag){hint}"
             )
         try:
             self.reader = AnyReader([self.path])
