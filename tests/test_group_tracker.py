@@ -152,7 +152,7 @@ def test_a_confirmed_group_missed_for_a_frame_is_held_with_the_members_present()
 
 
 def test_a_held_group_never_shares_a_person_with_a_group_found_in_the_frame():
-    tracker = GroupTracker(GroupTrackerParams(confirm_s=0.0, hold_s=1.0, member_hold_s=0.0))
+    tracker = GroupTracker(GroupTrackerParams(confirm_s=0.0, hold_s=1.0, member_hold_s=0.0, member_confirm_s=0.0))
     people = ["t1", "t2", "t3", "t4", "t5"]
     r = tracker.update(stamp(0), [("t1", "t2", "t3"), ("t4", "t5")], present=people)
     ids = {m: g for g, ms in confirmed_groups(r).items() for m in ms}
@@ -175,7 +175,7 @@ def test_a_member_missing_for_a_frame_stays_a_member_for_member_hold_s():
     r = tracker.update(stamp(9), [("t1", "t2", "t3")], present=people)  # 0.4 s: let go
     assert confirmed_groups(r) == {gid: ("t1", "t2", "t3")}
     # a member the frame does not have is not held, and one in another confirmed group is not either
-    tracker = GroupTracker(GroupTrackerParams(confirm_s=0.0, member_hold_s=1.0, hold_s=0.0))
+    tracker = GroupTracker(GroupTrackerParams(confirm_s=0.0, member_hold_s=1.0, hold_s=0.0, member_confirm_s=0.0))
     tracker.update(stamp(0), [("t1", "t2", "t3"), ("t5", "t6")], present=people + ["t5", "t6"])
     r = tracker.update(stamp(1), [("t1", "t2")], present=["t1", "t2", "t5", "t6"])
     assert sorted(confirmed_groups(r).values()) == [("t1", "t2")]  # t3 absent; (t5, t6) missed, no hold_s
@@ -236,6 +236,83 @@ def test_grouper_payloads_with_holds_decode_and_keep_the_group_through_flicker()
         back = groups_codec.decode(groups_codec.encode(out))
         published.append({g.id: g.members for g in back.groups})
     confirmed_at = next(i for i, p in enumerate(published) if p)
-    assert confirmed_at == 10  # confirm_s = 1.0 s
+    assert confirmed_at == round(GroupTrackerParams().confirm_s * 10)  # confirm_s at 10 fps
     assert all(p == published[confirmed_at] for p in published[confirmed_at:]), published
     assert list(published[-1].values()) == [four]
+
+
+def test_a_moving_person_is_in_no_group_and_never_held():
+    # GROWL groups a walker crossing close to a pair: the walker is dropped, the pair keeps its id,
+    # and a confirmed member who starts walking away is neither in the group nor held in it.
+    prm = GroupTrackerParams(confirm_s=0.0, member_confirm_s=0.0, max_member_speed_mps=0.5)
+    tracker = GroupTracker(prm)
+    people = ["t1", "t2", "t3", "t4"]
+    r = tracker.update(stamp(0), [("t1", "t2", "t3")], present=people, speeds={"t1": 0.05, "t2": 0.1, "t3": 1.0})
+    (gid,) = confirmed_groups(r)
+    assert confirmed_groups(r) == {gid: ("t1", "t2")}
+    r = tracker.update(stamp(1), [("t3", "t4")], present=people, speeds={"t3": 0.9, "t4": 1.1})  # two walkers side by side
+    assert confirmed_groups(r) == {gid: ("t1", "t2")}  # the pair held; the walkers are no group
+    r = tracker.update(stamp(2), [("t1", "t2", "t4")], present=people, speeds={"t1": 0.0, "t2": 0.0, "t4": 0.2})
+    assert confirmed_groups(r) == {gid: ("t1", "t2", "t4")}
+    r = tracker.update(stamp(3), [("t1", "t2")], present=people, speeds={"t1": 0.0, "t2": 0.0, "t4": 0.8})
+    assert confirmed_groups(r) == {gid: ("t1", "t2")}  # t4 walks off: member_hold_s does not keep them
+    # 0 turns the rule off; a person missing from speeds, or with a non-finite speed, stands
+    tracker = GroupTracker(replace(prm, max_member_speed_mps=0.0))
+    assert list(confirmed_groups(tracker.update(stamp(0), [("t1", "t3")], speeds={"t3": 5.0})).values()) == [("t1", "t3")]
+    tracker = GroupTracker(prm)
+    r = tracker.update(stamp(0), [("t1", "t3")], speeds={"t3": float("nan")})
+    assert list(confirmed_groups(r).values()) == [("t1", "t3")]
+
+
+def test_a_group_out_of_view_keeps_its_id_and_is_published_again_at_once():
+    prm = GroupTrackerParams(confirm_s=0.5, dropout_s=1.0, absent_dropout_s=10.0, member_confirm_s=0.0)
+    tracker = GroupTracker(prm)
+    trio = ["t1", "t2", "t3"]
+    for k in range(6):
+        r = tracker.update(stamp(k), [tuple(trio)], present=trio)
+    (gid,) = confirmed_groups(r)
+    # the robot turns: t1 leaves the view first, then the others; 5 s without them (> dropout_s)
+    r = tracker.update(stamp(6), [("t2", "t3")], present=["t2", "t3"])
+    assert confirmed_groups(r) == {gid: ("t2", "t3")}
+    for k in range(7, 57):
+        r = tracker.update(stamp(k), [], present=["t9"])
+    assert gid in {g.group_id for g in r.groups} and not confirmed_groups(r)  # kept, not published
+    # back in view, t2 still out of it: (t1, t3) continues the trio ({t2, t3} + t1 away: Jaccard 2/3)
+    r = tracker.update(stamp(57), [("t1", "t3")], present=["t1", "t3", "t9"])
+    assert confirmed_groups(r) == {gid: ("t1", "t3")}
+    # while its members are in the frame but not grouped, dropout_s applies as before
+    for k in range(58, 69):
+        r = tracker.update(stamp(k), [], present=["t1", "t3"])
+    assert gid not in {g.group_id for g in r.groups}
+    # and beyond absent_dropout_s out of view the track ends too
+    tracker = GroupTracker(prm)
+    for k in range(6):
+        r = tracker.update(stamp(k), [("t1", "t2")], present=["t1", "t2"])
+    (gid,) = confirmed_groups(r)
+    for k in range(6, 100):  # last seen at stamp 5: 9.4 s out of view
+        r = tracker.update(stamp(k), [], present=[])
+    assert gid in {g.group_id for g in r.groups}
+    r = tracker.update(stamp(108), [("t1", "t2")], present=["t1", "t2"])
+    assert gid not in {g.group_id for g in r.groups}
+
+
+def test_a_newcomer_joins_a_confirmed_group_after_member_confirm_s():
+    prm = GroupTrackerParams(confirm_s=0.5, member_confirm_s=0.3, member_hold_s=0.0, hold_s=0.0)
+    tracker = GroupTracker(prm)
+    people = ["t1", "t2", "t3", "t4"]
+    for k in range(6):
+        r = tracker.update(stamp(k), [("t1", "t2")], present=people)
+    (gid,) = confirmed_groups(r)
+    r = tracker.update(stamp(6), [("t1", "t2", "t3")], present=people)  # a passer-by, for one frame
+    assert confirmed_groups(r) == {gid: ("t1", "t2")}
+    r = tracker.update(stamp(7), [("t1", "t2")], present=people)
+    for k in (8, 9, 10):  # t4 joins: found with the pair for 0.0, 0.1, 0.2 s
+        r = tracker.update(stamp(k), [("t1", "t2", "t4")], present=people)
+        assert confirmed_groups(r) == {gid: ("t1", "t2")}
+    r = tracker.update(stamp(11), [("t1", "t2", "t4")], present=people)  # 0.3 s
+    assert confirmed_groups(r) == {gid: ("t1", "t2", "t4")}
+    # a track not yet confirmed takes the frame's members as they are
+    tracker = GroupTracker(prm)
+    tracker.update(stamp(0), [("t1", "t2")], present=people)
+    r = tracker.update(stamp(1), [("t1", "t2", "t3")], present=people)
+    assert [g.members for g in r.groups if g.seen_now] == [("t1", "t2", "t3")]

@@ -5,7 +5,8 @@ matched to the live group tracks by the Jaccard overlap of their members, |a & b
 the Hungarian solver (``scipy.optimize.linear_sum_assignment`` on 1 - Jaccard); a pair below
 ``min_jaccard`` is never matched. A matched track takes the frame's members (so a group of four
 that loses one keeps its id: Jaccard 3/4), an unmatched group starts a new track with a new id, and
-a track unseen for more than ``dropout_s`` dissolves. A track is confirmed once it has been seen
+a track unseen for more than ``dropout_s`` dissolves (``absent_dropout_s`` while the frame lacks its
+members: a group out of view keeps its id until it is back). A track is confirmed once it has been seen
 over ``confirm_s`` (first to last sighting), so that a one-frame grouping error is never published
 as a group.
 
@@ -16,7 +17,21 @@ track missed in a frame stays published (``GroupTrack.held``) with its last memb
 ``hold_s`` after its last sighting; a member missing from its track's group stays a member for up
 to ``member_hold_s`` after it was last seen in it. Either only with people who are in this frame
 (``present``) and in no group found in it: a hold never puts one person in two groups, nor
-publishes someone the frame does not have.
+publishes someone the frame does not have. The other way, a newcomer found in a confirmed group
+becomes a published member once found in it for ``member_confirm_s`` (a passer-by grouped with it
+for a frame or two never joins it).
+
+Out of view (``absent_dropout_s``): a confirmed track whose members the frame lacks (the robot
+turned away, they are hidden) keeps its id while the person tracker keeps theirs, and its members
+gone from the frame still count when the frame's groups are matched to it, so the group seen again
+continues its track, confirmed at once.
+
+Standing only (``max_member_speed_mps``; 0 = off): a conversational group (an F-formation) stands
+still, so a person whose track moves faster than this (``speeds``, from the person tracker's
+velocity) is in no group this frame: dropped from the frame's groups before matching and never held.
+The grouping method looks at one frame's positions and facings, so it groups two walkers who pass
+close, or a walker crossing in front of a group, or the member who is walking away; those are most
+of its false groups on the demo world.
 
 Like the person trackers, ``update`` never raises on a frame: a stamp not newer than the last is
 skipped, a jump of more than ``max_time_jump_s`` resets the tracks, and malformed groups (fewer than
@@ -28,7 +43,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -49,7 +64,8 @@ def new_group_id() -> str:
 
 @dataclass(frozen=True)
 class GroupTrackerParams:
-    """Parameters of ``GroupTracker``; starting points, not tuned (the next session chooses them on validation streams).
+    """Parameters of ``GroupTracker``; defaults chosen on validation worlds of the continuous demo
+    (seeds 10-14, robot still and turning; services/orientation/tracking/README.md).
 
     - ``min_jaccard``: least member overlap, in [0, 1], for a frame's group to continue a track
       (0.5: a group of three that swaps one member, 2/4, still continues; a pair that swaps one,
@@ -65,15 +81,27 @@ class GroupTrackerParams:
       (at most ``dropout_s``): a grouping that flickers (a pair split off a group every few
       frames) would otherwise keep its tentative track alive across the gaps until it is "seen
       over ``confirm_s``" and published.
+    - ``max_member_speed_mps``: a person whose tracked speed (m/s) is above this is in no group
+      this frame (dropped from the frame's groups, never held); 0: speeds are not looked at.
+    - ``absent_dropout_s``: seconds a confirmed track may go unseen while the frame has fewer than
+      two of its members (they are out of view or hidden; the person tracker keeps their ids, for
+      up to its ``unseen_max_age_s``), and as long its members gone from the frame still count
+      when the frame's groups are matched to it: when they are back and grouped again the group
+      keeps its id and is published at once. Never less than ``dropout_s``.
+    - ``member_confirm_s``: seconds a newcomer must be found in a confirmed group, frame after frame,
+      before it is published as a member (``member_hold_s`` is the same delay the other way); 0: at once.
     """
 
     min_jaccard: float = 0.5
-    confirm_s: float = 1.0
+    confirm_s: float = 0.5
     dropout_s: float = 1.5
     max_time_jump_s: float = 2.0
     hold_s: float = 1.0
     member_hold_s: float = 1.5
     tentative_dropout_s: float = 0.1
+    max_member_speed_mps: float = 0.5
+    absent_dropout_s: float = 30.0
+    member_confirm_s: float = 0.2
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -136,6 +164,8 @@ class _Track:
     last_seen_ns: int
     confirmed: bool
     member_seen_ns: dict[str, int] = field(default_factory=dict)  # member -> last frame it was seen in this group
+    joining_ns: dict[str, int] = field(default_factory=dict)  # newcomer to a confirmed track -> first frame of its run in it
+    away_ns: dict[str, int] = field(default_factory=dict)  # member of a confirmed track gone from the frame -> when
 
 
 def jaccard_matrix(a: Sequence[frozenset[str]], b: Sequence[frozenset[str]]) -> np.ndarray:
@@ -150,6 +180,22 @@ def jaccard_matrix(a: Sequence[frozenset[str]], b: Sequence[frozenset[str]]) -> 
     inter = ia @ ib.T
     union = ia.sum(1)[:, None] + ib.sum(1)[None, :] - inter
     return inter / np.maximum(union, 1.0)
+
+
+def moving_people(speeds: Mapping[str, float] | None, max_speed_mps: float) -> set[str]:
+    """Ids whose speed is above ``max_speed_mps`` (none when it is 0 or there are no speeds);
+    a speed that is not a finite number counts as standing (no evidence of walking)."""
+    if not speeds or max_speed_mps <= 0:
+        return set()
+    out = set()
+    for pid, v in speeds.items():
+        try:
+            fast = math.isfinite(float(v)) and float(v) > max_speed_mps
+        except (TypeError, ValueError):
+            fast = False
+        if fast:
+            out.add(pid)
+    return out
 
 
 def screen_groups(groups: object, stamp_ns: int) -> tuple[list[tuple[int, tuple[str, ...]]], list[str]]:
@@ -204,12 +250,17 @@ class GroupTracker:
         return GroupTrackingResult(self._clock.last_stamp_ns, (), dissolved, (f"{reason}: group tracks reset",))
 
     def update(
-        self, stamp_ns: int, groups: Sequence[Sequence[str]], present: Collection[str] | None = None
+        self,
+        stamp_ns: int,
+        groups: Sequence[Sequence[str]],
+        present: Collection[str] | None = None,
+        speeds: Mapping[str, float] | None = None,
     ) -> GroupTrackingResult:
         """Advance the group tracks to ``stamp_ns`` (ns) with this frame's groups of member track ids.
 
         ``present``: the ids of this frame's people; a held group or member must be among them
-        (None: anyone may be held).
+        (None: anyone may be held). ``speeds``: tracked speed (m/s) per person id, for
+        ``max_member_speed_mps`` (a person not in it counts as standing; None: nobody moves).
         """
         verdict = self._clock.advance(stamp_ns)
         reasons = [verdict.reason] if verdict.reason else []
@@ -223,10 +274,21 @@ class GroupTracker:
         kept, bad = screen_groups(groups, stamp_ns)
         reasons.extend(bad)
         prm = self.params
+        moving = moving_people(speeds, prm.max_member_speed_mps)
+        if moving:
+            kept = [(i, s) for i, s in ((i, tuple(m for m in g if m not in moving)) for i, g in kept) if len(s) >= 2]
 
+        # A track unseen for longer than it may ever be (a gap between frames can pass its dropout)
+        # ends before matching: the group seen again is a new one.
+        live = [(stamp_ns - t.last_seen_ns) / NS_PER_S <= self._longest_dropout_s(t) for t in self._tracks]
+        if not all(live):
+            dissolved.extend(t.group_id for t, ok in zip(self._tracks, live) if not ok)
+            self._tracks = [t for t, ok in zip(self._tracks, live) if ok]
+        if present is not None:
+            self._note_away(set(present), stamp_ns)
         matched_track_of: dict[int, int] = {}  # position in kept -> track row
         if kept and self._tracks:
-            j = jaccard_matrix([frozenset(t.members) for t in self._tracks], [frozenset(m) for _, m in kept])
+            j = jaccard_matrix([frozenset(t.members).union(t.away_ns) for t in self._tracks], [frozenset(m) for _, m in kept])
             allowed = j >= prm.min_jaccard - 1e-12
             rows, cols = linear_sum_assignment(np.where(allowed, 1.0 - j, _FORBIDDEN))
             matched_track_of = {int(c): int(r) for r, c in zip(rows, cols) if allowed[r, c]}
@@ -236,6 +298,8 @@ class GroupTracker:
             if row is None:
                 continue
             t = self._tracks[row]
+            members = self._accepted(t, members, stamp_ns)
+            t.away_ns = {m: ns for m, ns in t.away_ns.items() if m not in members}
             for m in members:
                 t.member_seen_ns[m] = stamp_ns
             t.members, t.last_seen_ns = members, stamp_ns
@@ -244,7 +308,10 @@ class GroupTracker:
         # People a hold may not claim: members of the groups published this frame. A group not yet
         # confirmed (e.g. two members splitting off for a frame) does not take them from a confirmed one.
         taken = {m for k, (_, members) in enumerate(kept) for m in members if self._confirmed_after(k, matched_track_of)}
-        here = None if present is None else set(present)
+        in_frame = None if present is None else set(present)
+        here = in_frame
+        if moving:  # a moving person is never held in a group
+            here = ({m for t in self._tracks for m in t.members} if here is None else here) - moving
         for row in seen_rows:
             t = self._tracks[row]
             if t.confirmed:
@@ -252,12 +319,15 @@ class GroupTracker:
                 taken.update(kept_on)  # one person in one group: a later track cannot hold them too
                 t.members = tuple(sorted(t.members + kept_on))
 
+        grouped = {m for _, members in kept for m in members}
+        for t in self._tracks:  # a member away who is back in another group has left this one
+            t.away_ns = {m: ns for m, ns in t.away_ns.items() if m not in grouped}
         survivors: list[tuple[_Track, int | None, tuple[str, ...] | None]] = []
         for row, t in enumerate(self._tracks):
             since_s = (stamp_ns - t.last_seen_ns) / NS_PER_S
             if row in seen_rows:
                 survivors.append((t, seen_rows[row], None))
-            elif since_s <= (prm.dropout_s if t.confirmed else min(prm.dropout_s, prm.tentative_dropout_s)):
+            elif since_s <= self._dropout_s(t, in_frame):
                 held = None
                 if t.confirmed and since_s <= prm.hold_s:
                     keep = tuple(m for m in t.members if m not in taken and (here is None or m in here))
@@ -274,6 +344,49 @@ class GroupTracker:
         self._tracks = [t for t, _, _ in survivors]
         self._last_groups = tuple(self._output(t, index, held, taken, stamp_ns) for t, index, held in survivors)
         return GroupTrackingResult(stamp_ns, self._last_groups, tuple(dissolved), tuple(reasons))
+
+    def _note_away(self, in_frame: set[str], stamp_ns: int) -> None:
+        """Members of confirmed tracks that the frame lacks (out of view, hidden) still count when
+        the frame's groups are matched to the tracks, for ``absent_dropout_s``: a group seen again
+        after a turn of the robot, with some of its members still out of view, keeps its id (one
+        found in another group of a frame counts no more)."""
+        limit_ns = self.params.absent_dropout_s * NS_PER_S
+        for t in self._tracks:
+            if not t.confirmed:
+                continue
+            for m in t.members:
+                if m not in in_frame:
+                    t.away_ns.setdefault(m, stamp_ns)
+            t.away_ns = {m: ns for m, ns in t.away_ns.items() if stamp_ns - ns <= limit_ns}
+
+    def _accepted(self, t: _Track, members: tuple[str, ...], stamp_ns: int) -> tuple[str, ...]:
+        """The frame's ``members`` of ``t`` that it takes: all of them for a track not yet confirmed;
+        for a confirmed one, its members so far and newcomers found in it, frame after frame, for
+        ``member_confirm_s`` (a passer-by grouped with it for a few frames never joins it)."""
+        wait_s = self.params.member_confirm_s
+        if not t.confirmed or wait_s <= 0:
+            t.joining_ns.clear()
+            return members
+        old = set(t.members)
+        t.joining_ns = {m: t.joining_ns.get(m, stamp_ns) for m in members if m not in old}
+        out = tuple(m for m in members if m in old or (stamp_ns - t.joining_ns[m]) / NS_PER_S >= wait_s - 1e-9)
+        return out if len(out) >= 2 else members
+
+    def _longest_dropout_s(self, t: _Track) -> float:
+        """The most ``_dropout_s`` can be for ``t``, whatever the frame holds."""
+        prm = self.params
+        return max(prm.dropout_s, prm.absent_dropout_s) if t.confirmed else min(prm.dropout_s, prm.tentative_dropout_s)
+
+    def _dropout_s(self, t: _Track, in_frame: set[str] | None) -> float:
+        """How long ``t`` may go unseen: ``absent_dropout_s`` for a confirmed track of which the
+        frame has fewer than two members (out of view, hidden), else ``dropout_s`` or, not yet
+        confirmed, ``tentative_dropout_s``."""
+        prm = self.params
+        if not t.confirmed:
+            return min(prm.dropout_s, prm.tentative_dropout_s)
+        if in_frame is not None and sum(1 for m in t.members if m in in_frame) < 2:
+            return max(prm.dropout_s, prm.absent_dropout_s)
+        return prm.dropout_s
 
     @staticmethod
     def _output(t: _Track, index: int | None, held: tuple[str, ...] | None, taken: set[str], stamp_ns: int) -> GroupTrack:

@@ -10,6 +10,7 @@ confirmed group tracks seen in the frame; tracks seen but not yet confirmed go t
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections import OrderedDict
 from collections.abc import Callable
@@ -115,7 +116,7 @@ class GrouperStep:
         members, probs = self._group(state, frame, msg.stamp_ns)
         state.last_stamp_ns = msg.stamp_ns
         probs = self._checked(probs, n)
-        result = state.tracker.update(msg.stamp_ns, members, frame.ids)
+        result = state.tracker.update(msg.stamp_ns, members, frame.ids, _speeds(msg))
         for reason in result.reasons:
             log.info("robot %s: %s", msg.robot, reason)
         entry = _entry_maker(frame, probs)
@@ -174,6 +175,11 @@ class GrouperStep:
             tentative=tentative,
             pair_sparse=sparse,
         )
+
+
+def _speeds(msg: People) -> dict[str, float]:
+    """Tracked speed (m/s) per person, from the person tracker's velocity (people without a track have none)."""
+    return {p.id: math.hypot(p.track.vx, p.track.vy) for p in msg.people if p.track is not None}
 
 
 def _entry_maker(frame: Frame, probs: np.ndarray | None) -> Callable[[str, tuple[str, ...], int, float], GroupEntry]:

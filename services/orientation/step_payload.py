@@ -41,7 +41,8 @@ from common.messages.trace import Stage
 from common.runtime.rate_log import RateLimitedLog
 from services.orientation.depth_buffer import DepthBuffer
 from services.orientation.placement import PlacedPerson
-from services.orientation.tracking.measurement import MeasuredPerson
+from services.orientation.tracking.appearance import head_height_m
+from services.orientation.tracking.measurement import MeasuredPerson, box_at_image_edge
 from services.orientation.tracking.odom import Pose2D, PoseJumpLimits
 from services.orientation.tracking.params import TrackerParams
 from services.orientation.tracking.robot_tracks import ROBOT_FRAME, FrameTracks, RobotTracks
@@ -104,7 +105,17 @@ class OrientationStep:
         else:
             odom = dets.odom if dets.odom is not None else depth.odom
             pose = None if odom is None else Pose2D(odom.x, odom.y, odom.yaw)
-            measured = [MeasuredPerson(p.x, p.y, p.theta) for p in placed]
+            edge_px = state.params.edge_box_px
+            measured = [
+                MeasuredPerson(
+                    p.x,
+                    p.y,
+                    p.theta,
+                    at_image_edge=box_at_image_edge(p.detection.box, camera.width, edge_px),
+                    height_m=head_height_m(camera, p.x, p.y, p.detection.box, edge_px),
+                )
+                for p in placed
+            ]
             tracks = state.update(dets.stamp_ns, measured, pose, ROBOT_FRAME if odom is None else odom.frame_id, camera)
             for event in tracks.events:
                 self.report(event.cause, f"robot {dets.robot!r} seq {dets.seq}: {event.message}")

@@ -90,6 +90,13 @@ def add_tracking_arguments(parser: argparse.ArgumentParser) -> None:
         help="time constant of the per-track facing smoothing, 0 = off (env GROWL_FACING_TIME_CONSTANT_S; default %(default)s)",
     )
     parser.add_argument(
+        "--reid-max-distance-m",
+        type=float,
+        default=float(env("GROWL_TRACK_REID_MAX_DISTANCE_M", str(d.reid_max_distance_m))),
+        help="a person back in view within this distance (m) of a lost track of the same height takes its id, 0 = off "
+        "(env GROWL_TRACK_REID_MAX_DISTANCE_M; default %(default)s)",
+    )
+    parser.add_argument(
         "--fuse-heading",
         choices=("on", "off"),
         default=env("GROWL_FUSE_HEADING", "on" if d.fuse_heading else "off"),
@@ -109,6 +116,7 @@ def tracking_from_args(args: argparse.Namespace) -> TrackerParams | None:
             publish_coasting_s=args.publish_coasting_s,
             orientation_time_constant_s=args.facing_time_constant_s,
             fuse_heading=args.fuse_heading == "on",
+            reid_max_distance_m=args.reid_max_distance_m,
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None

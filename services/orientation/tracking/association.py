@@ -54,8 +54,24 @@ def candidate_pairs(predicted: np.ndarray, z: np.ndarray, max_distance_m: float)
     return pairs["i"][order].astype(np.int64), pairs["j"][order].astype(np.int64)
 
 
-def assign(predicted: np.ndarray, s: np.ndarray, z: np.ndarray, gate_chi2: float, gate_max_distance_m: float) -> Assignment:
-    """Pair predicted track positions (n, 2), innovation covariances s (n, 2, 2) with measurements z (m, 2)."""
+def assign(
+    predicted: np.ndarray,
+    s: np.ndarray,
+    z: np.ndarray,
+    gate_chi2: float,
+    gate_max_distance_m: float,
+    extra_var: np.ndarray | None = None,
+    heights: tuple[np.ndarray, np.ndarray, float, float] | None = None,
+) -> Assignment:
+    """Pair predicted track positions (n, 2), innovation covariances s (n, 2, 2) with measurements z (m, 2).
+
+    ``extra_var`` (m,): variance (m^2, per axis) each measurement adds to ``s`` beyond the one ``s``
+    was built with (a less precise measurement: a wider gate, and its ``ln det S``).
+    ``heights``: ``(track_h (n,), measured_h (m,), std_m, gate_m)``, heights in metres, NaN where
+    unknown: a pair whose two heights are both known and differ by more than ``gate_m`` is not
+    allowed, and an allowed one costs ``(difference / std_m)^2`` more (the height's negative
+    log-likelihood beside the position's).
+    """
     n, m = len(predicted), len(z)
     if n == 0 or m == 0:
         return Assignment((), tuple(range(n)), tuple(range(m)))
@@ -63,14 +79,22 @@ def assign(predicted: np.ndarray, s: np.ndarray, z: np.ndarray, gate_chi2: float
     dx = z[mj, 0] - predicted[ti, 0]
     dy = z[mj, 1] - predicted[ti, 1]
     a, b, d = s[ti, 0, 0], s[ti, 0, 1], s[ti, 1, 1]
+    if extra_var is not None:
+        a, d = a + extra_var[mj], d + extra_var[mj]
     det = a * d - b * b
     d2 = (d * dx * dx - 2.0 * b * dx * dy + a * dy * dy) / det
     inside = d2 <= gate_chi2
+    pair_cost = d2 + np.log(det)
+    if heights is not None:
+        track_h, measured_h, std_m, gate_m = heights
+        dh = np.nan_to_num(np.abs(track_h[ti] - measured_h[mj]), nan=0.0)  # unknown: no evidence either way
+        inside &= dh <= gate_m
+        pair_cost = pair_cost + (dh / std_m) ** 2
     ti, mj = ti[inside], mj[inside]
     if len(ti) == 0:
         return Assignment((), tuple(range(n)), tuple(range(m)))
     cost = np.full((n, m), _FORBIDDEN)
-    cost[ti, mj] = d2[inside] + np.log(det[inside])
+    cost[ti, mj] = pair_cost[inside]
     allowed = np.zeros((n, m), dtype=bool)
     allowed[ti, mj] = True
     r, c = linear_sum_assignment(cost)

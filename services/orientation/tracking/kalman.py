@@ -35,8 +35,11 @@ def process_noise(dt: float, acceleration_psd: float) -> np.ndarray:
     return q * acceleration_psd
 
 
-def initial_state(positions: np.ndarray, position_std_m: float, velocity_std_mps: float) -> tuple[np.ndarray, np.ndarray]:
-    """States and covariances of tracks born at ``positions`` (m, 2) with unknown (zero-mean) velocity."""
+def initial_state(
+    positions: np.ndarray, position_std_m: float | np.ndarray, velocity_std_mps: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """States and covariances of tracks born at ``positions`` (m, 2) with unknown (zero-mean) velocity
+    (``position_std_m``: one for all, or one per track)."""
     n = len(positions)
     x = np.zeros((n, STATE_DIM))
     x[:, POSITION] = positions
@@ -70,13 +73,21 @@ def cap_uncertainty(p: np.ndarray, max_position_var: float, max_velocity_var: fl
     return out
 
 
-def innovation_covariance(p: np.ndarray, measurement_var: float) -> np.ndarray:
-    """(n, 2, 2) covariance of each track's predicted measurement: H P H^T + R."""
-    return p[:, POSITION, POSITION] + measurement_var * np.eye(2)
+def _per_track(measurement_var: float | np.ndarray) -> float | np.ndarray:
+    """A scalar variance, or one per track (n,) shaped to broadcast over (n, k, k) matrices."""
+    return measurement_var if np.ndim(measurement_var) == 0 else np.asarray(measurement_var)[:, None, None]
 
 
-def update(x: np.ndarray, p: np.ndarray, z: np.ndarray, measurement_var: float) -> tuple[np.ndarray, np.ndarray]:
-    """States and covariances corrected by position measurements ``z`` (n, 2), one per track.
+def innovation_covariance(p: np.ndarray, measurement_var: float | np.ndarray) -> np.ndarray:
+    """(n, 2, 2) covariance of each track's predicted measurement: H P H^T + R (R = variance * I,
+    one variance for all or one per track)."""
+    out: np.ndarray = p[:, POSITION, POSITION] + _per_track(measurement_var) * np.eye(2)
+    return out
+
+
+def update(x: np.ndarray, p: np.ndarray, z: np.ndarray, measurement_var: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """States and covariances corrected by position measurements ``z`` (n, 2), one per track
+    (``measurement_var``: one variance per axis for all, or one per track).
 
     The covariance uses the Joseph form, which stays symmetric and positive definite under
     rounding (the short form ``(I - K H) P`` drifts over thousands of frames of a standing person).
@@ -87,5 +98,5 @@ def update(x: np.ndarray, p: np.ndarray, z: np.ndarray, measurement_var: float) 
     x_new = x + np.einsum("nij,nj->ni", k, residual)
     i_kh = np.broadcast_to(np.eye(STATE_DIM), p.shape).copy()
     i_kh[:, :, POSITION] -= k
-    p_new = i_kh @ p @ np.swapaxes(i_kh, 1, 2) + measurement_var * (k @ np.swapaxes(k, 1, 2))
+    p_new = i_kh @ p @ np.swapaxes(i_kh, 1, 2) + _per_track(measurement_var) * (k @ np.swapaxes(k, 1, 2))
     return x_new, p_new

@@ -27,6 +27,17 @@ class MeasuredPerson:
     theta: float
     confidence: float | None = None
     external_id: str | None = None
+    # The detection box touches the image's left or right border (``box_at_image_edge``): the person
+    # is cut off, and the placement, taken from the visible part, lies toward the image's middle.
+    at_image_edge: bool = False
+    # Height of the top of the person's box above the floor, m (``appearance.head_height_m``), or None.
+    height_m: float | None = None
+
+
+def box_at_image_edge(box: tuple[float, ...] | list[float], image_width: float, edge_px: float) -> bool:
+    """Whether a detection box ``(x1, y1, x2, y2)`` (pixels) lies within ``edge_px`` of the left or
+    right border of an image ``image_width`` pixels wide (a person partly outside the image)."""
+    return bool(box[0] <= edge_px or box[2] >= image_width - edge_px)
 
 
 class ScreenedMeasurement(NamedTuple):
@@ -39,6 +50,8 @@ class ScreenedMeasurement(NamedTuple):
     theta: float | None  # None: not finite, the position is still used
     confidence: float  # 1.0 when the measurement gave none
     external_id: str | None
+    at_image_edge: bool = False
+    height_m: float | None = None  # None: not measured, or not a finite positive number
 
 
 def _finite(value: object) -> bool:
@@ -89,7 +102,8 @@ def screen(people: object, stamp_ns: int) -> tuple[list[ScreenedMeasurement], li
         if ext is not None and not isinstance(ext, str):
             reasons.append(f"{where}: external id {ext!r} is not a string: id ignored")
             ext = None
-        kept.append(ScreenedMeasurement(i, float(p.x), float(p.y), theta, confidence, ext))
+        height = float(p.height_m) if p.height_m is not None and _finite(p.height_m) and p.height_m > 0 else None
+        kept.append(ScreenedMeasurement(i, float(p.x), float(p.y), theta, confidence, ext, bool(p.at_image_edge), height))
     counts: dict[str, int] = {}
     for m in kept:
         if m.external_id is not None:

@@ -24,6 +24,35 @@ class TrackerParams:
     - ``initial_velocity_std_mps``: standard deviation of the velocity of a newborn track, m/s
       (people walk at up to about 1.5 m/s); also the cap on a coasting track's velocity
       uncertainty when ``max_position_std_m`` is set.
+    - ``edge_measurement_std_m``: standard deviation of a position measured from a detection box
+      that touches the image's left or right border (``MeasuredPerson.at_image_edge``), m per axis
+      (used only when larger than ``measurement_std_m``). Such a person is cut off: the placement
+      comes from the visible part and lies up to a few tenths of a metre toward the image's middle,
+      and a turning robot sees everyone enter at one edge and leave at the other. With the larger
+      noise those measurements pair with a track (a wider gate for them) but barely move it, so a
+      track leaving the image keeps the position and velocity of its last whole views.
+    - ``height_gate_m``: a measurement whose height (``MeasuredPerson.height_m``, the top of the
+      person's box above the floor: ``appearance.head_height_m``) differs from a track's (the
+      median of its recent heights) by more than this is not paired with it, m (0: heights not
+      used). People's heights differ by about 0.1 m (standard deviation), one person's measured
+      height by a few centimetres; it keeps a person who comes back into view near where someone
+      else stood from taking that person's id.
+    - ``lost_after_s``: only a track unmeasured for at least this long is judged by its
+      height, s (a track measured a moment ago is where its position says; one odd box must not
+      cut it off and start a second track on the same person).
+    - ``height_std_m``: standard deviation of a measured height about the track's, m: an allowed
+      pair costs ``(difference / height_std_m)^2`` more.
+    - ``reid_max_distance_m``: re-identification (``reidentify.py``): a young track (born at most
+      ``reid_young_s`` ago) takes the id of a lost track (confirmed, unmeasured for at least
+      ``lost_after_s``, last measured before the young one was born) whose position is within this
+      distance, m, and whose height within ``reid_height_gate_m`` of its own (0: off). A turning
+      robot's re-entering people who shifted or walked while unseen get their old id back.
+    - ``reid_height_gate_m``: most height difference for that, m.
+    - ``reid_young_s``: oldest a track may be to take a lost track's id, s.
+    - ``edge_confirms``: whether hits from boxes at the image's side count toward ``min_hits``
+      (off: a track is confirmed, and published, only after ``min_hits`` measurements of the whole
+      person; a person half out of the image is often placed far off, or not yet counted as seen).
+    - ``edge_box_px``: how close to the border (pixels) a box edge counts as touching it.
     - ``max_position_std_m``: cap on a track's predicted position standard deviation, m (0: no
       cap). A track that coasts out of view for 15 s would otherwise be metres wide, and its gate
       would take whoever comes into view near it (``kalman.cap_uncertainty``).
@@ -79,6 +108,15 @@ class TrackerParams:
 
     acceleration_psd: float = 0.5
     measurement_std_m: float = 0.15
+    edge_measurement_std_m: float = 0.0
+    edge_box_px: float = 1.0
+    edge_confirms: bool = False
+    height_gate_m: float = 0.0
+    height_std_m: float = 0.05
+    lost_after_s: float = 1.0
+    reid_max_distance_m: float = 1.0
+    reid_height_gate_m: float = 0.05
+    reid_young_s: float = 1.0
     initial_velocity_std_mps: float = 1.0
     max_position_std_m: float = 0.3
     gate_chi2: float = 9.21
@@ -103,6 +141,7 @@ class TrackerParams:
                 raise ValueError(f"TrackerParams.{f.name}: must be a finite number, got {value!r}")
         positive = (
             "measurement_std_m",
+            "height_std_m",
             "initial_velocity_std_mps",
             "gate_chi2",
             "gate_max_distance_m",
@@ -116,6 +155,13 @@ class TrackerParams:
         for name in (
             "acceleration_psd",
             "orientation_time_constant_s",
+            "edge_measurement_std_m",
+            "edge_box_px",
+            "height_gate_m",
+            "lost_after_s",
+            "reid_max_distance_m",
+            "reid_height_gate_m",
+            "reid_young_s",
             "max_position_std_m",
             "coast_velocity_time_constant_s",
             "publish_coasting_s",

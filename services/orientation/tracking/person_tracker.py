@@ -22,6 +22,7 @@ from common.frame_clock import NS_PER_S, FrameClock
 from services.orientation.tracking.association import assign
 from services.orientation.tracking.measurement import MeasuredPerson, screen
 from services.orientation.tracking.params import TrackerParams
+from services.orientation.tracking.reidentify import reid_pairs
 from services.orientation.tracking.result import TrackedPerson, TrackingResult
 from services.orientation.tracking.track_table import TrackTable
 from services.orientation.tracking.visibility import TrackView
@@ -79,11 +80,29 @@ class PersonTracker:
         table.predict(verdict.dt_s)
         z = np.array([[m.x, m.y] for m in kept], dtype=np.float64).reshape(-1, 2)
         prm = self.params
-        a = assign(table.state[:, :2], table.innovation_covariance(), z, prm.gate_chi2, prm.gate_max_distance_m)
+        # Per-measurement variance: a person cut off by the image's border is placed less well.
+        base_var = prm.measurement_std_m**2
+        edge_var = max(prm.edge_measurement_std_m**2, base_var)
+        var = np.array([edge_var if m.at_image_edge else base_var for m in kept], dtype=np.float64)
+        extra = var - base_var if edge_var > base_var else None  # their gate widens with their noise
+        # Heights of people cut off at the image's side are not used (the box may have lost the head's top).
+        measured_h = np.array(
+            [m.height_m if m.height_m is not None and not m.at_image_edge else np.nan for m in kept], dtype=np.float64
+        )
+        heights = None
+        if prm.height_gate_m > 0:
+            # Only a track unseen for a while is judged by height: one seen a moment ago is where
+            # its position says, and one odd box (a raised arm, an occluder) must not cut it off.
+            track_h = table.height_estimate()
+            track_h[(stamp_ns - table.last_hit_ns) / NS_PER_S < prm.lost_after_s] = np.nan
+            heights = (track_h, measured_h, prm.height_std_m, prm.height_gate_m)
+        a = assign(table.state[:, :2], table.innovation_covariance(), z, prm.gate_chi2, prm.gate_max_distance_m, extra, heights)
 
         rows = np.array([r for r, _ in a.matches], dtype=np.int64)
         cols = [c for _, c in a.matches]
-        table.correct(rows, z[cols], stamp_ns)
+        whole = np.array([0 if m.at_image_edge else 1 for m in kept], dtype=np.int64)
+        table.correct(rows, z[cols], stamp_ns, var[cols], whole[cols])
+        table.add_heights(rows, measured_h[cols])
         for r in range(len(table)):
             table.measured_index[r] = None
         for r, c in a.matches:
@@ -120,8 +139,14 @@ class PersonTracker:
 
         born = [kept[c] for c in a.unmatched_measurements]
         new_rows = table.add(
-            [new_track_id() for _ in born], z[list(a.unmatched_measurements)], stamp_ns, [m.external_id for m in born]
+            [new_track_id() for _ in born],
+            z[list(a.unmatched_measurements)],
+            stamp_ns,
+            [m.external_id for m in born],
+            np.sqrt(var[list(a.unmatched_measurements)]),
+            whole[list(a.unmatched_measurements)],
         )
+        table.add_heights(new_rows, measured_h[list(a.unmatched_measurements)])
         for r, m in zip(new_rows.tolist(), born):
             table.measured_index[r] = m.input_index
         born_facing = [(r, m) for r, m in zip(new_rows.tolist(), born) if m.theta is not None]
@@ -132,6 +157,13 @@ class PersonTracker:
                 np.array([m.confidence for _, m in born_facing]),
                 stamp_ns,
             )
+
+        merges = reid_pairs(table, stamp_ns, prm)
+        if merges:
+            ended.extend(table.take_over(lost, young) for lost, young in merges)
+            gone = np.ones(len(table), dtype=bool)
+            gone[[lost for lost, _ in merges]] = False
+            table.keep(gone)
 
         self._last_tracks = table.snapshot(stamp_ns)
         return TrackingResult(stamp_ns, self._last_tracks, tuple(ended), tuple(reasons))

@@ -15,6 +15,12 @@ from services.orientation.tracking.orientation_smoothing import angles, fuse_hea
 from services.orientation.tracking.params import TrackerParams
 from services.orientation.tracking.result import TrackedPerson
 
+# Heights kept per track (the last this many measured): their median is the track's height, robust
+# to the odd box that an occluder or a raised arm makes too short or too tall.
+HEIGHT_SAMPLES = 15
+# Measured heights a track needs before its height is used to judge a pairing.
+MIN_HEIGHT_SAMPLES = 3
+
 
 class TrackTable:
     """Arrays of every live track; the trackers decide who is matched, born and removed."""
@@ -29,6 +35,7 @@ class TrackTable:
         self.last_hit_ns = np.zeros(0, dtype=np.int64)
         self.facing_ns = np.zeros(0, dtype=np.int64)
         self.hits = np.zeros(0, dtype=np.int64)
+        self.whole_hits = np.zeros(0, dtype=np.int64)  # hits from boxes clear of the image's sides
         self.misses = np.zeros(0, dtype=np.int64)
         self.in_view = np.zeros(0, dtype=bool)  # measured, or predicted inside the field of view, in the last frame
         self.seeable = np.zeros(0, dtype=bool)  # ... and not hidden behind a nearer person
@@ -36,6 +43,8 @@ class TrackTable:
         self.confirmed = np.zeros(0, dtype=bool)
         self.facing = np.zeros((0, 2))
         self.has_facing = np.zeros(0, dtype=bool)
+        self.heights = np.full((0, HEIGHT_SAMPLES), np.nan)  # ring buffer of measured heights (m), NaN: none
+        self.height_count = np.zeros(0, dtype=np.int64)  # heights measured so far (next slot: count % samples)
         self.measured_index: list[int | None] = []
 
     def __len__(self) -> int:
@@ -57,20 +66,51 @@ class TrackTable:
     def innovation_covariance(self) -> np.ndarray:
         return kalman.innovation_covariance(self.cov, self.params.measurement_std_m**2)
 
-    def correct(self, rows: np.ndarray, z: np.ndarray, stamp_ns: int) -> None:
-        """Kalman-update the tracks at ``rows`` with positions ``z`` and count a hit for each."""
+    def _enough_hits(self, rows: np.ndarray) -> np.ndarray:
+        """Whether the tracks at ``rows`` have the hits to be confirmed (``min_hits``; with
+        ``edge_confirms`` off, only hits from boxes clear of the image's sides count)."""
+        hits = self.hits[rows] if self.params.edge_confirms else self.whole_hits[rows]
+        out: np.ndarray = hits >= self.params.min_hits
+        return out
+
+    def correct(
+        self, rows: np.ndarray, z: np.ndarray, stamp_ns: int, var: np.ndarray | None = None, whole: np.ndarray | None = None
+    ) -> None:
+        """Kalman-update the tracks at ``rows`` with positions ``z`` (variances ``var`` per
+        measurement, default ``measurement_std_m**2``) and count a hit for each (``whole``: 1 where
+        the box was clear of the image's sides, 0 where not; default all 1)."""
         if len(rows) == 0:
             return
-        x, p = kalman.update(self.state[rows], self.cov[rows], z, self.params.measurement_std_m**2)
+        r = self.params.measurement_std_m**2 if var is None else var
+        x, p = kalman.update(self.state[rows], self.cov[rows], z, r)
         self.state[rows] = x
         self.cov[rows] = p
         self.hits[rows] += 1
+        self.whole_hits[rows] += 1 if whole is None else whole
         self.misses[rows] = 0
         self.missed_in_view_s[rows] = 0.0
         self.in_view[rows] = True
         self.seeable[rows] = True
         self.last_hit_ns[rows] = stamp_ns
-        self.confirmed[rows] |= self.hits[rows] >= self.params.min_hits
+        self.confirmed[rows] |= self._enough_hits(rows)
+
+    def add_heights(self, rows: np.ndarray, heights_m: np.ndarray) -> None:
+        """Record measured heights (m) for the tracks at ``rows`` (NaN entries are skipped)."""
+        ok = np.isfinite(heights_m)
+        rows, heights_m = rows[ok], heights_m[ok]
+        if len(rows) == 0:
+            return
+        self.heights[rows, self.height_count[rows] % HEIGHT_SAMPLES] = heights_m
+        self.height_count[rows] += 1
+
+    def height_estimate(self) -> np.ndarray:
+        """(n,) each track's height (median of its recent measured heights, m), NaN with fewer
+        than ``MIN_HEIGHT_SAMPLES``."""
+        out = np.full(len(self), np.nan)
+        known = self.height_count >= MIN_HEIGHT_SAMPLES
+        if known.any():
+            out[known] = np.nanmedian(self.heights[known], axis=1)
+        return out
 
     def update_facing(self, rows: np.ndarray, theta: np.ndarray, confidence: np.ndarray, stamp_ns: int) -> None:
         """Pull the facing of the tracks at ``rows`` toward measured angles ``theta`` (weights scaled by ``confidence``).
@@ -97,13 +137,23 @@ class TrackTable:
         self.has_facing[rows] = True
         self.facing_ns[rows] = stamp_ns
 
-    def add(self, ids: list[str], z: np.ndarray, stamp_ns: int, external_ids: list[str | None]) -> np.ndarray:
-        """Append newborn tracks at positions ``z`` (one hit each); returns their rows."""
+    def add(
+        self,
+        ids: list[str],
+        z: np.ndarray,
+        stamp_ns: int,
+        external_ids: list[str | None],
+        std_m: np.ndarray | None = None,
+        whole: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Append newborn tracks at positions ``z`` (one hit each; position standard deviations
+        ``std_m``, default ``measurement_std_m``); returns their rows."""
         n = len(ids)
         if n == 0:
             return np.zeros(0, dtype=np.int64)
         start = len(self)
-        x, p = kalman.initial_state(z, self.params.measurement_std_m, self.params.initial_velocity_std_mps)
+        std = self.params.measurement_std_m if std_m is None else std_m
+        x, p = kalman.initial_state(z, std, self.params.initial_velocity_std_mps)
         self.ids.extend(ids)
         self.external_ids.extend(external_ids)
         self.measured_index.extend([None] * n)
@@ -114,13 +164,17 @@ class TrackTable:
         self.last_hit_ns = np.concatenate([self.last_hit_ns, stamps])
         self.facing_ns = np.concatenate([self.facing_ns, stamps])
         self.hits = np.concatenate([self.hits, np.ones(n, dtype=np.int64)])
+        self.whole_hits = np.concatenate([self.whole_hits, np.ones(n, dtype=np.int64) if whole is None else whole])
         self.misses = np.concatenate([self.misses, np.zeros(n, dtype=np.int64)])
         self.missed_in_view_s = np.concatenate([self.missed_in_view_s, np.zeros(n)])
         self.in_view = np.concatenate([self.in_view, np.ones(n, dtype=bool)])
         self.seeable = np.concatenate([self.seeable, np.ones(n, dtype=bool)])
-        self.confirmed = np.concatenate([self.confirmed, np.full(n, self.params.min_hits <= 1)])
+        self.confirmed = np.concatenate([self.confirmed, np.zeros(n, dtype=bool)])
+        self.confirmed[start:] = self._enough_hits(np.arange(start, start + n))
         self.facing = np.concatenate([self.facing, np.zeros((n, 2))])
         self.has_facing = np.concatenate([self.has_facing, np.zeros(n, dtype=bool)])
+        self.heights = np.concatenate([self.heights, np.full((n, HEIGHT_SAMPLES), np.nan)])
+        self.height_count = np.concatenate([self.height_count, np.zeros(n, dtype=np.int64)])
         return np.arange(start, start + n)
 
     def keep(self, mask: np.ndarray) -> list[str]:
@@ -138,6 +192,7 @@ class TrackTable:
             "last_hit_ns",
             "facing_ns",
             "hits",
+            "whole_hits",
             "misses",
             "missed_in_view_s",
             "in_view",
@@ -145,9 +200,23 @@ class TrackTable:
             "confirmed",
             "facing",
             "has_facing",
+            "heights",
+            "height_count",
         ):
             setattr(self, name, getattr(self, name)[mask])
         return removed
+
+    def take_over(self, lost: int, young: int) -> str:
+        """The track at row ``young`` becomes the one at row ``lost`` (re-identified: the same
+        person): it takes that track's id, birth, confirmation and hits; returns the young track's
+        old id. The caller then removes row ``lost``."""
+        old = self.ids[young]
+        self.ids[young] = self.ids[lost]
+        self.born_ns[young] = self.born_ns[lost]
+        self.confirmed[young] |= self.confirmed[lost]
+        self.hits[young] += self.hits[lost]
+        self.whole_hits[young] += self.whole_hits[lost]
+        return old
 
     def clear(self) -> list[str]:
         return self.keep(np.zeros(len(self), dtype=bool))

@@ -1,0 +1,126 @@
+"""Person tracks at the image's sides and re-identification by height: worked examples."""
+
+import math
+
+import numpy as np
+import pytest
+
+from common.camera import DEFAULT_CAMERA
+from services.orientation.tracking import MeasuredPerson, PersonTracker, TrackerParams
+from services.orientation.tracking.appearance import head_height_m
+from services.orientation.tracking.measurement import box_at_image_edge
+from services.orientation.tracking.visibility import TrackView
+
+STEP_NS = 100_000_000  # 10 fps
+
+
+def stamp(k: int) -> int:
+    return 1_700_000_000_000_000_000 + k * STEP_NS
+
+
+def test_head_height_is_where_the_ray_through_the_box_top_meets_the_person():
+    # A head 1.72 m up at (3.0, 0.4) m on the floor: project it, make a box whose top row is there.
+    u, v = DEFAULT_CAMERA.project(np.array([[3.0, 0.4, 1.72]]))[0]
+    box = (u - 25.0, v, u + 25.0, v + 250.0)
+    assert head_height_m(DEFAULT_CAMERA, 3.0, 0.4, box) == pytest.approx(1.72, abs=1e-6)
+    # the same box for someone placed farther away reads taller (the ray climbs with range)
+    assert head_height_m(DEFAULT_CAMERA, 4.0, 0.4 * 4 / 3, box) > 1.72 + 0.05
+    # a box whose top touches the image's top has lost the head; garbage gives None
+    assert head_height_m(DEFAULT_CAMERA, 3.0, 0.4, (u - 25.0, 0.5, u + 25.0, 300.0)) is None
+    assert head_height_m(DEFAULT_CAMERA, float("nan"), 0.4, box) is None
+    assert head_height_m(DEFAULT_CAMERA, 0.0, 0.0, box) is None  # at the camera: no range
+
+
+def test_box_at_image_edge_worked_examples():
+    assert box_at_image_edge((0.0, 10, 50, 400), 640, 1.0)
+    assert box_at_image_edge((300, 10, 639.5, 400), 640, 1.0)
+    assert not box_at_image_edge((2.0, 10, 50, 400), 640, 1.0)
+    assert box_at_image_edge((2.0, 10, 50, 400), 640, 3.0)
+
+
+def test_with_edge_confirms_off_only_whole_views_confirm_a_track():
+    tracker = PersonTracker(TrackerParams(edge_confirms=False, min_hits=3))
+    for k in range(5):  # five frames cut off at the image's side: tracked, never confirmed
+        r = tracker.update(stamp(k), [MeasuredPerson(3.0, 1.0, 0.0, at_image_edge=True)])
+        assert len(r.tracks) == 1 and not r.confirmed()
+    for k in range(5, 8):  # walks into full view: confirmed on its third whole view
+        r = tracker.update(stamp(k), [MeasuredPerson(3.0, 1.0, 0.0)])
+        assert bool(r.confirmed()) == (k == 7)
+    # on (the old rule) every hit counts
+    tracker = PersonTracker(TrackerParams(edge_confirms=True, min_hits=3))
+    for k in range(3):
+        r = tracker.update(stamp(k), [MeasuredPerson(3.0, 1.0, 0.0, at_image_edge=True)])
+    assert len(r.confirmed()) == 1
+
+
+def _seen_then_back(params: TrackerParams, back_height: float) -> tuple[str, list[str]]:
+    """A 1.80 m person stands at (3, 0) for 1 s, the camera looks away for 3 s, and someone of
+    ``back_height`` shows 1.3 m away (outside the gate). Returns the first id and the ids the
+    newcomer is published under."""
+    toward = TrackView.from_camera(DEFAULT_CAMERA)
+    away = TrackView.from_camera(DEFAULT_CAMERA, yaw=math.pi)
+    tracker = PersonTracker(params)
+    for k in range(10):
+        r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.0, 0.0, height_m=1.80)], toward)
+    (first,) = [t.track_id for t in r.confirmed()]
+    for k in range(10, 40):
+        tracker.update(stamp(k), [], away)
+    ids = []
+    for k in range(40, 46):
+        r = tracker.update(stamp(k), [MeasuredPerson(3.0, 1.3, 0.0, height_m=back_height)], toward)
+        ids.extend(t.track_id for t in r.confirmed() if t.measurement_index == 0)
+    return first, ids
+
+
+def test_a_person_back_in_view_beyond_the_gate_gets_their_id_back_by_height():
+    params = TrackerParams(reid_max_distance_m=1.5, reid_height_gate_m=0.05, min_hits=3)
+    first, ids = _seen_then_back(params, back_height=1.81)
+    assert ids and set(ids) == {first}  # published under the old id from the first confirmed frame
+    # someone 0.15 m shorter is another person: a new id
+    first, ids = _seen_then_back(params, back_height=1.65)
+    assert ids and first not in ids
+    # re-identification off: a new id as well
+    first, ids = _seen_then_back(TrackerParams(reid_max_distance_m=0.0, min_hits=3), back_height=1.81)
+    assert ids and first not in ids
+    # and too far away for reid_max_distance_m
+    first, ids = _seen_then_back(TrackerParams(reid_max_distance_m=1.0, min_hits=3), back_height=1.81)
+    assert ids and first not in ids
+
+
+def test_height_gate_keeps_a_lost_track_from_a_person_of_another_height():
+    toward = TrackView.from_camera(DEFAULT_CAMERA)
+    away = TrackView.from_camera(DEFAULT_CAMERA, yaw=math.pi)
+
+    def back_id(params: TrackerParams, height: float) -> tuple[str, str | None]:
+        tracker = PersonTracker(params)
+        for k in range(10):
+            r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.0, 0.0, height_m=1.80)], toward)
+        (first,) = [t.track_id for t in r.confirmed()]
+        for k in range(10, 30):  # 2 s out of view (> lost_after_s)
+            tracker.update(stamp(k), [], away)
+        r = tracker.update(stamp(30), [MeasuredPerson(3.1, 0.0, 0.0, height_m=height)], toward)
+        return first, next((t.track_id for t in r.tracks if t.measurement_index == 0), None)
+
+    gated = TrackerParams(height_gate_m=0.1, reid_max_distance_m=0.0)
+    first, now = back_id(gated, 1.82)
+    assert now == first  # within the gate: the same track
+    first, now = back_id(gated, 1.60)
+    assert now is not None and now != first  # 0.2 m shorter: someone else, a new track
+    first, now = back_id(TrackerParams(height_gate_m=0.0, reid_max_distance_m=0.0), 1.60)
+    assert now == first  # heights not used: position alone pairs them
+
+
+def test_an_edge_measurement_pairs_through_a_wider_gate_but_barely_moves_the_track():
+    def after_edge_view(params: TrackerParams) -> tuple[str, str | None, float]:
+        tracker = PersonTracker(params)
+        for k in range(10):
+            r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.0, 0.0)])
+        (first,) = [t.track_id for t in r.tracks]
+        r = tracker.update(stamp(10), [MeasuredPerson(3.0, 0.9, 0.0, at_image_edge=True)])
+        (t,) = [t for t in r.tracks if t.measurement_index == 0]
+        return first, t.track_id, t.y
+
+    first, now, y = after_edge_view(TrackerParams(edge_measurement_std_m=0.6))
+    assert now == first and 0.0 < y < 0.3  # paired, pulled a little toward the cut-off view
+    first, now, y = after_edge_view(TrackerParams(edge_measurement_std_m=0.0))
+    assert now != first  # the ordinary gate: 0.9 m off is someone else
