@@ -22,7 +22,6 @@ import os
 import platform
 import random
 import signal
-import socket
 import statistics
 import subprocess
 import sys
@@ -36,7 +35,7 @@ from typing import Any
 from common.keys import Keys
 from common.messages import groups, people
 from common.messages.people import People, PersonEntry
-from common.runtime.local_pipeline import code_path
+from common.runtime.local_pipeline import free_port, service_env
 from common.runtime.zenoh_config import ZenohSettings, open_session
 from common.security.deployment import create_deployment
 from common.security.roles import GROUPER, ROBOT, ROUTER, VIEWER
@@ -45,12 +44,6 @@ from services.sources.pacing import wait_for_subscriber
 HOST = "127.0.0.2"
 COMMAND = "python -m benchmarks.make_results --section secure-split"
 MODES = ("plain", "secure")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind((HOST, 0))
-        return int(s.getsockname()[1])
 
 
 def scene(robot: str, seq: int, rng: random.Random) -> bytes:
@@ -72,16 +65,8 @@ def percentile(values: list[float], q: float) -> float:
 def run_round(mode: str, folders: dict[str, Path], frames: int, rate: float, method: str, log_dir: Path) -> dict[str, Any]:
     keys = Keys(f"bench{uuid.uuid4().hex[:6]}", f"r{uuid.uuid4().hex[:6]}")
     proto = "tls" if mode == "secure" else "tcp"
-    endpoint = f"{proto}/{HOST}:{free_port()}"
-    env = {
-        **os.environ,
-        "GROWL_CONNECT": endpoint,
-        "GROWL_NS": keys.namespace,
-        "GROWL_ROBOT": keys.robot,
-        "PYTHONPATH": code_path(),
-        "PYTHONUNBUFFERED": "1",
-        "OMP_NUM_THREADS": "1",
-    }
+    endpoint = f"{proto}/{HOST}:{free_port(HOST)}"
+    env = service_env(endpoint, keys)
     env.pop("GROWL_SECURITY", None)
     env.pop("GROWL_ROUTER_SECURITY", None)
 

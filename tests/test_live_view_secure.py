@@ -11,8 +11,6 @@ groups payloads as the grouper role.
 from __future__ import annotations
 
 import json
-import os
-import socket
 import subprocess
 import sys
 import time
@@ -24,7 +22,7 @@ from typing import Any
 from benchmarks.live_view_probe import http_ok, wait_until
 from common.keys import Keys
 from common.messages import groups
-from common.runtime.local_pipeline import code_path, free_port
+from common.runtime.local_pipeline import free_port, service_env
 from common.runtime.zenoh_config import ZenohSettings, open_session
 from common.security.deployment import create_deployment
 from common.security.roles import GROUPER, ROBOT, ROUTER, VIEWER
@@ -41,17 +39,8 @@ def _status(port: int) -> dict[str, Any]:
 def test_viewer_role_gets_groups_and_no_camera(tmp_path: Path) -> None:
     folders = create_deployment(tmp_path / "deployment", (HOST,))
     keys = Keys(f"lvs{uuid.uuid4().hex[:8]}", f"r{uuid.uuid4().hex[:6]}")
-    with socket.socket() as s:
-        s.bind((HOST, 0))
-        endpoint = f"tls/{HOST}:{s.getsockname()[1]}"
-    env = {
-        **os.environ,
-        "GROWL_CONNECT": endpoint,
-        "GROWL_NS": keys.namespace,
-        "GROWL_ROBOT": keys.robot,
-        "PYTHONPATH": code_path(),
-        "PYTHONUNBUFFERED": "1",
-    }
+    endpoint = f"tls/{HOST}:{free_port(HOST)}"
+    env = service_env(endpoint, keys)
     procs: dict[str, subprocess.Popen] = {}
 
     def start(name: str, args: list[str], extra: dict[str, str]) -> Path:

@@ -14,7 +14,6 @@ import json
 import math
 import os
 import signal
-import socket
 import stat
 import subprocess
 import sys
@@ -31,7 +30,7 @@ import pytest
 from common.keys import Keys
 from common.messages import MessageError, groups, people
 from common.messages.people import People, PersonEntry
-from common.runtime.local_pipeline import code_path
+from common.runtime.local_pipeline import code_path, free_port, service_env
 from common.runtime.zenoh_config import ZenohSettings, build_config, open_session
 from common.security.deployment import create_deployment
 from common.security.roles import GROUPER, ROBOT, ROUTER, VIEWER, SecurityError, load_role_folder
@@ -39,12 +38,6 @@ from common.security.roles import GROUPER, ROBOT, ROUTER, VIEWER, SecurityError,
 HOST = "127.0.0.2"  # the robot's "LAN" address; the router certificate names it
 REAL_IDS = ("real-a", "real-b")
 FAKE_IDS = ("fake-x", "fake-y")
-
-
-def free_port(host: str = HOST) -> int:
-    with socket.socket() as s:
-        s.bind((host, 0))
-        return int(s.getsockname()[1])
 
 
 def wait_for(condition: Callable[[], Any], timeout_s: float, what: str) -> Any:
@@ -118,16 +111,8 @@ def split(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Split]:
     folders = create_deployment(tmp / "deployment", (HOST,))
     other_ca = create_deployment(tmp / "other", (HOST,))
     keys = Keys(f"sec{uuid.uuid4().hex[:8]}", f"r{uuid.uuid4().hex[:6]}")
-    endpoint = f"tls/{HOST}:{free_port()}"
-    env = {
-        **os.environ,
-        "GROWL_CONNECT": endpoint,
-        "GROWL_NS": keys.namespace,
-        "GROWL_ROBOT": keys.robot,
-        "PYTHONPATH": code_path(),
-        "PYTHONUNBUFFERED": "1",
-        "OMP_NUM_THREADS": "1",
-    }
+    endpoint = f"tls/{HOST}:{free_port(HOST)}"
+    env = service_env(endpoint, keys)
     router_env = {**env, "GROWL_ROUTER_SECURITY": str(folders[ROUTER])}
     router = start_logged(["-m", "common.router", "--listen", endpoint], router_env, tmp / "router.log")
     wait_for(lambda: "router listening" in (tmp / "router.log").read_text() or router.poll() is not None, 20, "the router")

@@ -44,10 +44,27 @@ def code_path() -> str:
     return os.pathsep.join(rest if root in site.getsitepackages() else [root, *rest])
 
 
-def free_port() -> int:
+def free_port(host: str = "127.0.0.1") -> int:
+    """A TCP port free on ``host`` now (the OS picks it; a test's router listens on it next)."""
     with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+def service_env(endpoint: str, keys: Keys, **extra: str) -> dict[str, str]:
+    """The environment of a product process started by a test or benchmark: this one's, joining
+    ``endpoint`` under ``keys``' namespace and robot, this copy of the code importable, unbuffered
+    logs, one OpenMP thread; ``extra`` added last."""
+    return {
+        **os.environ,
+        "GROWL_CONNECT": endpoint,
+        "GROWL_NS": keys.namespace,
+        "GROWL_ROBOT": keys.robot,
+        "PYTHONPATH": code_path(),
+        "PYTHONUNBUFFERED": "1",
+        "OMP_NUM_THREADS": "1",
+        **extra,
+    }
 
 
 class ServiceFailed(RuntimeError):
@@ -61,16 +78,7 @@ class LocalPipeline:
         self.port = free_port()
         self.keys = Keys(f"{prefix}{uuid.uuid4().hex[:8]}", f"r{uuid.uuid4().hex[:6]}")
         self.endpoint = f"tcp/127.0.0.1:{self.port}"
-        self.env = {
-            **os.environ,
-            "GROWL_CONNECT": self.endpoint,
-            "GROWL_NS": self.keys.namespace,
-            "GROWL_ROBOT": self.keys.robot,
-            "PYTHONUNBUFFERED": "1",
-            "OMP_NUM_THREADS": "1",
-            "PYTHONPATH": code_path(),
-            **(env or {}),
-        }
+        self.env = service_env(self.endpoint, self.keys, **(env or {}))
         self.procs: dict[str, subprocess.Popen] = {}
         self.stop_seconds: dict[str, float] = {}  # SIGTERM to exit, per stopped process
         self.logs: dict[str, Path] = {}
