@@ -316,3 +316,22 @@ def test_a_newcomer_joins_a_confirmed_group_after_member_confirm_s():
     tracker.update(stamp(0), [("t1", "t2")], present=people)
     r = tracker.update(stamp(1), [("t1", "t2", "t3")], present=people)
     assert [g.members for g in r.groups if g.seen_now] == [("t1", "t2", "t3")]
+
+
+def test_at_a_low_frame_rate_a_group_seen_every_frame_is_confirmed():
+    # 4 fps: the gap between frames (0.25 s) is longer than tentative_dropout_s (0.1 s), and a group
+    # found in every frame must still continue its track and be confirmed after confirm_s.
+    tracker = GroupTracker(GroupTrackerParams(confirm_s=0.5, tentative_dropout_s=0.1))
+    published = []
+    for k in range(5):
+        r = tracker.update(stamp(0) + k * 250_000_000, [("t1", "t2")], present=["t1", "t2"])
+        published.append(confirmed_groups(r))
+    assert [bool(p) for p in published] == [False, False, True, True, True]
+    assert len({g for p in published for g in p}) == 1
+
+
+def test_a_newcomer_never_waits_longer_than_a_new_group():
+    # confirm_s 0 publishes a group at once; a newcomer to it joins at once too (member_confirm_s capped)
+    tracker = GroupTracker(GroupTrackerParams(confirm_s=0.0, member_confirm_s=0.2))
+    (gid,) = confirmed_groups(tracker.update(stamp(0), [("t1", "t2")]))
+    assert confirmed_groups(tracker.update(stamp(1), [("t1", "t2", "t3")])) == {gid: ("t1", "t2", "t3")}

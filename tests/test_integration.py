@@ -76,9 +76,11 @@ def pipeline(tmp_path_factory):
         p.start_router()
         p.start("detector", "-m", "services.detector", "--backend", "depth")
         # The scene world teleports everyone every 0.5 s: a track published through a miss would be a ghost of
-        # the last scene (and, without a box, unmatched by the box-based score), so off, as --confirm-s 0 below.
+        # the last scene (and, without a box, unmatched by the box-based score), so off, as --confirm-s 0 below;
+        # and a teleport within a track's gate reads as a walk of metres per second, so the grouper's rule
+        # that walkers are in no group (--max-member-speed-mps) is off too.
         p.start("orientation", "-m", "services.orientation", "--publish-coasting-s", "0")
-        p.start("grouper", "-m", "services.grouper", "--method", "growl", "--confirm-s", "0")  # as the per-frame chain
+        p.start("grouper", "-m", "services.grouper", "--method", "growl", "--confirm-s", "0", "--max-member-speed-mps", "0")
         wait_services(p, set(SERVICES), 90)
         p.inbox = Inbox()
         p.subs = [
@@ -186,11 +188,11 @@ def test_the_services_group_exactly_as_the_offline_chain(pipeline):
     from services.orientation.tracking import TrackerParams
     from services.pipeline.chain import build_chain
 
-    # the orientation service's defaults but --publish-coasting-s 0; the grouper's as started above (--confirm-s 0)
+    # the orientation service's defaults but --publish-coasting-s 0; the grouper's as started above
     tracking = replace(TrackerParams(), publish_coasting_s=0.0)
     history = math.ceil(tracking.max_age_s * 10) + tracking.min_hits  # frames at the demo's 10 fps
     parts = (make_backend("depth"), OrientationModel.load(), "growl", make_method("growl"))
-    chain = build_chain(*parts, tracking=tracking, group_tracking=GroupTrackerParams(confirm_s=0.0))
+    chain = build_chain(*parts, tracking=tracking, group_tracking=GroupTrackerParams(confirm_s=0.0, max_member_speed_mps=0.0))
     p = pipeline
     wait_for(lambda: any(g.seq >= REPLAYED[-1] for g in robot_groups(p)), 60, f"the groups of frame {REPLAYED[-1]}", p)
     with p.lock:

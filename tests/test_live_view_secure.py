@@ -22,7 +22,7 @@ from typing import Any
 from benchmarks.live_view_probe import http_ok, wait_until
 from common.keys import Keys
 from common.messages import groups
-from common.runtime.local_pipeline import free_port, service_env
+from common.runtime.local_pipeline import free_port, service_env, stop_process
 from common.runtime.zenoh_config import ZenohSettings, open_session
 from common.security.deployment import create_deployment
 from common.security.roles import GROUPER, ROBOT, ROUTER, VIEWER
@@ -87,10 +87,4 @@ def test_viewer_role_gets_groups_and_no_camera(tmp_path: Path) -> None:
         for session in sessions:
             session.close()
         for proc in reversed(list(procs.values())):
-            if proc.poll() is None:
-                proc.terminate()
-                try:
-                    proc.wait(10)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait(5)
+            stop_process(proc)

@@ -30,7 +30,7 @@ import pytest
 from common.keys import Keys
 from common.messages import MessageError, groups, people
 from common.messages.people import People, PersonEntry
-from common.runtime.local_pipeline import code_path, free_port, service_env
+from common.runtime.local_pipeline import code_path, free_port, service_env, stop_process
 from common.runtime.zenoh_config import ZenohSettings, build_config, open_session
 from common.security.deployment import create_deployment
 from common.security.roles import GROUPER, ROBOT, ROUTER, VIEWER, SecurityError, load_role_folder
@@ -96,13 +96,17 @@ def start_logged(args: list[str], env: dict[str, str], log: Path) -> subprocess.
 
 
 def stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(5)
+    stop_process(proc)
+
+
+def counter(got: dict[str, int], lock: threading.Lock, name: str) -> Callable[[Any], None]:
+    """A subscriber callback that counts its samples in ``got[name]``."""
+
+    def callback(_sample: Any) -> None:
+        with lock:
+            got[name] += 1
+
+    return callback
 
 
 @pytest.fixture(scope="module")
@@ -251,11 +255,7 @@ def test_a_viewer_receives_no_camera_frames(split: Split) -> None:
     lock = threading.Lock()
 
     def count(name: str) -> Callable[[Any], None]:
-        def callback(_sample: Any) -> None:
-            with lock:
-                got[name] += 1
-
-        return callback
+        return counter(got, lock, name)
 
     with split.session(ROBOT) as camera, split.session(ROBOT) as detector, split.session(VIEWER) as viewer:
         subs = [
@@ -284,11 +284,7 @@ def test_the_bridged_ros_camera_topics_flow_between_robot_roles_only(split: Spli
     lock = threading.Lock()
 
     def count(name: str) -> Callable[[Any], None]:
-        def callback(_sample: Any) -> None:
-            with lock:
-                got[name] += 1
-
-        return callback
+        return counter(got, lock, name)
 
     with split.session(ROBOT) as bridge, split.session(ROBOT) as ros_camera, split.session(VIEWER) as viewer:
         subs = [ros_camera.declare_subscriber(key, count("robot")), viewer.declare_subscriber("camera/**", count("viewer"))]

@@ -67,6 +67,17 @@ def service_env(endpoint: str, keys: Keys, **extra: str) -> dict[str, str]:
     }
 
 
+def stop_process(proc: subprocess.Popen) -> None:
+    """SIGTERM ``proc`` if it still runs, then SIGKILL after 10 s (a test never leaves one behind)."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+
+
 class ServiceFailed(RuntimeError):
     """A service exited or did not come up; the message carries the end of its log."""
 

@@ -90,6 +90,7 @@ class GroupTrackerParams:
       keeps its id and is published at once. Never less than ``dropout_s``.
     - ``member_confirm_s``: seconds a newcomer must be found in a confirmed group, frame after frame,
       before it is published as a member (``member_hold_s`` is the same delay the other way); 0: at once.
+      Never more than ``confirm_s``: joining a group takes no more evidence than forming one.
     """
 
     min_jaccard: float = 0.5
@@ -278,9 +279,11 @@ class GroupTracker:
         if moving:
             kept = [(i, s) for i, s in ((i, tuple(m for m in g if m not in moving)) for i, g in kept) if len(s) >= 2]
 
-        # A track unseen for longer than it may ever be (a gap between frames can pass its dropout)
-        # ends before matching: the group seen again is a new one.
-        live = [(stamp_ns - t.last_seen_ns) / NS_PER_S <= self._longest_dropout_s(t) for t in self._tracks]
+        # A confirmed track unseen for longer than it may ever be (a gap between frames can pass its
+        # dropout) ends before matching: the group seen again is a new one. A tentative track is
+        # judged after matching only, so that at a low frame rate (a frame gap beyond
+        # tentative_dropout_s) a group seen frame after frame still continues its track.
+        live = [not t.confirmed or (stamp_ns - t.last_seen_ns) / NS_PER_S <= self._longest_dropout_s(t) for t in self._tracks]
         if not all(live):
             dissolved.extend(t.group_id for t, ok in zip(self._tracks, live) if not ok)
             self._tracks = [t for t, ok in zip(self._tracks, live) if ok]
@@ -363,7 +366,8 @@ class GroupTracker:
         """The frame's ``members`` of ``t`` that it takes: all of them for a track not yet confirmed;
         for a confirmed one, its members so far and newcomers found in it, frame after frame, for
         ``member_confirm_s`` (a passer-by grouped with it for a few frames never joins it)."""
-        wait_s = self.params.member_confirm_s
+        # Joining a group never takes more evidence than forming one (confirm_s 0: at once, as per frame).
+        wait_s = min(self.params.member_confirm_s, self.params.confirm_s)
         if not t.confirmed or wait_s <= 0:
             t.joining_ns.clear()
             return members
@@ -373,9 +377,8 @@ class GroupTracker:
         return out if len(out) >= 2 else members
 
     def _longest_dropout_s(self, t: _Track) -> float:
-        """The most ``_dropout_s`` can be for ``t``, whatever the frame holds."""
-        prm = self.params
-        return max(prm.dropout_s, prm.absent_dropout_s) if t.confirmed else min(prm.dropout_s, prm.tentative_dropout_s)
+        """The most ``_dropout_s`` can be for confirmed ``t``, whatever the frame holds."""
+        return max(self.params.dropout_s, self.params.absent_dropout_s)
 
     def _dropout_s(self, t: _Track, in_frame: set[str] | None) -> float:
         """How long ``t`` may go unseen: ``absent_dropout_s`` for a confirmed track of which the

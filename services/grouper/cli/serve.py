@@ -77,6 +77,13 @@ def add_tracking_arguments(parser: argparse.ArgumentParser) -> None:
         help="least member overlap for a group to keep its id (env GROWL_GROUP_MIN_JACCARD; default %(default)s)",
     )
     parser.add_argument(
+        "--max-member-speed-mps",
+        type=float,
+        default=_env_float("GROWL_GROUP_MAX_MEMBER_SPEED_MPS", DEFAULT_TRACKING.max_member_speed_mps),
+        help="a person whose track moves faster than this (m/s) is in no group (env GROWL_GROUP_MAX_MEMBER_SPEED_MPS; "
+        "default %(default)s; 0 = off)",
+    )
+    parser.add_argument(
         "--temporal",
         action=argparse.BooleanOptionalAction,
         default=_env_bool("GROWL_TEMPORAL", DEFAULT_TEMPORAL),
@@ -99,6 +106,7 @@ def step_options(args: argparse.Namespace) -> dict[str, Any]:
         confirm_s=args.confirm_s,
         dropout_s=args.dropout_s,
         max_time_jump_s=DEFAULT_TRACKING.max_time_jump_s,
+        max_member_speed_mps=args.max_member_speed_mps,
     )
     tau = args.temporal_time_constant_s
     if args.temporal and not (tau > 0 and tau < float("inf")):
