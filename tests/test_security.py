@@ -10,6 +10,7 @@ the role allowed to send it, so a test passes because of the policy, not because
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import math
 import os
@@ -95,10 +96,6 @@ def start_logged(args: list[str], env: dict[str, str], log: Path) -> subprocess.
         return subprocess.Popen([sys.executable, *args], env=env, stdout=out, stderr=subprocess.STDOUT)
 
 
-def stop(proc: subprocess.Popen) -> None:
-    stop_process(proc)
-
-
 def counter(got: dict[str, int], lock: threading.Lock, name: str) -> Callable[[Any], None]:
     """A subscriber callback that counts its samples in ``got[name]``."""
 
@@ -132,8 +129,8 @@ def split(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Split]:
         assert "grouper" in alive, (tmp / "grouper.log").read_text()[-3000:]
         yield s
     finally:
-        stop(grouper)
-        stop(router)
+        stop_process(grouper)
+        stop_process(router)
 
 
 # -- the command that creates the deployment ------------------------------------------------------
@@ -254,8 +251,7 @@ def test_a_viewer_receives_no_camera_frames(split: Split) -> None:
     got: dict[str, int] = {"robot": 0, "viewer": 0, "viewer-everything": 0}
     lock = threading.Lock()
 
-    def count(name: str) -> Callable[[Any], None]:
-        return counter(got, lock, name)
+    count = functools.partial(counter, got, lock)
 
     with split.session(ROBOT) as camera, split.session(ROBOT) as detector, split.session(VIEWER) as viewer:
         subs = [
@@ -283,8 +279,7 @@ def test_the_bridged_ros_camera_topics_flow_between_robot_roles_only(split: Spli
     got = {"robot": 0, "viewer": 0}
     lock = threading.Lock()
 
-    def count(name: str) -> Callable[[Any], None]:
-        return counter(got, lock, name)
+    count = functools.partial(counter, got, lock)
 
     with split.session(ROBOT) as bridge, split.session(ROBOT) as ros_camera, split.session(VIEWER) as viewer:
         subs = [ros_camera.declare_subscriber(key, count("robot")), viewer.declare_subscriber("camera/**", count("viewer"))]
@@ -412,7 +407,7 @@ def test_the_ros_output_crosses_the_split_and_the_robot_cannot_inject_into_it(sp
             time.sleep(0.3)
             sub.undeclare()
     finally:
-        stop(adapter)
+        stop_process(adapter)
     with lock:
         assert all(data != fake for _, data in received), "the robot role wrote into the grouper's ROS output"
         assert {enc for enc, _ in received} == {ros_types.cdr_encoding("growl_msgs/msg/TrackedGroupArray")}

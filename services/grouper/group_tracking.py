@@ -287,8 +287,9 @@ class GroupTracker:
         if not all(live):
             dissolved.extend(t.group_id for t, ok in zip(self._tracks, live) if not ok)
             self._tracks = [t for t, ok in zip(self._tracks, live) if ok]
-        if present is not None:
-            self._note_away(set(present), stamp_ns)
+        in_frame = None if present is None else set(present)
+        if in_frame is not None:
+            self._note_away(in_frame, stamp_ns)
         matched_track_of: dict[int, int] = {}  # position in kept -> track row
         if kept and self._tracks:
             j = jaccard_matrix([frozenset(t.members).union(t.away_ns) for t in self._tracks], [frozenset(m) for _, m in kept])
@@ -311,7 +312,6 @@ class GroupTracker:
         # People a hold may not claim: members of the groups published this frame. A group not yet
         # confirmed (e.g. two members splitting off for a frame) does not take them from a confirmed one.
         taken = {m for k, (_, members) in enumerate(kept) for m in members if self._confirmed_after(k, matched_track_of)}
-        in_frame = None if present is None else set(present)
         here = in_frame
         if moving:  # a moving person is never held in a group
             here = ({m for t in self._tracks for m in t.members} if here is None else here) - moving

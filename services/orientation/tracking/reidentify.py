@@ -35,13 +35,15 @@ def reid_pairs(table: TrackTable, stamp_ns: int, params: TrackerParams) -> list[
     """(lost row, young row) pairs to merge this frame (none when ``reid_max_distance_m`` is 0)."""
     if params.reid_max_distance_m <= 0 or len(table) < 2:
         return []
-    height = table.height_estimate()
     measured = np.array([i is not None for i in table.measured_index], dtype=bool)
     unseen_s = (stamp_ns - table.last_hit_ns) / NS_PER_S
     age_s = (stamp_ns - table.born_ns) / NS_PER_S
-    known = np.isfinite(height)
-    lost = np.nonzero(table.confirmed & ~measured & (unseen_s >= params.lost_after_s) & known)[0]
-    young = np.nonzero(measured & (age_s <= params.reid_young_s + 1e-9) & known)[0]
+    lost = np.nonzero(table.confirmed & ~measured & (unseen_s >= params.lost_after_s))[0]
+    young = np.nonzero(measured & (age_s <= params.reid_young_s + 1e-9))[0]
+    if len(lost) == 0 or len(young) == 0:  # most frames: no median taken
+        return []
+    height = table.height_estimate()
+    lost, young = lost[np.isfinite(height[lost])], young[np.isfinite(height[young])]
     if len(lost) == 0 or len(young) == 0:
         return []
     d = np.hypot(
