@@ -335,3 +335,12 @@ def test_a_newcomer_never_waits_longer_than_a_new_group():
     tracker = GroupTracker(GroupTrackerParams(confirm_s=0.0, member_confirm_s=0.2))
     (gid,) = confirmed_groups(tracker.update(stamp(0), [("t1", "t2")]))
     assert confirmed_groups(tracker.update(stamp(1), [("t1", "t2", "t3")])) == {gid: ("t1", "t2", "t3")}
+
+
+def test_a_tentative_group_missed_for_a_frame_ends_at_any_frame_rate():
+    for step_ns in (100_000_000, 250_000_000):  # 10 and 4 fps
+        tracker = GroupTracker(GroupTrackerParams(confirm_s=0.5, tentative_dropout_s=0.1))
+        first = ids_by_members(tracker.update(stamp(0), [("t1", "t2")]))
+        tracker.update(stamp(0) + step_ns, [])  # missed once: still alive after this frame at 10 fps
+        again = ids_by_members(tracker.update(stamp(0) + 2 * step_ns, [("t1", "t2")]))
+        assert again[("t1", "t2")] != first[("t1", "t2")], step_ns

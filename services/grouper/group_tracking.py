@@ -263,6 +263,7 @@ class GroupTracker:
         (None: anyone may be held). ``speeds``: tracked speed (m/s) per person id, for
         ``max_member_speed_mps`` (a person not in it counts as standing; None: nobody moves).
         """
+        previous_ns = self._clock.last_stamp_ns
         verdict = self._clock.advance(stamp_ns)
         reasons = [verdict.reason] if verdict.reason else []
         if verdict.action == "skip":
@@ -279,11 +280,7 @@ class GroupTracker:
         if moving:
             kept = [(i, s) for i, s in ((i, tuple(m for m in g if m not in moving)) for i, g in kept) if len(s) >= 2]
 
-        # A confirmed track unseen for longer than it may ever be (a gap between frames can pass its
-        # dropout) ends before matching: the group seen again is a new one. A tentative track is
-        # judged after matching only, so that at a low frame rate (a frame gap beyond
-        # tentative_dropout_s) a group seen frame after frame still continues its track.
-        live = [not t.confirmed or (stamp_ns - t.last_seen_ns) / NS_PER_S <= self._longest_dropout_s(t) for t in self._tracks]
+        live = [not self._outlived(t, stamp_ns, previous_ns) for t in self._tracks]
         if not all(live):
             dissolved.extend(t.group_id for t, ok in zip(self._tracks, live) if not ok)
             self._tracks = [t for t, ok in zip(self._tracks, live) if ok]
@@ -376,9 +373,18 @@ class GroupTracker:
         out = tuple(m for m in members if m in old or (stamp_ns - t.joining_ns[m]) / NS_PER_S >= wait_s - 1e-9)
         return out if len(out) >= 2 else members
 
-    def _longest_dropout_s(self, t: _Track) -> float:
-        """The most ``_dropout_s`` can be for confirmed ``t``, whatever the frame holds."""
-        return max(self.params.dropout_s, self.params.absent_dropout_s)
+    def _outlived(self, t: _Track, stamp_ns: int, previous_ns: int | None) -> bool:
+        """Whether ``t`` ends before this frame's matching (the group seen again is a new one): a
+        confirmed track unseen for longer than any dropout (a gap between frames can pass it); a
+        tentative one missed in the previous frame and unseen for over ``tentative_dropout_s``. A
+        tentative track seen in the previous frame always continues, however long the frame gap
+        (at 4 fps every gap is beyond ``tentative_dropout_s``)."""
+        prm = self.params
+        since_s = (stamp_ns - t.last_seen_ns) / NS_PER_S
+        if t.confirmed:
+            return since_s > max(prm.dropout_s, prm.absent_dropout_s)
+        missed = previous_ns is not None and t.last_seen_ns < previous_ns
+        return missed and since_s > min(prm.dropout_s, prm.tentative_dropout_s)
 
     def _dropout_s(self, t: _Track, in_frame: set[str] | None) -> float:
         """How long ``t`` may go unseen: ``absent_dropout_s`` for a confirmed track of which the
