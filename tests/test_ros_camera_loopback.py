@@ -69,33 +69,9 @@ def stats_of(lp: LocalPipeline, timeout_s: float = 10.0) -> ServiceInfo:
 
 def wait_for_counter(lp: LocalPipeline, name: str, value: int, timeout_s: float = 10.0) -> None:
     deadline = time.monotonic() + timeout_s
-    while stats_of(lp).counters.get(name) != value:
-        assert time.monotonic() < deadline, f"{name} never reached {value}\n{lp.log_text('ros-camera')}"
+    while (counters := stats_of(lp).counters).get(name) != value:
+        assert time.monotonic() < deadline, f"{name} never reached {value}: {counters}\n{lp.log_text('ros-camera')}"
         time.sleep(0.05)
-
-
-def prime_routes(lp: LocalPipeline, pubs: dict) -> tuple[int, int]:
-    """Send an undecodable sample on each key until ros-camera has counted one per key in a round:
-    a publisher can report a matching subscriber a moment before its first sample is routed (a CI run
-    lost the first frame), and the counted sequence below must not start before every route carries.
-    Returns the ``bad_sample`` and ``rejected`` counts after priming."""
-    import zenoh
-
-    for _ in range(5):
-        before = stats_of(lp).counters.get("bad_sample", 0)
-        for pub in pubs.values():
-            pub.put(b"\x00\x01\x00\x00 priming", encoding=zenoh.Encoding("application/cdr"))
-        deadline = time.monotonic() + 2.0
-        while stats_of(lp).counters.get("bad_sample", 0) < before + len(pubs) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        time.sleep(0.2)  # a late sample of this round is counted before the baseline is read
-        counters = stats_of(lp).counters
-        if counters.get("bad_sample", 0) == before + len(pubs):
-            # the service logs one rejection per 5 s (runtime.service: rate_log); wait that out, so
-            # that the wrong-type sample of the sequence gets its own log line, which the test reads
-            time.sleep(5.2)
-            return counters["bad_sample"], counters["rejected"]
-    raise AssertionError(f"ros-camera never counted one priming sample per key\n{lp.log_text('ros-camera')}")
 
 
 def test_cdr_topics_become_camera_frames_and_bad_samples_stop_nothing(ros_camera) -> None:
@@ -111,22 +87,24 @@ def test_cdr_topics_become_camera_frames_and_bad_samples_stop_nothing(ros_camera
     )
     pubs = {
         name: session.declare_publisher(
-            key, encoding=zenoh.Encoding(cdr_encoding(INFO if name == "info" else IMAGE)), reliability=zenoh.Reliability.RELIABLE
+            key,
+            encoding=zenoh.Encoding(cdr_encoding(INFO if name == "info" else IMAGE)),
+            reliability=zenoh.Reliability.RELIABLE,
+            # a put's default is to drop a sample its transmission queue has no room for: a 0.9 MB image
+            # was lost that way (reproducibly after tests/test_ros_camera_bench.py in the same process)
+            congestion_control=zenoh.CongestionControl.BLOCK,
         )
         for name, key in topics.items()
     }
     stop = threading.Event()
     for pub in pubs.values():
         assert wait_for_subscriber(pub, 10, stop), f"ros-camera did not subscribe its topics\n{lp.log_text('ros-camera')}"
-    primed_bad, primed_rejected = prime_routes(lp, pubs)
     t0 = time.time_ns() - 10 * PERIOD_NS
     sent: dict[int, np.ndarray] = {}
     for k in range(-1, 7):  # -1: before any camera info; 4: depth without its colour image
         stamp = t0 + k * PERIOD_NS
-        if k == 0:  # and taken before frame 0's images (the queues do not order across keys)
-            received = stats_of(lp).counters["received"]
+        if k == 0:
             pubs["info"].put(serialize(camera_info({**CAMERA, "height_m": 1.0, "pitch_rad": 0.0}, t0, "cam_optical")))
-            wait_for_counter(lp, "received", received + 1)
         if k != 4:
             pubs["color"].put(serialize(array_to_image(colour_of(k), "bgr8", stamp, "cam_optical")))
         pubs["depth"].put(serialize(array_to_image(depth_of(k), "16UC1", stamp, "cam_optical")))
@@ -157,8 +135,7 @@ def test_cdr_topics_become_camera_frames_and_bad_samples_stop_nothing(ros_camera
         assert f.camera["fx"] == CAMERA["fx"] and f.camera["width"] == W
     info = stats_of(lp)
     assert info.counters["paired"] == len(sent) and info.counters["published"] == len(sent)
-    assert info.counters["wrong_type"] == 1 and info.counters["bad_sample"] == primed_bad + 1
-    assert info.counters["rejected"] == primed_rejected + 2
+    assert info.counters["wrong_type"] == 1 and info.counters["bad_sample"] == 1 and info.counters["rejected"] == 2
     assert info.counters["waiting_for_info"] == 1 and info.counters["unpaired_depth"] == 1
     assert info.counters["unmatched"] == 2 and info.counters["unpaired_colour"] == 0
     assert info.last_rejection is not None and topics["depth"] in info.last_rejection
