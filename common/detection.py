@@ -14,6 +14,8 @@ Units and shapes:
   bundled backend; its meaning is backend-specific, so compare scores of one backend only).
 * ``position``: ``(x, y)`` metres on the floor in the robot frame (x forward, y left) where the
   backend measures one (the ``depth`` backend), else ``None``.
+* ``colours``: the person's colour signature (``common.colour_signature``: 6 numbers in [0, 1],
+  NaN where a band was not seen) where the detector measured one, else ``None``.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+
+from common.colour_signature import check_signature
 
 BoxXYXY = tuple[float, float, float, float]
 
@@ -37,6 +41,7 @@ class Detection:
     box: BoxXYXY
     score: float
     position: tuple[float, float] | None = None
+    colours: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         box = tuple(float(v) for v in self.box)
@@ -53,6 +58,7 @@ class Detection:
         object.__setattr__(self, "box", box)
         object.__setattr__(self, "score", score)
         object.__setattr__(self, "position", position)
+        object.__setattr__(self, "colours", check_signature(self.colours, "detection colours"))
 
     @property
     def is_empty(self) -> bool:

@@ -124,3 +124,109 @@ def test_an_edge_measurement_pairs_through_a_wider_gate_but_barely_moves_the_tra
     assert now == first and 0.0 < y < 0.3  # paired, pulled a little toward the cut-off view
     first, now, y = after_edge_view(TrackerParams(edge_measurement_std_m=0.0))
     assert now != first  # the ordinary gate: 0.9 m off is someone else
+
+
+RED = (0.8, 0.1, 0.1, 0.1, 0.1, 0.5)
+BLUE = (0.1, 0.2, 0.8, 0.3, 0.3, 0.3)
+
+
+def _back_with_colours(
+    params: TrackerParams, back_xy: tuple[float, float], colours, height: float = 1.80
+) -> tuple[str, list[list[str]]]:
+    """A 1.80 m person in ``RED`` stands at (3, 0) for 1 s, the camera looks away for 3 s, and
+    someone in ``colours`` shows at ``back_xy``. Returns the first id and, per frame after, the
+    ids the newcomer is published under."""
+    toward = TrackView.from_camera(DEFAULT_CAMERA)
+    away = TrackView.from_camera(DEFAULT_CAMERA, yaw=math.pi)
+    tracker = PersonTracker(params)
+    for k in range(10):
+        r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.0, 0.0, height_m=1.80, colours=RED)], toward)
+    (first,) = [t.track_id for t in r.confirmed()]
+    for k in range(10, 40):
+        tracker.update(stamp(k), [], away)
+    published = []
+    for k in range(40, 44):
+        r = tracker.update(stamp(k), [MeasuredPerson(*back_xy, 0.0, height_m=height, colours=colours)], toward)
+        published.append([t.track_id for t in r.confirmed() if t.measurement_index == 0])
+    return first, published
+
+
+def test_a_person_back_in_view_far_from_where_they_stood_gets_their_id_back_by_colours():
+    params = TrackerParams(min_hits=3)
+    first, published = _back_with_colours(params, (3.0, 2.5), RED)
+    # 2.5 m away (beyond reid_max_distance_m, within reid_colour_max_distance_m): the old id, and
+    # from the first frame back, before the young track had min_hits views of its own
+    assert published == [[first]] * 4
+    # too far for the colour distance as well: a new person
+    first, published = _back_with_colours(params, (9.5, 0.0), RED)  # 6.5 m away
+    assert published[-1] and first not in published[-1]
+    # colours off: the height rule alone (1 m) does not reach 2.5 m
+    first, published = _back_with_colours(TrackerParams(min_hits=3, colour_gate=0.0), (3.0, 2.5), RED)
+    assert published[0] == [] and published[-1] and first not in published[-1]
+
+
+def test_colours_that_disagree_forbid_a_re_identification_that_height_and_position_allow():
+    params = TrackerParams(min_hits=3, reid_max_distance_m=1.5)
+    first, published = _back_with_colours(params, (3.0, 1.3), BLUE, height=1.81)
+    assert published[-1] and first not in published[-1]
+    # the same scene without colours on the newcomer: the height rule gives the old id
+    first, published = _back_with_colours(params, (3.0, 1.3), None, height=1.81)
+    assert published[-1] == [first]
+
+
+def test_colour_gate_keeps_a_lost_track_from_someone_else_where_it_stood():
+    toward = TrackView.from_camera(DEFAULT_CAMERA)
+    away = TrackView.from_camera(DEFAULT_CAMERA, yaw=math.pi)
+
+    def back_id(params: TrackerParams, colours) -> tuple[str, str | None]:
+        tracker = PersonTracker(params)
+        for k in range(10):
+            r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.0, 0.0, colours=RED)], toward)
+        (first,) = [t.track_id for t in r.confirmed()]
+        for k in range(10, 30):  # 2 s out of view (> lost_after_s)
+            tracker.update(stamp(k), [], away)
+        r = tracker.update(stamp(30), [MeasuredPerson(3.1, 0.0, 0.0, colours=colours)], toward)
+        return first, next((t.track_id for t in r.tracks if t.measurement_index == 0), None)
+
+    first, now = back_id(TrackerParams(), RED)
+    assert now == first
+    first, now = back_id(TrackerParams(), BLUE)
+    assert now is not None and now != first  # other clothes: someone else, a new track
+    first, now = back_id(TrackerParams(pairing_colour_gate=0.0), BLUE)
+    assert now == first  # colours off: position alone pairs them
+
+
+def test_a_bad_colour_signature_is_ignored_with_a_reason():
+    tracker = PersonTracker()
+    r = tracker.update(
+        stamp(0), [MeasuredPerson(3.0, 0.0, 0.0, colours=(0.1, 0.2)), MeasuredPerson(2.0, 1.0, 0.0, colours=(2.0,) * 6)]
+    )
+    assert len(r.tracks) == 2  # both measurements kept for their positions
+    assert any("measurement 0: colours: must have 6 entries, got 2: colours ignored" in x for x in r.reasons)
+    assert any("measurement 1: colours[0]: must be in [0, 1] or NaN, got 2.0: colours ignored" in x for x in r.reasons)
+
+
+def test_a_lost_track_stays_judged_by_colours_until_a_view_with_colours_agrees():
+    """A turning robot sees a returning person first cut off at the image's side, often without
+    colours: that pairing must not exempt the track from the colour check of the next views."""
+    toward = TrackView.from_camera(DEFAULT_CAMERA)
+    away = TrackView.from_camera(DEFAULT_CAMERA, yaw=math.pi)
+
+    def ids_after(second: tuple, third: tuple) -> tuple[str, list[str | None]]:
+        tracker = PersonTracker(TrackerParams())
+        for k in range(10):
+            r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.0, 0.0, colours=RED)], toward)
+        (first,) = [t.track_id for t in r.confirmed()]
+        for k in range(10, 30):
+            tracker.update(stamp(k), [], away)
+        out = []
+        for k, colours in ((30, None), (31, second), (32, third)):
+            r = tracker.update(stamp(k), [MeasuredPerson(3.05, 0.0, 0.0, colours=colours)], toward)
+            out.append(next((t.track_id for t in r.tracks if t.measurement_index == 0), None))
+        return first, out
+
+    first, out = ids_after(BLUE, BLUE)
+    assert out[0] == first  # no colours: paired by position
+    assert out[1] != first and out[2] == out[1]  # then other colours: someone else, a track of their own
+    first, out = ids_after(RED, BLUE)
+    assert out == [first, first, first]  # the colours agreed once: the track is the person's again

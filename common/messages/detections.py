@@ -3,7 +3,9 @@
 Fields: ``schema``, ``v`` (1), ``robot``, ``seq`` and ``stamp_ns`` (copied from the camera frame),
 ``camera`` (the frame's camera map, so consumers need not have seen the frame),
 ``detections`` (list of ``{"box": [x0, y0, x1, y1] pixels, "score": float, "position": [x, y] | nil}``;
-``position`` is the floor position in the robot frame, metres, where the backend measures it), ``trace`` (trace.py),
+``position`` is the floor position in the robot frame, metres, where the backend measures it;
+optionally ``"colours"`` (minor revision): the person's colour signature, a list of 6 entries,
+each a number in [0, 1] or nil where that band was not seen, ``common.colour_signature``), ``trace`` (trace.py),
 and optionally ``odom`` (minor revision): the camera frame's robot pose, copied through unchanged
 (``camera_frame.OdomPose``; absent or nil when the frame had none).
 An empty ``detections`` list is a valid result (nobody seen) and is still published. Each entry
@@ -12,8 +14,10 @@ decodes to a ``common.detection.Detection``, the type the detector backends retu
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+from common.colour_signature import SIGNATURE_SIZE
 from common.detection import Detection
 from common.messages import codec
 from common.messages.camera_frame import OdomPose, decode_camera, decode_odom, encode_odom
@@ -49,6 +53,7 @@ def encode(msg: Detections) -> bytes:
                     "box": [float(v) for v in d.box],
                     "score": float(d.score),
                     "position": None if d.position is None else [float(d.position[0]), float(d.position[1])],
+                    **({} if d.colours is None else {"colours": [None if math.isnan(v) else v for v in d.colours]}),
                 }
                 for d in msg.detections
             ],
@@ -56,6 +61,19 @@ def encode(msg: Detections) -> bytes:
             **({} if msg.odom is None else {"odom": encode_odom(msg.odom)}),
         },
     )
+
+
+def _decode_colours(value: object, where: str) -> tuple[float, ...] | None:
+    if value is None:
+        return None
+    entries = codec.as_list(value, where, SIGNATURE_SIZE)
+    if len(entries) != SIGNATURE_SIZE:
+        raise codec.MessageError(f"{where}: must have {SIGNATURE_SIZE} entries, got {len(entries)}")
+    out = tuple(math.nan if v is None else codec.as_float(v, f"{where}[{i}]") for i, v in enumerate(entries))
+    bad = [i for i, v in enumerate(out) if not (math.isnan(v) or 0.0 <= v <= 1.0)]
+    if bad:
+        raise codec.MessageError(f"{where}[{bad[0]}]: must be in [0, 1] or nil, got {out[bad[0]]!r}")
+    return out
 
 
 def decode(data: bytes) -> Detections:
@@ -80,6 +98,7 @@ def decode(data: bytes) -> Detections:
                 codec.as_box(codec.field(m, "box", dw), f"{dw}.box"),
                 codec.as_float(codec.field(m, "score", dw), f"{dw}.score"),
                 position,
+                _decode_colours(m.get("colours"), f"{dw}.colours"),
             )
         )
     return Detections(

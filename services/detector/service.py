@@ -25,7 +25,12 @@ LATEST_OF = 3  # frames queued; only the newest valid one is processed
 
 
 def run_detector(
-    keys: Keys, settings: ZenohSettings, backend_name: str, options: dict[str, Any], camera_pose: dict[str, float] | None = None
+    keys: Keys,
+    settings: ZenohSettings,
+    backend_name: str,
+    options: dict[str, Any],
+    camera_pose: dict[str, float] | None = None,
+    colour_signatures: bool = True,
 ) -> int:
     backend = make_backend(backend_name, **options)
     await_activation("detector", log)  # a supervisor's warm spare waits here, loaded (standby.py)
@@ -33,9 +38,10 @@ def run_detector(
         "backend": backend_name,
         **{f"option.{k}": v for k, v in options.items()},
         **{f"camera.{k}": v for k, v in (camera_pose or {}).items()},
+        "colour_signatures": colour_signatures,
     }
     with ServiceRuntime("detector", keys, settings, config, logger=log) as rt:
-        step = DetectorStep(backend, rt.incarnation, camera_pose=dict(camera_pose or {}))
+        step = DetectorStep(backend, rt.incarnation, camera_pose=dict(camera_pose or {}), colour_signatures=colour_signatures)
         rt.subscribe(keys.camera_frame, capacity=LATEST_OF)
         pub = rt.publisher(keys.detections, detections.SCHEMA, "DATA_HIGH")
         described = {k: v for k, v in backend.describe().items() if isinstance(v, (str, int, float, bool))}

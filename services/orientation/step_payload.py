@@ -113,6 +113,7 @@ class OrientationStep:
                     p.theta,
                     at_image_edge=box_at_image_edge(p.detection.box, camera.width, edge_px),
                     height_m=head_height_m(camera, p.x, p.y, p.detection.box, edge_px),
+                    colours=p.detection.colours,
                 )
                 for p in placed
             ]

@@ -1,7 +1,8 @@
 """``python -m services.detector [serve]``: run the detector service.
 
 ``--backend`` (env GROWL_DETECTOR_BACKEND, default ``depth``), ``--model`` (env GROWL_DETECTOR_MODEL,
-for the ``onnx`` backend), ``--option KEY=VALUE`` for backend settings, plus the shared flags.
+for the ``onnx`` backend), ``--option KEY=VALUE`` for backend settings, ``--colour-signatures on|off``
+(env GROWL_COLOUR_SIGNATURES, default on), plus the shared flags.
 """
 
 from __future__ import annotations
@@ -37,6 +38,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="backend option, value parsed as JSON when it can be (repeatable)",
     )
+    parser.add_argument(
+        "--colour-signatures",
+        choices=("on", "off"),
+        default=os.environ.get("GROWL_COLOUR_SIGNATURES", "on"),
+        help="send each person's clothing colours with the detection, for the tracker's re-identification; "
+        "off saves decoding the colour image with the depth backend (env GROWL_COLOUR_SIGNATURES; default %(default)s)",
+    )
     add_camera_pose_arguments(parser)
     add_service_arguments(parser)
 
@@ -58,7 +66,16 @@ def run(args: argparse.Namespace) -> int:
     setup_logging(args.log_level)
     from services.detector.service import run_detector
 
+    if args.colour_signatures not in ("on", "off"):
+        raise UserError(f"--colour-signatures / GROWL_COLOUR_SIGNATURES must be 'on' or 'off', got {args.colour_signatures!r}")
     options = parse_options(args.option)
     if args.model:
         options["model"] = args.model
-    return run_detector(keys_from_args(args), settings_from_args(args), args.backend, options, camera_pose_from_args(args))
+    return run_detector(
+        keys_from_args(args),
+        settings_from_args(args),
+        args.backend,
+        options,
+        camera_pose_from_args(args),
+        colour_signatures=args.colour_signatures == "on",
+    )

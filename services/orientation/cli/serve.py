@@ -5,7 +5,8 @@
 GROWL_ORIENTATION_RUNTIME: the network in torch, or its ONNX export beside the weights in ``cv2.dnn``,
 about half the time per crop, see docs/RESULTS.md), the person tracker's flags (``--tracking on|off``,
 env GROWL_TRACKING; ``--min-hits``, ``--max-age-s``, ``--facing-time-constant-s``, ``--fuse-heading``,
-env GROWL_TRACK_MIN_HITS, GROWL_TRACK_MAX_AGE_S, GROWL_FACING_TIME_CONSTANT_S, GROWL_FUSE_HEADING;
+``--track-colours on|off``, env GROWL_TRACK_MIN_HITS, GROWL_TRACK_MAX_AGE_S, GROWL_FACING_TIME_CONSTANT_S,
+GROWL_FUSE_HEADING, GROWL_TRACK_COLOURS;
 defaults those of ``services.orientation.tracking.TrackerParams``), plus the shared flags.
 """
 
@@ -97,6 +98,13 @@ def add_tracking_arguments(parser: argparse.ArgumentParser) -> None:
         "(env GROWL_TRACK_REID_MAX_DISTANCE_M; default %(default)s)",
     )
     parser.add_argument(
+        "--track-colours",
+        choices=("on", "off"),
+        default=env("GROWL_TRACK_COLOURS", "on" if d.colour_gate > 0 or d.pairing_colour_gate > 0 else "off"),
+        help="use the detections' colour signatures to tell people apart when they come back into view "
+        "(env GROWL_TRACK_COLOURS; default %(default)s)",
+    )
+    parser.add_argument(
         "--fuse-heading",
         choices=("on", "off"),
         default=env("GROWL_FUSE_HEADING", "on" if d.fuse_heading else "off"),
@@ -108,9 +116,14 @@ def tracking_from_args(args: argparse.Namespace) -> TrackerParams | None:
     """The tracker's parameters from the flags, or None with ``--tracking off``; a bad value is a UserError."""
     if args.tracking == "off":
         return None
+    if args.track_colours not in ("on", "off"):
+        raise UserError(f"--track-colours / GROWL_TRACK_COLOURS must be 'on' or 'off', got {args.track_colours!r}")
+    params = TrackerParams()
+    if args.track_colours == "off":
+        params = replace(params, colour_gate=0.0, pairing_colour_gate=0.0)
     try:
         return replace(
-            TrackerParams(),
+            params,
             min_hits=args.min_hits,
             max_age_s=args.max_age_s,
             publish_coasting_s=args.publish_coasting_s,

@@ -18,6 +18,8 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial import KDTree
 
+from common.colour_signature import signature_distance
+
 # Cost given to a forbidden pair: large enough that the solver takes it only when nothing else is
 # left, small enough to stay finite (an infinite entry makes the solver reject the whole matrix).
 _FORBIDDEN = 1.0e9
@@ -62,6 +64,7 @@ def assign(
     gate_max_distance_m: float,
     extra_var: np.ndarray | None = None,
     heights: tuple[np.ndarray, np.ndarray, float, float] | None = None,
+    colours: tuple[np.ndarray, np.ndarray, float] | None = None,
 ) -> Assignment:
     """Pair predicted track positions (n, 2), innovation covariances s (n, 2, 2) with measurements z (m, 2).
 
@@ -71,6 +74,9 @@ def assign(
     unknown: a pair whose two heights are both known and differ by more than ``gate_m`` is not
     allowed, and an allowed one costs ``(difference / std_m)^2`` more (the height's negative
     log-likelihood beside the position's).
+    ``colours``: ``(track_sig (n, 6), measured_sig (m, 6), gate)``, colour signatures
+    (``common.colour_signature``), NaN where unknown: a pair whose signatures are both known and
+    farther apart than ``gate`` is not allowed.
     """
     n, m = len(predicted), len(z)
     if n == 0 or m == 0:
@@ -90,6 +96,10 @@ def assign(
         dh = np.nan_to_num(np.abs(track_h[ti] - measured_h[mj]), nan=0.0)  # unknown: no evidence either way
         inside &= dh <= gate_m
         pair_cost = pair_cost + (dh / std_m) ** 2
+    if colours is not None:
+        track_sig, measured_sig, gate = colours
+        dc = signature_distance(track_sig[ti], measured_sig[mj])
+        inside &= ~(dc > gate)  # NaN (either unknown): allowed
     ti, mj = ti[inside], mj[inside]
     if len(ti) == 0:
         return Assignment((), tuple(range(n)), tuple(range(m)))

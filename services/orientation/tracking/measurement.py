@@ -13,6 +13,8 @@ import numbers
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from common.colour_signature import check_signature
+
 # A floor position farther than this from the origin (m) is a corrupt value, not a person: dropped,
 # so that the squares in the gating never overflow.
 MAX_ABS_COORDINATE_M = 1.0e5
@@ -32,6 +34,8 @@ class MeasuredPerson:
     at_image_edge: bool = False
     # Height of the top of the person's box above the floor, m (``appearance.head_height_m``), or None.
     height_m: float | None = None
+    # Clothing colours (``common.colour_signature``: 6 numbers in [0, 1], NaN where not seen), or None.
+    colours: tuple[float, ...] | None = None
 
 
 def box_at_image_edge(box: tuple[float, ...] | list[float], image_width: float, edge_px: float) -> bool:
@@ -52,6 +56,7 @@ class ScreenedMeasurement(NamedTuple):
     external_id: str | None
     at_image_edge: bool = False
     height_m: float | None = None  # None: not measured, or not a finite positive number
+    colours: tuple[float, ...] | None = None  # None: not measured, or not a valid signature
 
 
 def _finite(value: object) -> bool:
@@ -67,6 +72,7 @@ def screen(people: object, stamp_ns: int) -> tuple[list[ScreenedMeasurement], li
     - position (x or y) not a finite number, or beyond ``MAX_ABS_COORDINATE_M``: dropped;
     - theta not finite: kept for the position, facing not used;
     - confidence not a number in [0, 1]: dropped (a tracker cannot guess what was meant);
+    - colours not a valid signature (``common.colour_signature.check_signature``): colours ignored;
     - external id that is not a string, or repeated within the frame: every copy loses its id (the
       measurements are kept: which copy the id belongs to cannot be known).
     """
@@ -103,7 +109,15 @@ def screen(people: object, stamp_ns: int) -> tuple[list[ScreenedMeasurement], li
             reasons.append(f"{where}: external id {ext!r} is not a string: id ignored")
             ext = None
         height = float(p.height_m) if p.height_m is not None and _finite(p.height_m) and p.height_m > 0 else None
-        kept.append(ScreenedMeasurement(i, float(p.x), float(p.y), theta, confidence, ext, bool(p.at_image_edge), height))
+        colours = None
+        if p.colours is not None:
+            try:
+                colours = check_signature(p.colours, f"{where}: colours")
+            except (TypeError, ValueError) as exc:
+                reasons.append(f"{exc}: colours ignored")
+        kept.append(
+            ScreenedMeasurement(i, float(p.x), float(p.y), theta, confidence, ext, bool(p.at_image_edge), height, colours)
+        )
     counts: dict[str, int] = {}
     for m in kept:
         if m.external_id is not None:

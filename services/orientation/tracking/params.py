@@ -48,7 +48,25 @@ class TrackerParams:
       distance, m, and whose height within ``reid_height_gate_m`` of its own (0: off). A turning
       robot's re-entering people who shifted or walked while unseen get their old id back.
     - ``reid_height_gate_m``: most height difference for that, m.
-    - ``reid_young_s``: oldest a track may be to take a lost track's id, s.
+    - ``colour_gate``: where both the lost track and the young one have a colour signature
+      (``common.colour_signature``, sent by the detector: the clothing colours), the most
+      signature distance for a re-identification (0: colours not used there). With colours that
+      agree, the pair may be up to ``reid_colour_max_distance_m`` apart, and a height difference
+      up to ``reid_colour_height_gate_m`` is allowed; with colours that disagree it is not allowed
+      at all. One person's signature varies by about 0.01 between unoccluded views (median), two
+      people's differ by 0.1 or more in 99 % of views (validation worlds of the demo,
+      ``python -m benchmarks.bench_colour_signatures``).
+    - ``pairing_colour_gate``: the frame-to-frame pairing of a track unseen for ``lost_after_s``
+      is not allowed with a measurement whose signature is farther than this from the track's,
+      until a view with colours has been paired with it (0: off): someone else came into view
+      where the track's person stood. Wider than ``colour_gate``: a single view is noisier than
+      the median of a young track's views.
+    - ``edge_colours``: whether the signatures of people cut off at the image's side count (a
+      turning robot sees everyone first at one side; those views are noisier but come first).
+    - ``colour_std``: spread of one person's signature distance, the cost unit of a colour difference.
+    - ``reid_colour_max_distance_m``: re-identification distance when the colours agree, m (people
+      walk while the robot looks away).
+    - ``reid_colour_height_gate_m``: most height difference then, m.
     - ``edge_confirms``: whether hits from boxes at the image's side count toward ``min_hits``
       (off: a track is confirmed, and published, only after ``min_hits`` measurements of the whole
       person; a person half out of the image is often placed far off, or not yet counted as seen).
@@ -117,6 +135,12 @@ class TrackerParams:
     reid_max_distance_m: float = 1.0
     reid_height_gate_m: float = 0.05
     reid_young_s: float = 1.0
+    colour_gate: float = 0.08
+    pairing_colour_gate: float = 0.1
+    edge_colours: bool = True
+    colour_std: float = 0.02
+    reid_colour_max_distance_m: float = 6.0
+    reid_colour_height_gate_m: float = 0.1
     initial_velocity_std_mps: float = 1.0
     max_position_std_m: float = 0.3
     gate_chi2: float = 9.21
@@ -142,6 +166,7 @@ class TrackerParams:
         positive = (
             "measurement_std_m",
             "height_std_m",
+            "colour_std",
             "initial_velocity_std_mps",
             "gate_chi2",
             "gate_max_distance_m",
@@ -162,6 +187,10 @@ class TrackerParams:
             "reid_max_distance_m",
             "reid_height_gate_m",
             "reid_young_s",
+            "colour_gate",
+            "pairing_colour_gate",
+            "reid_colour_max_distance_m",
+            "reid_colour_height_gate_m",
             "max_position_std_m",
             "coast_velocity_time_constant_s",
             "publish_coasting_s",

@@ -18,11 +18,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from common.colour_signature import SIGNATURE_SIZE
 from common.frame_clock import NS_PER_S, FrameClock
 from services.orientation.tracking.association import assign
 from services.orientation.tracking.measurement import MeasuredPerson, screen
 from services.orientation.tracking.params import TrackerParams
-from services.orientation.tracking.reidentify import reid_pairs
+from services.orientation.tracking.reidentify import MIN_LOST_COLOUR_SAMPLES, reid_pairs
 from services.orientation.tracking.result import TrackedPerson, TrackingResult
 from services.orientation.tracking.track_table import TrackTable
 from services.orientation.tracking.visibility import TrackView
@@ -89,6 +90,24 @@ class PersonTracker:
         measured_h = np.array(
             [m.height_m if m.height_m is not None and not m.at_image_edge else np.nan for m in kept], dtype=np.float64
         )
+        signatures = np.array(
+            [
+                m.colours if m.colours is not None and (prm.edge_colours or not m.at_image_edge) else (np.nan,) * SIGNATURE_SIZE
+                for m in kept
+            ],
+            dtype=np.float64,
+        ).reshape(-1, SIGNATURE_SIZE)
+        # A track unseen for a while is judged by its colours until a view with colours agrees with
+        # them: a turning robot sees everyone first cut off at the image's side, without colours,
+        # and such a view may pair a lost track with someone else.
+        table.colour_pending |= (stamp_ns - table.last_hit_ns) / NS_PER_S >= prm.lost_after_s
+        colours = None
+        if prm.pairing_colour_gate > 0 and len(table) and np.isfinite(signatures).any():
+            lost_rows = np.nonzero(table.colour_pending)[0]
+            if len(lost_rows):
+                track_sig = np.full((len(table), SIGNATURE_SIZE), np.nan)
+                track_sig[lost_rows] = table.colour_estimate(lost_rows, MIN_LOST_COLOUR_SAMPLES)
+                colours = (track_sig, signatures, prm.pairing_colour_gate)
         heights = None
         if prm.height_gate_m > 0:
             # Only a track unseen for a while is judged by height: one seen a moment ago is where
@@ -96,13 +115,17 @@ class PersonTracker:
             track_h = table.height_estimate()
             track_h[(stamp_ns - table.last_hit_ns) / NS_PER_S < prm.lost_after_s] = np.nan
             heights = (track_h, measured_h, prm.height_std_m, prm.height_gate_m)
-        a = assign(table.state[:, :2], table.innovation_covariance(), z, prm.gate_chi2, prm.gate_max_distance_m, extra, heights)
+        a = assign(
+            table.state[:, :2], table.innovation_covariance(), z, prm.gate_chi2, prm.gate_max_distance_m, extra, heights, colours
+        )
 
         rows = np.array([r for r, _ in a.matches], dtype=np.int64)
         cols = [c for _, c in a.matches]
         whole = np.array([0 if m.at_image_edge else 1 for m in kept], dtype=np.int64)
         table.correct(rows, z[cols], stamp_ns, var[cols], whole[cols])
         table.add_heights(rows, measured_h[cols])
+        table.add_colours(rows, signatures[cols])
+        table.colour_pending[rows[np.isfinite(signatures[cols]).any(axis=1)]] = False
         for r in range(len(table)):
             table.measured_index[r] = None
         for r, c in a.matches:
@@ -147,6 +170,7 @@ class PersonTracker:
             whole[list(a.unmatched_measurements)],
         )
         table.add_heights(new_rows, measured_h[list(a.unmatched_measurements)])
+        table.add_colours(new_rows, signatures[list(a.unmatched_measurements)])
         for r, m in zip(new_rows.tolist(), born):
             table.measured_index[r] = m.input_index
         born_facing = [(r, m) for r, m in zip(new_rows.tolist(), born) if m.theta is not None]

@@ -1,22 +1,28 @@
 """Give a person who comes back into view the id of the track they had before (re-identification).
 
-A turning robot looks away from everyone for most of each turn; a person who shifted or walked a
-little while unseen comes back outside their old track's gate, or first shows at the image's edge
-cut off and misplaced, and starts a new track. ``reidentify`` looks, after each frame's
-association and births, for pairs of
+A turning robot looks away from everyone for most of each turn; a person who shifted or walked
+while unseen comes back outside their old track's gate, or first shows at the image's edge cut off
+and misplaced, and starts a new track. ``reid_pairs`` looks, after each frame's association and
+births, for pairs of
 
-- a lost track: confirmed, not measured this frame, unmeasured for at least ``lost_after_s``, with
-  a known height (``TrackTable.height_estimate``); and
+- a lost track: confirmed, not measured this frame, unmeasured for at least ``lost_after_s``; and
 - a young track: measured this frame, born at most ``reid_young_s`` ago and after the lost track's
-  last measurement (so the two were never seen at once: they can be one person), with a known
-  height;
+  last measurement (so the two were never seen at once: they can be one person),
 
-whose heights differ by at most ``reid_height_gate_m`` and whose positions (the lost track's
-prediction, the young track's estimate) by at most ``reid_max_distance_m``. The pairs are chosen
-by one assignment (``linear_sum_assignment``) on ``(distance / reid_max_distance_m)^2 +
-(height difference / height_std_m)^2``. The young track then takes the lost track's id, age and
-confirmation (``TrackTable.take_over``) and the lost track is removed: the person is published
-under their old id again.
+that look alike:
+
+- both with clothing colours (``common.colour_signature``; the lost track from at least
+  ``MIN_LOST_COLOUR_SAMPLES`` views, the young one from one): signatures within ``colour_gate``,
+  positions (the lost track's prediction, the young track's estimate) within
+  ``reid_colour_max_distance_m``, heights (where both are known) within ``reid_colour_height_gate_m``;
+- otherwise, both with a known height (``TrackTable.height_estimate``): heights within
+  ``reid_height_gate_m`` and positions within ``reid_max_distance_m``.
+
+Colours that are known on both and disagree forbid the pair. The pairs are chosen by one assignment
+(``linear_sum_assignment``) on ``(distance / its limit)^2 + (height difference / height_std_m)^2
++ (colour distance / colour_std)^2`` (the terms that are known). The young track then takes the
+lost track's id, age and confirmation (``TrackTable.take_over``) and the lost track is removed:
+the person is published under their old id again, from the frame their colours are first seen.
 """
 
 from __future__ import annotations
@@ -24,11 +30,15 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from common.colour_signature import signature_distance
 from common.frame_clock import NS_PER_S
 from services.orientation.tracking.params import TrackerParams
 from services.orientation.tracking.track_table import TrackTable
 
 _FORBIDDEN = 1.0e9
+# Views a lost track's colours need before they decide a re-identification: a median of a few
+# unoccluded views, not one odd box.
+MIN_LOST_COLOUR_SAMPLES = 3
 
 
 def reid_pairs(table: TrackTable, stamp_ns: int, params: TrackerParams) -> list[tuple[int, int]]:
@@ -43,18 +53,35 @@ def reid_pairs(table: TrackTable, stamp_ns: int, params: TrackerParams) -> list[
     if len(lost) == 0 or len(young) == 0:  # most frames: no median taken
         return []
     height = table.height_estimate()
-    lost, young = lost[np.isfinite(height[lost])], young[np.isfinite(height[young])]
-    if len(lost) == 0 or len(young) == 0:
-        return []
+    dh = np.abs(height[young][None, :] - height[lost][:, None])  # NaN where either is unknown
     d = np.hypot(
         table.state[young, 0][None, :] - table.state[lost, 0][:, None],
         table.state[young, 1][None, :] - table.state[lost, 1][:, None],
     )
-    dh = np.abs(height[young][None, :] - height[lost][:, None])
     later = table.born_ns[young][None, :] > table.last_hit_ns[lost][:, None]
-    allowed = later & (d <= params.reid_max_distance_m) & (dh <= params.reid_height_gate_m)
+    by_height = later & (d <= params.reid_max_distance_m) & (dh <= params.reid_height_gate_m)
+    cost = (d / params.reid_max_distance_m) ** 2 + np.nan_to_num(dh / params.height_std_m, nan=0.0) ** 2
+    allowed = by_height
+    if params.colour_gate > 0:
+        lost_sig = table.colour_estimate(lost, MIN_LOST_COLOUR_SAMPLES)
+        young_sig = table.colour_estimate(young, 1)
+        dc = signature_distance(lost_sig[:, None, :], young_sig[None, :, :])
+        known = np.isfinite(dc)
+        by_colour = (
+            later
+            & known
+            & (dc <= params.colour_gate)
+            & (d <= params.reid_colour_max_distance_m)
+            & ~(dh > params.reid_colour_height_gate_m)  # an unknown height does not forbid
+        )
+        allowed = np.where(known, by_colour, by_height)
+        colour_cost = (
+            (d / params.reid_colour_max_distance_m) ** 2
+            + np.nan_to_num(dh / params.height_std_m, nan=0.0) ** 2
+            + np.nan_to_num(dc / params.colour_std, nan=0.0) ** 2
+        )
+        cost = np.where(known, colour_cost, cost)
     if not allowed.any():
         return []
-    cost = np.where(allowed, (d / params.reid_max_distance_m) ** 2 + (dh / params.height_std_m) ** 2, _FORBIDDEN)
-    r, c = linear_sum_assignment(cost)
+    r, c = linear_sum_assignment(np.where(allowed, cost, _FORBIDDEN))
     return [(int(lost[i]), int(young[j])) for i, j in zip(r, c) if allowed[i, j]]

@@ -7,8 +7,11 @@ are kept in order of birth; removing tracks keeps the order of the rest.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
+from common.colour_signature import SIGNATURE_SIZE
 from common.frame_clock import NS_PER_S
 from services.orientation.tracking import kalman
 from services.orientation.tracking.orientation_smoothing import angles, fuse_heading, measurement_weight, smooth, unit_vectors
@@ -20,6 +23,8 @@ from services.orientation.tracking.result import TrackedPerson
 HEIGHT_SAMPLES = 15
 # Measured heights a track needs before its height is used to judge a pairing.
 MIN_HEIGHT_SAMPLES = 3
+# Colour signatures kept per track (the last this many unoccluded views; their median is the track's).
+COLOUR_SAMPLES = 15
 
 
 class TrackTable:
@@ -45,6 +50,9 @@ class TrackTable:
         self.has_facing = np.zeros(0, dtype=bool)
         self.heights = np.full((0, HEIGHT_SAMPLES), np.nan)  # ring buffer of measured heights (m), NaN: none
         self.height_count = np.zeros(0, dtype=np.int64)  # heights measured so far (next slot: count % samples)
+        self.colours = np.full((0, COLOUR_SAMPLES, SIGNATURE_SIZE), np.nan)  # ring buffer of colour signatures
+        self.colour_count = np.zeros(0, dtype=np.int64)
+        self.colour_pending = np.zeros(0, dtype=bool)  # unseen a while, no view with colours since (association)
         self.measured_index: list[int | None] = []
 
     def __len__(self) -> int:
@@ -112,6 +120,27 @@ class TrackTable:
             out[known] = np.nanmedian(self.heights[known], axis=1)
         return out
 
+    def add_colours(self, rows: np.ndarray, signatures: np.ndarray) -> None:
+        """Record colour signatures ``signatures`` (k, ``SIGNATURE_SIZE``) for the tracks at ``rows``
+        (rows of all-NaN signatures, i.e. none measured, are skipped)."""
+        ok = np.isfinite(signatures).any(axis=1) if len(signatures) else np.zeros(0, dtype=bool)
+        rows, signatures = rows[ok], signatures[ok]
+        if len(rows) == 0:
+            return
+        self.colours[rows, self.colour_count[rows] % COLOUR_SAMPLES] = signatures
+        self.colour_count[rows] += 1
+
+    def colour_estimate(self, rows: np.ndarray, min_samples: int = 1) -> np.ndarray:
+        """(len(rows), ``SIGNATURE_SIZE``) the colour signature of the tracks at ``rows`` (per entry,
+        the median of the recent views that saw it), NaN for tracks with fewer than ``min_samples`` views."""
+        out = np.full((len(rows), SIGNATURE_SIZE), np.nan)
+        known = self.colour_count[rows] >= max(1, min_samples)
+        if known.any():
+            with warnings.catch_warnings():  # an entry no view saw stays NaN, without a warning
+                warnings.simplefilter("ignore", RuntimeWarning)
+                out[known] = np.nanmedian(self.colours[rows[known]], axis=1)
+        return out
+
     def update_facing(self, rows: np.ndarray, theta: np.ndarray, confidence: np.ndarray, stamp_ns: int) -> None:
         """Pull the facing of the tracks at ``rows`` toward measured angles ``theta`` (weights scaled by ``confidence``).
 
@@ -175,6 +204,9 @@ class TrackTable:
         self.has_facing = np.concatenate([self.has_facing, np.zeros(n, dtype=bool)])
         self.heights = np.concatenate([self.heights, np.full((n, HEIGHT_SAMPLES), np.nan)])
         self.height_count = np.concatenate([self.height_count, np.zeros(n, dtype=np.int64)])
+        self.colours = np.concatenate([self.colours, np.full((n, COLOUR_SAMPLES, SIGNATURE_SIZE), np.nan)])
+        self.colour_count = np.concatenate([self.colour_count, np.zeros(n, dtype=np.int64)])
+        self.colour_pending = np.concatenate([self.colour_pending, np.zeros(n, dtype=bool)])
         return np.arange(start, start + n)
 
     def keep(self, mask: np.ndarray) -> list[str]:
@@ -202,6 +234,9 @@ class TrackTable:
             "has_facing",
             "heights",
             "height_count",
+            "colours",
+            "colour_count",
+            "colour_pending",
         ):
             setattr(self, name, getattr(self, name)[mask])
         return removed
@@ -216,6 +251,13 @@ class TrackTable:
         self.confirmed[young] |= self.confirmed[lost]
         self.hits[young] += self.hits[lost]
         self.whole_hits[young] += self.whole_hits[lost]
+        # the older views' heights and colours stay the person's, the newest kept when the ring is full
+        self.heights[young], self.height_count[young] = _merged_ring(
+            self.heights[lost], self.height_count[lost], self.heights[young], self.height_count[young]
+        )
+        self.colours[young], self.colour_count[young] = _merged_ring(
+            self.colours[lost], self.colour_count[lost], self.colours[young], self.colour_count[young]
+        )
         return old
 
     def clear(self) -> list[str]:
@@ -254,3 +296,21 @@ class TrackTable:
             )
             for i in range(len(self))
         )
+
+
+def _in_order(ring: np.ndarray, count: int) -> np.ndarray:
+    """The samples of one ring buffer (``ring`` (size, ...), ``count`` written so far), oldest first."""
+    size = len(ring)
+    if count <= size:
+        return ring[:count]
+    start = count % size
+    return np.concatenate([ring[start:], ring[:start]])
+
+
+def _merged_ring(old: np.ndarray, old_count: int, new: np.ndarray, new_count: int) -> tuple[np.ndarray, int]:
+    """One ring buffer holding the samples of ``old`` and then those of ``new`` (the newest kept),
+    with its count."""
+    samples = np.concatenate([_in_order(old, int(old_count)), _in_order(new, int(new_count))])[-len(old) :]
+    ring = np.full_like(old, np.nan)
+    ring[: len(samples)] = samples
+    return ring, len(samples)
