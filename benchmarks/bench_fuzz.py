@@ -145,7 +145,7 @@ def step_at_limits(demo: Any, repeats: int = 5) -> dict[str, float]:
         t1 = time.perf_counter()
         grouper(People("r", k, stamp, tuple(spread)), 0)
         t2 = time.perf_counter()
-        detector(camera_frame.decode(big, with_rgb=False), 0)
+        detector(camera_frame.decode(big, with_rgb=detector.needs_rgb), 0)
         t3 = time.perf_counter()
         if k:  # the first call warms up
             ori_ms.append((t1 - t0) * 1e3)

@@ -4,8 +4,9 @@
 
 Random walkers in a square room whose side grows with the crowd (one person per 4 m^2 on average):
 each keeps a velocity that wanders (0.3 m/s^2 random acceleration, speeds capped at 1.5 m/s) and
-bounces off the walls; each frame (10 fps) measures everyone with 5 cm position noise and 10 deg
-facing noise, and misses each person with probability 0.05 (so tracks coast). ``PersonTracker.update``
+bounces off the walls; each frame (10 fps) measures everyone with 5 cm position noise, 10 deg
+facing noise and a colour signature (``common.colour_signature``, fixed per walker, 0.01 noise per
+entry), and misses each person with probability 0.05 (so tracks coast). ``PersonTracker.update``
 runs on the measurements with a camera view as the orientation service gives it (``TrackView`` of
 the default camera at the origin, looking along +x: each missed track is tested for being in view
 and behind a nearer person); the confirmed tracks are grouped by a proximity rule (connected
@@ -57,11 +58,12 @@ class Walkers:
     xy: np.ndarray
     v: np.ndarray
     side: float
+    colours: np.ndarray  # (n, 6) each walker's colour signature
 
     @classmethod
     def random(cls, rng: np.random.Generator, n: int) -> Walkers:
         side = math.sqrt(4.0 * n)
-        return cls(rng.uniform(0, side, (n, 2)), rng.normal(0, 0.5, (n, 2)), side)
+        return cls(rng.uniform(0, side, (n, 2)), rng.normal(0, 0.5, (n, 2)), side, rng.uniform(0.05, 0.95, (n, 6)))
 
     def step(self, rng: np.random.Generator, dt: float) -> None:
         self.v += rng.normal(0, 0.3 * math.sqrt(dt), self.v.shape)
@@ -78,7 +80,8 @@ class Walkers:
         noisy = self.xy + rng.normal(0, 0.05, self.xy.shape)
         theta = np.arctan2(self.v[:, 1], self.v[:, 0]) + rng.normal(0, math.radians(10), len(self.xy))
         order = rng.permutation(np.flatnonzero(seen))
-        return [MeasuredPerson(float(noisy[i, 0]), float(noisy[i, 1]), float(theta[i])) for i in order]
+        colours = np.clip(self.colours + rng.normal(0, 0.01, self.colours.shape), 0, 1).tolist()
+        return [MeasuredPerson(float(noisy[i, 0]), float(noisy[i, 1]), float(theta[i]), colours=tuple(colours[i])) for i in order]
 
 
 def proximity_groups(ids: list[str], xy: np.ndarray) -> list[tuple[str, ...]]:

@@ -118,9 +118,9 @@ def test_camera_fuzz_through_the_detector(demo):
     published: list[Detections] = []
 
     def decode(data: bytes) -> CameraFrame:
-        with contextlib.suppress(MessageError):  # the orientation service and RGB backends decode colour too
-            camera_frame.decode(data, with_rgb=True)
-        return camera_frame.decode(data, with_rgb=False)
+        with contextlib.suppress(MessageError):  # the orientation service decodes depth only
+            camera_frame.decode(data, with_rgb=False)
+        return camera_frame.decode(data, with_rgb=step.needs_rgb)  # as the service does (colour signatures)
 
     loop = StepLoop(rt, decode, step, published.append, failures=(ValueError,), wait_s=0.0)
     camera = DEFAULT_CAMERA.to_dict()

@@ -37,7 +37,7 @@ class Pipeline(LocalPipeline):
         super().__init__(tmp, prefix="it")
         self.groups: list = []  # decoded groups payloads, in arrival order
         self.truth: dict[int, object] = {}  # seq -> FrameTruth seen on the camera key
-        self.camera: dict[int, object] = {}  # seq -> decoded camera frame (depth only), up to the scored window's end
+        self.camera: dict[int, object] = {}  # seq -> decoded camera frame, up to the replayed window's end
         self.tracked: set[int] = set()  # seqs the orientation service published people for (its tracker saw them)
         self.lock = threading.Lock()
 
@@ -52,7 +52,7 @@ def _collect(p: Pipeline, stop: threading.Event) -> None:
                 elif item.key == p.keys.people:
                     decoded = people.decode(item.data)
                 else:
-                    decoded = camera_frame.decode(item.data, with_rgb=False)  # the depth detector needs no colour
+                    decoded = camera_frame.decode(item.data)  # with colour: the detector measures colour signatures
             except MessageError:  # the malformed-payload test puts garbage on the camera key too
                 continue
             with p.lock:

@@ -332,3 +332,27 @@ def test_a_robot_that_looks_away_for_longer_than_max_age_gets_the_same_ids_back(
     away = [i for i, d in enumerate(ids) if not d]
     assert len(away) >= 30 and all(published[i] == 0 for i in away)  # > 3 s unseen, nobody published
     assert ids[-1] == ids[2]
+
+
+def test_the_detections_colour_signatures_reach_the_tracker(monkeypatch):
+    seen: list[list[MeasuredPerson]] = []
+    original = RobotTracks.update
+
+    def spy(self, stamp_ns, measured, *args, **kwargs):
+        seen.append(list(measured))
+        return original(self, stamp_ns, measured, *args, **kwargs)
+
+    monkeypatch.setattr(RobotTracks, "update", spy)
+    dets, cam, _ = frame_of({"a": (3.0, 0.0, math.pi), "b": (3.5, -1.2, math.pi)}, 0)
+    colours = (0.5, 0.25, 0.125, math.nan, math.nan, math.nan)
+    dets = Detections(
+        dets.robot,
+        dets.seq,
+        dets.stamp_ns,
+        dets.camera,
+        (Detection(dets.detections[0].box, 1.0, None, colours), dets.detections[1]),
+    )
+    OrientationStep(FacingCamera(), report=Events())(dets, cam, 0)
+    (measured,) = seen
+    by_colours = sorted((m.colours is None, m.colours[:3] if m.colours else None) for m in measured)
+    assert by_colours == [(False, colours[:3]), (True, None)]

@@ -230,3 +230,25 @@ def test_a_lost_track_stays_judged_by_colours_until_a_view_with_colours_agrees()
     assert out[1] != first and out[2] == out[1]  # then other colours: someone else, a track of their own
     first, out = ids_after(RED, BLUE)
     assert out == [first, first, first]  # the colours agreed once: the track is the person's again
+
+
+def test_colours_in_the_pairing_cost_keep_two_people_who_pass_close_apart():
+    """Two tracks 0.4 m apart; in the next frame each person's measurement lies a little nearer
+    the other's track. Position alone swaps them; their colours keep them."""
+    import numpy as np
+
+    from services.orientation.tracking.association import ColourEvidence, assign
+
+    predicted = np.array([[3.0, 0.2], [3.0, -0.2]])
+    s = np.repeat(np.eye(2)[None] * 0.05, 2, axis=0)
+    z = np.array([[3.0, -0.05], [3.0, 0.05]])  # red (track 0's person) now at -0.05, blue at +0.05
+    tracks = np.array([RED, BLUE], dtype=float)
+    measured = np.array([RED, BLUE], dtype=float)
+    no_gate = np.zeros(2, dtype=bool)
+    assert set(assign(predicted, s, z, 9.21, 1.5).matches) == {(0, 1), (1, 0)}  # by position: swapped
+    kept = assign(predicted, s, z, 9.21, 1.5, colours=ColourEvidence(tracks, measured, no_gate, 0.1, 0.02, 9.0))
+    assert set(kept.matches) == {(0, 0), (1, 1)}
+    off = assign(predicted, s, z, 9.21, 1.5, colours=ColourEvidence(tracks, measured, no_gate, 0.1, 0.02, 0.0))
+    assert set(off.matches) == {(0, 1), (1, 0)}  # no cost term, no gate: position decides
+    gated = assign(predicted, s, z, 9.21, 1.5, colours=ColourEvidence(tracks, measured, np.ones(2, dtype=bool), 0.1, 0.02, 0.0))
+    assert set(gated.matches) == {(0, 0), (1, 1)}  # the gate alone forbids the swap

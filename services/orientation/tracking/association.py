@@ -13,6 +13,7 @@ their summed cost.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -32,6 +33,23 @@ class Assignment:
     matches: tuple[tuple[int, int], ...]
     unmatched_tracks: tuple[int, ...]
     unmatched_measurements: tuple[int, ...]
+
+
+class ColourEvidence(NamedTuple):
+    """Colour signatures (``common.colour_signature``) for one frame's pairing, NaN where unknown.
+
+    ``track`` (n, 6) and ``measured`` (m, 6) signatures; a pair whose two are both known costs
+    ``min((distance / std)^2, max_cost)`` more (the colours' evidence, capped because a single view
+    can be off: an arm across the body, a neighbour's colours); for the tracks where ``gated`` (n,)
+    is True, a pair farther apart than ``gate`` is not allowed at all.
+    """
+
+    track: np.ndarray
+    measured: np.ndarray
+    gated: np.ndarray
+    gate: float
+    std: float
+    max_cost: float
 
 
 # Above this many (track, measurement) pairs the candidates come from k-d trees; below it a dense
@@ -64,7 +82,7 @@ def assign(
     gate_max_distance_m: float,
     extra_var: np.ndarray | None = None,
     heights: tuple[np.ndarray, np.ndarray, float, float] | None = None,
-    colours: tuple[np.ndarray, np.ndarray, float] | None = None,
+    colours: ColourEvidence | None = None,
 ) -> Assignment:
     """Pair predicted track positions (n, 2), innovation covariances s (n, 2, 2) with measurements z (m, 2).
 
@@ -74,9 +92,7 @@ def assign(
     unknown: a pair whose two heights are both known and differ by more than ``gate_m`` is not
     allowed, and an allowed one costs ``(difference / std_m)^2`` more (the height's negative
     log-likelihood beside the position's).
-    ``colours``: ``(track_sig (n, 6), measured_sig (m, 6), gate)``, colour signatures
-    (``common.colour_signature``), NaN where unknown: a pair whose signatures are both known and
-    farther apart than ``gate`` is not allowed.
+    ``colours``: the tracks' and the measurements' colour signatures (``ColourEvidence``).
     """
     n, m = len(predicted), len(z)
     if n == 0 or m == 0:
@@ -97,9 +113,10 @@ def assign(
         inside &= dh <= gate_m
         pair_cost = pair_cost + (dh / std_m) ** 2
     if colours is not None:
-        track_sig, measured_sig, gate = colours
-        dc = signature_distance(track_sig[ti], measured_sig[mj])
-        inside &= ~(dc > gate)  # NaN (either unknown): allowed
+        dc = signature_distance(colours.track[ti], colours.measured[mj])  # NaN: either unknown
+        inside &= ~(colours.gated[ti] & (dc > colours.gate))
+        if colours.max_cost > 0:
+            pair_cost = pair_cost + np.minimum(np.nan_to_num(dc / colours.std, nan=0.0) ** 2, colours.max_cost)
     ti, mj = ti[inside], mj[inside]
     if len(ti) == 0:
         return Assignment((), tuple(range(n)), tuple(range(m)))

@@ -13,7 +13,7 @@ import numbers
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from common.colour_signature import check_signature
+from common.colour_signature import SIGNATURE_SIZE, check_signature
 
 # A floor position farther than this from the origin (m) is a corrupt value, not a person: dropped,
 # so that the squares in the gating never overflow.
@@ -66,6 +66,16 @@ def _finite(value: object) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(float(value))
 
 
+def _valid_signature(values: object) -> bool:
+    """The common case, checked quickly: a tuple of ``SIGNATURE_SIZE`` floats in [0, 1] or NaN
+    (what ``Detection`` holds); anything else goes through ``check_signature``."""
+    return (
+        type(values) is tuple
+        and len(values) == SIGNATURE_SIZE
+        and all(type(v) is float and (0.0 <= v <= 1.0 or v != v) for v in values)
+    )
+
+
 def screen(people: object, stamp_ns: int) -> tuple[list[ScreenedMeasurement], list[str]]:
     """Usable measurements of one frame and a reason for each one dropped or degraded.
 
@@ -109,12 +119,13 @@ def screen(people: object, stamp_ns: int) -> tuple[list[ScreenedMeasurement], li
             reasons.append(f"{where}: external id {ext!r} is not a string: id ignored")
             ext = None
         height = float(p.height_m) if p.height_m is not None and _finite(p.height_m) and p.height_m > 0 else None
-        colours = None
-        if p.colours is not None:
+        colours = p.colours
+        if colours is not None and not _valid_signature(colours):
             try:
-                colours = check_signature(p.colours, f"{where}: colours")
+                colours = check_signature(colours, f"{where}: colours")  # names what is wrong
             except (TypeError, ValueError) as exc:
                 reasons.append(f"{exc}: colours ignored")
+                colours = None
         kept.append(
             ScreenedMeasurement(i, float(p.x), float(p.y), theta, confidence, ext, bool(p.at_image_edge), height, colours)
         )

@@ -61,6 +61,11 @@ class TrackerParams:
       until a view with colours has been paired with it (0: off): someone else came into view
       where the track's person stood. Wider than ``colour_gate``: a single view is noisier than
       the median of a young track's views.
+    - ``pairing_colour_cost_cap``: in every frame-to-frame pairing whose track (from at least
+      ``reidentify.MIN_LOST_COLOUR_SAMPLES`` views) and measurement both have colours, the colour
+      difference costs ``min((distance / colour_std)^2, pairing_colour_cost_cap)`` beside the
+      position's squared Mahalanobis distance (0: off): two people who pass close keep their ids,
+      and a single odd view costs at most what a position at the gate's edge does.
     - ``edge_colours``: whether the signatures of people cut off at the image's side count (a
       turning robot sees everyone first at one side; those views are noisier but come first).
     - ``colour_std``: spread of one person's signature distance, the cost unit of a colour difference.
@@ -137,6 +142,7 @@ class TrackerParams:
     reid_young_s: float = 1.0
     colour_gate: float = 0.08
     pairing_colour_gate: float = 0.1
+    pairing_colour_cost_cap: float = 9.0
     edge_colours: bool = True
     colour_std: float = 0.02
     reid_colour_max_distance_m: float = 6.0
@@ -189,6 +195,7 @@ class TrackerParams:
             "reid_young_s",
             "colour_gate",
             "pairing_colour_gate",
+            "pairing_colour_cost_cap",
             "reid_colour_max_distance_m",
             "reid_colour_height_gate_m",
             "max_position_std_m",

@@ -20,7 +20,7 @@ import numpy as np
 
 from common.colour_signature import SIGNATURE_SIZE
 from common.frame_clock import NS_PER_S, FrameClock
-from services.orientation.tracking.association import assign
+from services.orientation.tracking.association import ColourEvidence, assign
 from services.orientation.tracking.measurement import MeasuredPerson, screen
 from services.orientation.tracking.params import TrackerParams
 from services.orientation.tracking.reidentify import MIN_LOST_COLOUR_SAMPLES, reid_pairs
@@ -102,12 +102,15 @@ class PersonTracker:
         # and such a view may pair a lost track with someone else.
         table.colour_pending |= (stamp_ns - table.last_hit_ns) / NS_PER_S >= prm.lost_after_s
         colours = None
-        if prm.pairing_colour_gate > 0 and len(table) and np.isfinite(signatures).any():
-            lost_rows = np.nonzero(table.colour_pending)[0]
-            if len(lost_rows):
+        if (prm.pairing_colour_gate > 0 or prm.pairing_colour_cost_cap > 0) and len(table) and np.isfinite(signatures).any():
+            gated = table.colour_pending if prm.pairing_colour_gate > 0 else np.zeros(len(table), dtype=bool)
+            rows_used = np.arange(len(table)) if prm.pairing_colour_cost_cap > 0 else np.nonzero(gated)[0]
+            if len(rows_used):
                 track_sig = np.full((len(table), SIGNATURE_SIZE), np.nan)
-                track_sig[lost_rows] = table.colour_estimate(lost_rows, MIN_LOST_COLOUR_SAMPLES)
-                colours = (track_sig, signatures, prm.pairing_colour_gate)
+                track_sig[rows_used] = table.colour_estimate(rows_used, MIN_LOST_COLOUR_SAMPLES)
+                colours = ColourEvidence(
+                    track_sig, signatures, gated, prm.pairing_colour_gate, prm.colour_std, prm.pairing_colour_cost_cap
+                )
         heights = None
         if prm.height_gate_m > 0:
             # Only a track unseen for a while is judged by height: one seen a moment ago is where

@@ -7,8 +7,6 @@ are kept in order of birth; removing tracks keeps the order of the rest.
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
 from common.colour_signature import SIGNATURE_SIZE
@@ -53,6 +51,7 @@ class TrackTable:
         self.colours = np.full((0, COLOUR_SAMPLES, SIGNATURE_SIZE), np.nan)  # ring buffer of colour signatures
         self.colour_count = np.zeros(0, dtype=np.int64)
         self.colour_pending = np.zeros(0, dtype=bool)  # unseen a while, no view with colours since (association)
+        self.colour_median = np.full((0, SIGNATURE_SIZE), np.nan)  # median of the ring, kept up to date
         self.measured_index: list[int | None] = []
 
     def __len__(self) -> int:
@@ -129,16 +128,15 @@ class TrackTable:
             return
         self.colours[rows, self.colour_count[rows] % COLOUR_SAMPLES] = signatures
         self.colour_count[rows] += 1
+        self._refresh_colour_median(rows)
+
+    def _refresh_colour_median(self, rows: np.ndarray) -> None:
+        self.colour_median[rows] = nan_median_over_samples(self.colours[rows])
 
     def colour_estimate(self, rows: np.ndarray, min_samples: int = 1) -> np.ndarray:
         """(len(rows), ``SIGNATURE_SIZE``) the colour signature of the tracks at ``rows`` (per entry,
         the median of the recent views that saw it), NaN for tracks with fewer than ``min_samples`` views."""
-        out = np.full((len(rows), SIGNATURE_SIZE), np.nan)
-        known = self.colour_count[rows] >= max(1, min_samples)
-        if known.any():
-            with warnings.catch_warnings():  # an entry no view saw stays NaN, without a warning
-                warnings.simplefilter("ignore", RuntimeWarning)
-                out[known] = np.nanmedian(self.colours[rows[known]], axis=1)
+        out: np.ndarray = np.where((self.colour_count[rows] >= max(1, min_samples))[:, None], self.colour_median[rows], np.nan)
         return out
 
     def update_facing(self, rows: np.ndarray, theta: np.ndarray, confidence: np.ndarray, stamp_ns: int) -> None:
@@ -207,6 +205,7 @@ class TrackTable:
         self.colours = np.concatenate([self.colours, np.full((n, COLOUR_SAMPLES, SIGNATURE_SIZE), np.nan)])
         self.colour_count = np.concatenate([self.colour_count, np.zeros(n, dtype=np.int64)])
         self.colour_pending = np.concatenate([self.colour_pending, np.zeros(n, dtype=bool)])
+        self.colour_median = np.concatenate([self.colour_median, np.full((n, SIGNATURE_SIZE), np.nan)])
         return np.arange(start, start + n)
 
     def keep(self, mask: np.ndarray) -> list[str]:
@@ -237,6 +236,7 @@ class TrackTable:
             "colours",
             "colour_count",
             "colour_pending",
+            "colour_median",
         ):
             setattr(self, name, getattr(self, name)[mask])
         return removed
@@ -258,6 +258,7 @@ class TrackTable:
         self.colours[young], self.colour_count[young] = _merged_ring(
             self.colours[lost], self.colour_count[lost], self.colours[young], self.colour_count[young]
         )
+        self._refresh_colour_median(np.array([young]))
         return old
 
     def clear(self) -> list[str]:
@@ -314,3 +315,17 @@ def _merged_ring(old: np.ndarray, old_count: int, new: np.ndarray, new_count: in
     ring = np.full_like(old, np.nan)
     ring[: len(samples)] = samples
     return ring, len(samples)
+
+
+def nan_median_over_samples(rings: np.ndarray) -> np.ndarray:
+    """(k, entries) the median over axis 1 of ``rings`` (k, samples, entries), NaNs left out, NaN
+    where an entry has no sample: ``np.nanmedian``'s result at a fraction of its cost (it goes
+    through masked arrays), since a sort puts the NaNs last."""
+    ordered = np.sort(rings, axis=1)
+    count = np.isfinite(rings).sum(axis=1)  # (k, entries)
+    lo = np.maximum(count - 1, 0) // 2
+    hi = count // 2
+    low = np.take_along_axis(ordered, lo[:, None, :], axis=1)[:, 0, :]
+    high = np.take_along_axis(ordered, np.minimum(hi, rings.shape[1] - 1)[:, None, :], axis=1)[:, 0, :]
+    out: np.ndarray = np.where(count > 0, 0.5 * (low + high), np.nan)
+    return out
