@@ -252,3 +252,31 @@ def test_colours_in_the_pairing_cost_keep_two_people_who_pass_close_apart():
     assert set(off.matches) == {(0, 1), (1, 0)}  # no cost term, no gate: position decides
     gated = assign(predicted, s, z, 9.21, 1.5, colours=ColourEvidence(tracks, measured, np.ones(2, dtype=bool), 0.1, 0.02, 0.0))
     assert set(gated.matches) == {(0, 0), (1, 1)}  # the gate alone forbids the swap
+
+
+def test_a_young_track_on_a_person_whose_odd_view_kept_them_from_their_track_is_merged_into_it():
+    toward = TrackView.from_camera(DEFAULT_CAMERA)
+    away = TrackView.from_camera(DEFAULT_CAMERA, yaw=math.pi)
+
+    def after(params: TrackerParams) -> tuple[str, list[list[str]], int]:
+        tracker = PersonTracker(params)
+        for k in range(10):
+            r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.0, 0.0, colours=RED)], toward)
+        (first,) = [t.track_id for t in r.confirmed()]
+        for k in range(10, 30):
+            tracker.update(stamp(k), [], away)
+        published = []
+        # back in view: one odd view (an arm across the body) starts a young track, which then
+        # takes the person's next views (it is where they are measured)
+        tracker.update(stamp(30), [MeasuredPerson(3.0, 0.0, 0.0, colours=BLUE)], toward)
+        for k in range(31, 36):
+            r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.3, 0.0, colours=RED)], toward)
+            published.append([t.track_id for t in r.confirmed() if t.measurement_index == 0])
+        return first, published, len(r.tracks)
+
+    first, published, alive = after(TrackerParams(reid_max_distance_m=0.2, reid_colour_max_distance_m=0.2))
+    assert published[-1] == [first] and alive == 1
+    first, published, alive = after(
+        TrackerParams(reid_max_distance_m=0.2, reid_colour_max_distance_m=0.2, duplicate_distance_m=0.0)
+    )
+    assert published[-1] and published[-1] != [first] and alive == 2  # without the rule: two tracks, a new id

@@ -72,6 +72,10 @@ class TrackerParams:
     - ``reid_colour_max_distance_m``: re-identification distance when the colours agree, m (people
       walk while the robot looks away).
     - ``reid_colour_height_gate_m``: most height difference then, m.
+    - ``duplicate_distance_m``: a young track (born at most ``reid_young_s`` ago) within this
+      distance of an unmeasured, confirmed older track of the same colours (``colour_gate``) is
+      that track's person and takes its id (``reidentify.duplicate_pairs``), m (0: off): a view
+      whose colours were off kept the person from their track and started the young one.
     - ``edge_confirms``: whether hits from boxes at the image's side count toward ``min_hits``
       (off: a track is confirmed, and published, only after ``min_hits`` measurements of the whole
       person; a person half out of the image is often placed far off, or not yet counted as seen).
@@ -147,6 +151,7 @@ class TrackerParams:
     colour_std: float = 0.02
     reid_colour_max_distance_m: float = 6.0
     reid_colour_height_gate_m: float = 0.1
+    duplicate_distance_m: float = 0.5
     initial_velocity_std_mps: float = 1.0
     max_position_std_m: float = 0.3
     gate_chi2: float = 9.21
@@ -198,6 +203,7 @@ class TrackerParams:
             "pairing_colour_cost_cap",
             "reid_colour_max_distance_m",
             "reid_colour_height_gate_m",
+            "duplicate_distance_m",
             "max_position_std_m",
             "coast_velocity_time_constant_s",
             "publish_coasting_s",

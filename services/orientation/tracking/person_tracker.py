@@ -23,7 +23,7 @@ from common.frame_clock import NS_PER_S, FrameClock
 from services.orientation.tracking.association import ColourEvidence, assign
 from services.orientation.tracking.measurement import MeasuredPerson, screen
 from services.orientation.tracking.params import TrackerParams
-from services.orientation.tracking.reidentify import MIN_LOST_COLOUR_SAMPLES, reid_pairs
+from services.orientation.tracking.reidentify import MIN_LOST_COLOUR_SAMPLES, duplicate_pairs, reid_pairs
 from services.orientation.tracking.result import TrackedPerson, TrackingResult
 from services.orientation.tracking.track_table import TrackTable
 from services.orientation.tracking.visibility import TrackView
@@ -186,6 +186,8 @@ class PersonTracker:
             )
 
         merges = reid_pairs(table, stamp_ns, prm)
+        merged = {row for pair in merges for row in pair}
+        merges += [p for p in duplicate_pairs(table, stamp_ns, prm) if p[0] not in merged and p[1] not in merged]
         if merges:
             ended.extend(table.take_over(lost, young) for lost, young in merges)
             gone = np.ones(len(table), dtype=bool)

@@ -85,3 +85,38 @@ def reid_pairs(table: TrackTable, stamp_ns: int, params: TrackerParams) -> list[
         return []
     r, c = linear_sum_assignment(np.where(allowed, cost, _FORBIDDEN))
     return [(int(lost[i]), int(young[j])) for i, j in zip(r, c) if allowed[i, j]]
+
+
+def duplicate_pairs(table: TrackTable, stamp_ns: int, params: TrackerParams) -> list[tuple[int, int]]:
+    """(older row, young row) pairs of tracks that are one person: the young track (born at most
+    ``reid_young_s`` ago) within ``duplicate_distance_m`` of a confirmed older one, colours within
+    ``colour_gate`` of each other, and not both measured this frame (one person gives one measurement).
+    A view of the person whose colours were off kept it from its track and started the young one;
+    left alone, the two would take the person's measurements in turn. None when
+    ``duplicate_distance_m`` or ``colour_gate`` is 0."""
+    if params.duplicate_distance_m <= 0 or params.colour_gate <= 0 or len(table) < 2:
+        return []
+    measured = np.array([i is not None for i in table.measured_index], dtype=bool)
+    age_s = (stamp_ns - table.born_ns) / NS_PER_S
+    young = np.nonzero(measured & (age_s <= params.reid_young_s + 1e-9) & (table.colour_count >= 1))[0]
+    older = np.nonzero(table.confirmed & (table.colour_count >= MIN_LOST_COLOUR_SAMPLES))[0]
+    if len(young) == 0 or len(older) == 0:
+        return []
+    d = np.hypot(
+        table.state[young, 0][None, :] - table.state[older, 0][:, None],
+        table.state[young, 1][None, :] - table.state[older, 1][:, None],
+    )
+    dc = signature_distance(
+        table.colour_estimate(older, MIN_LOST_COLOUR_SAMPLES)[:, None, :], table.colour_estimate(young, 1)[None, :, :]
+    )
+    allowed = (
+        (d <= params.duplicate_distance_m)
+        & (dc <= params.colour_gate)
+        & ~measured[older][:, None]
+        & (table.born_ns[older][:, None] < table.born_ns[young][None, :])
+    )
+    if not allowed.any():
+        return []
+    cost = (d / params.duplicate_distance_m) ** 2 + np.nan_to_num(dc / params.colour_std, nan=0.0) ** 2
+    r, c = linear_sum_assignment(np.where(allowed, cost, _FORBIDDEN))
+    return [(int(older[i]), int(young[j])) for i, j in zip(r, c) if allowed[i, j]]
