@@ -78,8 +78,10 @@ def pipeline(tmp_path_factory):
         # The scene world teleports everyone every 0.5 s: a track published through a miss would be a ghost of
         # the last scene (and, without a box, unmatched by the box-based score), so off, as --confirm-s 0 below;
         # and a teleport within a track's gate reads as a walk of metres per second, so the grouper's rule
-        # that walkers are in no group (--max-member-speed-mps) is off too.
-        p.start("orientation", "-m", "services.orientation", "--publish-coasting-s", "0")
+        # that walkers are in no group (--max-member-speed-mps) is off too. Nobody in it comes back into view
+        # (each scene draws new people), so re-identifying by colours (--track-colours) can only join two
+        # strangers of like clothes: off as well (the detector still sends the colours).
+        p.start("orientation", "-m", "services.orientation", "--publish-coasting-s", "0", "--track-colours", "off")
         p.start("grouper", "-m", "services.grouper", "--method", "growl", "--confirm-s", "0", "--max-member-speed-mps", "0")
         wait_services(p, set(SERVICES), 90)
         p.inbox = Inbox()
@@ -188,8 +190,10 @@ def test_the_services_group_exactly_as_the_offline_chain(pipeline):
     from services.orientation.tracking import TrackerParams
     from services.pipeline.chain import build_chain
 
-    # the orientation service's defaults but --publish-coasting-s 0; the grouper's as started above
-    tracking = replace(TrackerParams(), publish_coasting_s=0.0)
+    # the orientation service's defaults but --publish-coasting-s 0 --track-colours off; the grouper's as started above
+    tracking = replace(
+        TrackerParams(), publish_coasting_s=0.0, colour_gate=0.0, pairing_colour_gate=0.0, pairing_colour_cost_cap=0.0
+    )
     history = math.ceil(tracking.max_age_s * 10) + tracking.min_hits  # frames at the demo's 10 fps
     parts = (make_backend("depth"), OrientationModel.load(), "growl", make_method("growl"))
     chain = build_chain(*parts, tracking=tracking, group_tracking=GroupTrackerParams(confirm_s=0.0, max_member_speed_mps=0.0))

@@ -305,7 +305,8 @@ def test_serve_flags_and_env_overrides_make_the_tracker_params(monkeypatch):
     with pytest.raises(UserError, match="min_hits: must be an integer >= 1"):
         parse("--min-hits", "0")
     off = parse("--track-colours", "off")
-    assert (off.colour_gate, off.pairing_colour_gate) == (0.0, 0.0) and TrackerParams().colour_gate > 0
+    assert (off.colour_gate, off.pairing_colour_gate, off.pairing_colour_cost_cap) == (0.0, 0.0, 0.0)
+    assert TrackerParams().colour_gate > 0
     monkeypatch.setenv("GROWL_TRACK_COLOURS", "maybe")
     with pytest.raises(UserError, match="GROWL_TRACK_COLOURS must be 'on' or 'off', got 'maybe'"):
         parse()

@@ -120,7 +120,7 @@ def tracking_from_args(args: argparse.Namespace) -> TrackerParams | None:
         raise UserError(f"--track-colours / GROWL_TRACK_COLOURS must be 'on' or 'off', got {args.track_colours!r}")
     params = TrackerParams()
     if args.track_colours == "off":
-        params = replace(params, colour_gate=0.0, pairing_colour_gate=0.0)
+        params = replace(params, colour_gate=0.0, pairing_colour_gate=0.0, pairing_colour_cost_cap=0.0)
     try:
         return replace(
             params,
