@@ -149,7 +149,9 @@ def test_detections_fuzz_through_the_orientation_step(demo):
     estimator = OrientationModel.load(None)
     step = OrientationStep(estimator)
     camera = DEFAULT_CAMERA.to_dict()
-    boxes = tuple(Detection(tuple(map(float, b)), 0.9, None) for b in demo.truth.boxes.values())  # type: ignore[arg-type]
+    # with colour signatures (one band unseen: nil on the wire), so the fuzz reaches their decoding too
+    colours = (0.6, 0.3, 0.2, float("nan"), float("nan"), float("nan"))
+    boxes = tuple(Detection(tuple(map(float, b)), 0.9, None, colours) for b in demo.truth.boxes.values())  # type: ignore[arg-type]
     assert boxes, "the demo frame shows people"
     counts = {"rejected": 0, "processed": 0}
 

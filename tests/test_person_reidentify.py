@@ -130,6 +130,20 @@ RED = (0.8, 0.1, 0.1, 0.1, 0.1, 0.5)
 BLUE = (0.1, 0.2, 0.8, 0.3, 0.3, 0.3)
 
 
+def _seen_then_away(params: TrackerParams, colours=RED, height: float | None = None) -> tuple[PersonTracker, str]:
+    """A person in ``colours`` (and of ``height``) stands at (3, 0) for 1 s (frames 0-9), then the
+    camera looks away for 2 s (frames 10-29). Returns the tracker and the person's id."""
+    toward = TrackView.from_camera(DEFAULT_CAMERA)
+    away = TrackView.from_camera(DEFAULT_CAMERA, yaw=math.pi)
+    tracker = PersonTracker(params)
+    for k in range(10):
+        r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.0, 0.0, height_m=height, colours=colours)], toward)
+    (first,) = [t.track_id for t in r.confirmed()]
+    for k in range(10, 30):
+        tracker.update(stamp(k), [], away)
+    return tracker, first
+
+
 def _back_with_colours(
     params: TrackerParams, back_xy: tuple[float, float], colours, height: float = 1.80
 ) -> tuple[str, list[list[str]]]:
@@ -137,13 +151,9 @@ def _back_with_colours(
     someone in ``colours`` shows at ``back_xy``. Returns the first id and, per frame after, the
     ids the newcomer is published under."""
     toward = TrackView.from_camera(DEFAULT_CAMERA)
-    away = TrackView.from_camera(DEFAULT_CAMERA, yaw=math.pi)
-    tracker = PersonTracker(params)
-    for k in range(10):
-        r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.0, 0.0, height_m=1.80, colours=RED)], toward)
-    (first,) = [t.track_id for t in r.confirmed()]
-    for k in range(10, 40):
-        tracker.update(stamp(k), [], away)
+    tracker, first = _seen_then_away(params, RED, 1.80)
+    for k in range(30, 40):  # 3 s away in all
+        tracker.update(stamp(k), [], TrackView.from_camera(DEFAULT_CAMERA, yaw=math.pi))
     published = []
     for k in range(40, 44):
         r = tracker.update(stamp(k), [MeasuredPerson(*back_xy, 0.0, height_m=height, colours=colours)], toward)
@@ -176,15 +186,9 @@ def test_colours_that_disagree_forbid_a_re_identification_that_height_and_positi
 
 def test_colour_gate_keeps_a_lost_track_from_someone_else_where_it_stood():
     toward = TrackView.from_camera(DEFAULT_CAMERA)
-    away = TrackView.from_camera(DEFAULT_CAMERA, yaw=math.pi)
 
     def back_id(params: TrackerParams, colours) -> tuple[str, str | None]:
-        tracker = PersonTracker(params)
-        for k in range(10):
-            r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.0, 0.0, colours=RED)], toward)
-        (first,) = [t.track_id for t in r.confirmed()]
-        for k in range(10, 30):  # 2 s out of view (> lost_after_s)
-            tracker.update(stamp(k), [], away)
+        tracker, first = _seen_then_away(params)  # 2 s out of view (> lost_after_s)
         r = tracker.update(stamp(30), [MeasuredPerson(3.1, 0.0, 0.0, colours=colours)], toward)
         return first, next((t.track_id for t in r.tracks if t.measurement_index == 0), None)
 
@@ -210,15 +214,9 @@ def test_a_lost_track_stays_judged_by_colours_until_a_view_with_colours_agrees()
     """A turning robot sees a returning person first cut off at the image's side, often without
     colours: that pairing must not exempt the track from the colour check of the next views."""
     toward = TrackView.from_camera(DEFAULT_CAMERA)
-    away = TrackView.from_camera(DEFAULT_CAMERA, yaw=math.pi)
 
     def ids_after(second: tuple, third: tuple) -> tuple[str, list[str | None]]:
-        tracker = PersonTracker(TrackerParams())
-        for k in range(10):
-            r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.0, 0.0, colours=RED)], toward)
-        (first,) = [t.track_id for t in r.confirmed()]
-        for k in range(10, 30):
-            tracker.update(stamp(k), [], away)
+        tracker, first = _seen_then_away(TrackerParams())
         out = []
         for k, colours in ((30, None), (31, second), (32, third)):
             r = tracker.update(stamp(k), [MeasuredPerson(3.05, 0.0, 0.0, colours=colours)], toward)
@@ -256,15 +254,9 @@ def test_colours_in_the_pairing_cost_keep_two_people_who_pass_close_apart():
 
 def test_a_young_track_on_a_person_whose_odd_view_kept_them_from_their_track_is_merged_into_it():
     toward = TrackView.from_camera(DEFAULT_CAMERA)
-    away = TrackView.from_camera(DEFAULT_CAMERA, yaw=math.pi)
 
     def after(params: TrackerParams) -> tuple[str, list[list[str]], int]:
-        tracker = PersonTracker(params)
-        for k in range(10):
-            r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.0, 0.0, colours=RED)], toward)
-        (first,) = [t.track_id for t in r.confirmed()]
-        for k in range(10, 30):
-            tracker.update(stamp(k), [], away)
+        tracker, first = _seen_then_away(params)
         published = []
         # back in view: one odd view (an arm across the body) starts a young track, which then
         # takes the person's next views (it is where they are measured)
