@@ -7,11 +7,11 @@ Cost: on demo frames (640x480, the continuous world, still robot) the detector s
 the two parts the signatures add: decoding the frame's JPEG colour image (the depth backend alone
 never decodes it) and ``frame_signatures`` for the frame's boxes. Medians, one thread.
 
-Separation: per world, each actor's signatures over its unoccluded views of ``--frames`` frames
-(the truth's boxes, occlusion judged as the detector does); the distance of each view from its
-actor's median (one person) and from every other actor's median (two people), as percentiles, and
-the smallest distance between two actors' medians. Validation seeds only (the tracker's
-``colour_gate`` is chosen from these).
+Separation: per world, each actor's signatures over ``--frames`` x 5 frames (the truth's boxes,
+through ``frame_signatures`` as the detector does: a box with too few columns of its own gives
+none); the distance of each view from its actor's median (one person) and from every other actor's
+median (two people), as percentiles, and the smallest distance between two actors' medians.
+Validation seeds only (the tracker's ``colour_gate`` is chosen from these).
 """
 
 from __future__ import annotations

@@ -191,9 +191,7 @@ def test_the_services_group_exactly_as_the_offline_chain(pipeline):
     from services.pipeline.chain import build_chain
 
     # the orientation service's defaults but --publish-coasting-s 0 --track-colours off; the grouper's as started above
-    tracking = replace(
-        TrackerParams(), publish_coasting_s=0.0, colour_gate=0.0, pairing_colour_gate=0.0, pairing_colour_cost_cap=0.0
-    )
+    tracking = replace(TrackerParams().without_colours(), publish_coasting_s=0.0)
     history = math.ceil(tracking.max_age_s * 10) + tracking.min_hits  # frames at the demo's 10 fps
     parts = (make_backend("depth"), OrientationModel.load(), "growl", make_method("growl"))
     chain = build_chain(*parts, tracking=tracking, group_tracking=GroupTrackerParams(confirm_s=0.0, max_member_speed_mps=0.0))

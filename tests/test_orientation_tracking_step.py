@@ -305,8 +305,7 @@ def test_serve_flags_and_env_overrides_make_the_tracker_params(monkeypatch):
     with pytest.raises(UserError, match="min_hits: must be an integer >= 1"):
         parse("--min-hits", "0")
     off = parse("--track-colours", "off")
-    assert (off.colour_gate, off.pairing_colour_gate, off.pairing_colour_cost_cap) == (0.0, 0.0, 0.0)
-    assert TrackerParams().colour_gate > 0
+    assert off == parse().without_colours() and not off.uses_colours and parse().uses_colours
     monkeypatch.setenv("GROWL_TRACK_COLOURS", "maybe")
     with pytest.raises(UserError, match="GROWL_TRACK_COLOURS must be 'on' or 'off', got 'maybe'"):
         parse()

@@ -272,3 +272,21 @@ def test_a_young_track_on_a_person_whose_odd_view_kept_them_from_their_track_is_
         TrackerParams(reid_max_distance_m=0.2, reid_colour_max_distance_m=0.2, duplicate_distance_m=0.0)
     )
     assert published[-1] and published[-1] != [first] and alive == 2  # without the rule: two tracks, a new id
+
+
+def test_the_ring_median_equals_numpys_nanmedian():
+    import warnings
+
+    import numpy as np
+
+    from services.orientation.tracking.track_table import nan_median_over_samples
+
+    rng = np.random.default_rng(3)
+    for samples in (1, 2, 15):
+        rings = rng.random((7, samples, 6))
+        rings[rng.random(rings.shape) < 0.4] = np.nan
+        rings[0, :, 2] = np.nan  # an entry no sample saw
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            expected = np.nanmedian(rings, axis=1)
+        np.testing.assert_allclose(nan_median_over_samples(rings), expected, equal_nan=True)

@@ -100,7 +100,7 @@ def add_tracking_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--track-colours",
         choices=("on", "off"),
-        default=env("GROWL_TRACK_COLOURS", "on" if d.colour_gate > 0 or d.pairing_colour_gate > 0 else "off"),
+        default=env("GROWL_TRACK_COLOURS", "on" if d.uses_colours else "off"),
         help="use the detections' colour signatures to tell people apart when they come back into view "
         "(env GROWL_TRACK_COLOURS; default %(default)s)",
     )
@@ -118,9 +118,7 @@ def tracking_from_args(args: argparse.Namespace) -> TrackerParams | None:
         return None
     if args.track_colours not in ("on", "off"):
         raise UserError(f"--track-colours / GROWL_TRACK_COLOURS must be 'on' or 'off', got {args.track_colours!r}")
-    params = TrackerParams()
-    if args.track_colours == "off":
-        params = replace(params, colour_gate=0.0, pairing_colour_gate=0.0, pairing_colour_cost_cap=0.0)
+    params = TrackerParams() if args.track_colours == "on" else TrackerParams().without_colours()
     try:
         return replace(
             params,

@@ -7,7 +7,7 @@ not tuned: the tracking benchmark of the next session chooses them on validation
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 
 @dataclass(frozen=True)
@@ -53,9 +53,10 @@ class TrackerParams:
       signature distance for a re-identification (0: colours not used there). With colours that
       agree, the pair may be up to ``reid_colour_max_distance_m`` apart, and a height difference
       up to ``reid_colour_height_gate_m`` is allowed; with colours that disagree it is not allowed
-      at all. One person's signature varies by about 0.01 between unoccluded views (median), two
-      people's differ by 0.1 or more in 99 % of views (validation worlds of the demo,
-      ``python -m benchmarks.bench_colour_signatures``).
+      at all. On validation worlds of the demo (``python -m benchmarks.bench_colour_signatures
+      --frames 60 --seeds 10 11 12 13 14``) one person's views lie a median 0.004-0.008 from their
+      own signature, and two people's 0.083-0.113 apart at the 1st percentile (in four of five
+      worlds; the fifth has two people dressed alike).
     - ``pairing_colour_gate``: the frame-to-frame pairing of a track unseen for ``lost_after_s``
       is not allowed with a measurement whose signature is farther than this from the track's,
       until a view with colours has been paired with it (0: off): someone else came into view
@@ -168,6 +169,15 @@ class TrackerParams:
     heading_fusion_min_speed_mps: float = 0.5
     heading_fusion_max_speed_mps: float = 2.0
     heading_fusion_weight: float = 0.5
+
+    @property
+    def uses_colours(self) -> bool:
+        """Whether the detections' colour signatures count for anything (see ``without_colours``)."""
+        return self.colour_gate > 0 or self.pairing_colour_gate > 0 or self.pairing_colour_cost_cap > 0
+
+    def without_colours(self) -> TrackerParams:
+        """These parameters with every use of colour signatures off (position and height only)."""
+        return replace(self, colour_gate=0.0, pairing_colour_gate=0.0, pairing_colour_cost_cap=0.0)
 
     def __post_init__(self) -> None:
         for f in fields(self):

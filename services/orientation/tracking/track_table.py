@@ -116,7 +116,7 @@ class TrackTable:
         out = np.full(len(self), np.nan)
         known = self.height_count >= MIN_HEIGHT_SAMPLES
         if known.any():
-            out[known] = np.nanmedian(self.heights[known], axis=1)
+            out[known] = nan_median_over_samples(self.heights[known][:, :, None])[:, 0]
         return out
 
     def add_colours(self, rows: np.ndarray, signatures: np.ndarray) -> None:
