@@ -290,3 +290,66 @@ def test_the_ring_median_equals_numpys_nanmedian():
             warnings.simplefilter("ignore", RuntimeWarning)
             expected = np.nanmedian(rings, axis=1)
         np.testing.assert_allclose(nan_median_over_samples(rings), expected, equal_nan=True)
+
+
+def _expired_then_back(
+    params: TrackerParams, back_after_frames: int, back_xy: tuple[float, float], colours
+) -> tuple[str, list[str], list[str]]:
+    """A person in ``RED`` stands at (3, 0) for 1 s, then is gone from where the camera looks (the
+    track is missed in plain view and expires), and after ``back_after_frames`` frames someone in
+    ``colours`` shows at ``back_xy``. Returns the first id, the ids ended before the return and
+    the ids the newcomer is published under in its first 4 frames."""
+    toward = TrackView.from_camera(DEFAULT_CAMERA)
+    tracker = PersonTracker(params)
+    for k in range(10):
+        r = tracker.update(stamp(k), [MeasuredPerson(3.0, 0.0, 0.0, height_m=1.80, colours=RED)], toward)
+    (first,) = [t.track_id for t in r.confirmed()]
+    ended: list[str] = []
+    for k in range(10, 10 + back_after_frames):
+        ended.extend(tracker.update(stamp(k), [], toward).ended)
+    published: list[str] = []
+    for k in range(10 + back_after_frames, 14 + back_after_frames):
+        r = tracker.update(stamp(k), [MeasuredPerson(*back_xy, 0.0, height_m=1.80, colours=colours)], toward)
+        published.extend(t.track_id for t in r.confirmed() if t.measurement_index == 0)
+    return first, ended, published
+
+
+def test_a_person_back_long_after_their_track_expired_gets_their_id_back_from_the_gallery():
+    params = TrackerParams(min_hits=3, gallery_keep_s=60.0, gallery_max_distance_m=6.0)
+    first, ended, published = _expired_then_back(params, 100, (3.5, 2.0), RED)  # 10 s later, 2 m off
+    assert first in ended  # the track had expired (missed in plain view for max_age_s)
+    assert published and set(published) == {first}
+    # without the gallery, or in other clothes, or too far, or after the gallery forgot: a new id
+    for changed, back_after, xy, colours in (
+        (dict(gallery_keep_s=0.0), 100, (3.5, 2.0), RED),
+        ({}, 100, (3.5, 2.0), BLUE),
+        ({}, 100, (3.0, 6.5), RED),  # 6.5 m from where the track was last
+        (dict(gallery_keep_s=5.0), 100, (3.5, 2.0), RED),
+        (dict(colour_gate=0.0), 100, (3.5, 2.0), RED),
+    ):
+        p = TrackerParams(**{**dict(min_hits=3, gallery_keep_s=60.0, gallery_max_distance_m=6.0), **changed})
+        first, ended, published = _expired_then_back(p, back_after, xy, colours)
+        assert first in ended
+        assert published and first not in published, (changed, xy, colours)
+
+
+def test_the_gallery_forgets_on_a_reset_and_holds_at_most_its_size():
+    from services.orientation.tracking.gallery import GALLERY_SIZE
+
+    # each person stands 1 cm beside the last: too far for the gallery's 5 mm, so none comes back
+    params = TrackerParams(min_hits=3, gallery_keep_s=600.0, gallery_max_distance_m=0.005)
+    tracker = PersonTracker(params)
+    toward = TrackView.from_camera(DEFAULT_CAMERA)
+    k = 0
+    for i in range(GALLERY_SIZE + 3):  # people who come, are confirmed, and go
+        for _ in range(4):
+            tracker.update(stamp(k), [MeasuredPerson(3.0, 0.01 * i, 0.0, colours=RED)], toward)
+            k += 1
+        for _ in range(17):
+            tracker.update(stamp(k), [], toward)
+            k += 1
+    assert len(tracker._gallery) == GALLERY_SIZE
+    # the most recent departures are the ones kept: the last person is still remembered
+    assert tracker._gallery.table.state[-1, 1] == pytest.approx(0.01 * (GALLERY_SIZE + 2), abs=1e-3)
+    tracker.reset("test")
+    assert len(tracker._gallery) == 0

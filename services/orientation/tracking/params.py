@@ -77,6 +77,13 @@ class TrackerParams:
       distance of an unmeasured, confirmed older track of the same colours (``colour_gate``) is
       that track's person and takes its id (``reidentify.duplicate_pairs``), m (0: off): a view
       whose colours were off kept the person from their track and started the young one.
+    - ``gallery_keep_s``: a confirmed track with colours that expires is remembered this long, s
+      (``gallery.py``), and a young track of the same colours (``colour_gate``) within
+      ``gallery_max_distance_m`` of where it was last takes its id back (0: off): a person who
+      walked off while a turning robot looked away is back after the track expired. 60 s: on the
+      validation worlds of the demo with a robot turning at 20 deg/s, person IDF1 0.814 -> 0.828
+      (30 s: 0.820; 120 s: 0.828), still and sweeping robots unchanged (0.935, 0.920 -> 0.919).
+    - ``gallery_max_distance_m``: most distance for that, m (6 and 12 m gave the same figures).
     - ``edge_confirms``: whether hits from boxes at the image's side count toward ``min_hits``
       (off: a track is confirmed, and published, only after ``min_hits`` measurements of the whole
       person; a person half out of the image is often placed far off, or not yet counted as seen).
@@ -153,6 +160,8 @@ class TrackerParams:
     reid_colour_max_distance_m: float = 6.0
     reid_colour_height_gate_m: float = 0.1
     duplicate_distance_m: float = 0.5
+    gallery_keep_s: float = 60.0
+    gallery_max_distance_m: float = 6.0
     initial_velocity_std_mps: float = 1.0
     max_position_std_m: float = 0.3
     gate_chi2: float = 9.21
@@ -214,6 +223,8 @@ class TrackerParams:
             "reid_colour_max_distance_m",
             "reid_colour_height_gate_m",
             "duplicate_distance_m",
+            "gallery_keep_s",
+            "gallery_max_distance_m",
             "max_position_std_m",
             "coast_velocity_time_constant_s",
             "publish_coasting_s",

@@ -21,6 +21,7 @@ import numpy as np
 from common.colour_signature import SIGNATURE_SIZE
 from common.frame_clock import NS_PER_S, FrameClock
 from services.orientation.tracking.association import ColourEvidence, assign
+from services.orientation.tracking.gallery import Gallery
 from services.orientation.tracking.measurement import MeasuredPerson, screen
 from services.orientation.tracking.params import TrackerParams
 from services.orientation.tracking.reidentify import MIN_LOST_COLOUR_SAMPLES, duplicate_pairs, reid_pairs
@@ -44,6 +45,7 @@ class PersonTracker:
     def __init__(self, params: TrackerParams | None = None) -> None:
         self.params = params or TrackerParams()
         self._table = TrackTable(self.params)
+        self._gallery = Gallery(self.params)
         self._clock = FrameClock(self.params.max_time_jump_s)
         self._last_tracks: tuple[TrackedPerson, ...] = ()
 
@@ -55,6 +57,7 @@ class PersonTracker:
     def reset(self, reason: str) -> TrackingResult:
         """End every track (e.g. on a pose jump the caller detected); the next frame starts afresh."""
         ended = tuple(self._table.clear())
+        self._gallery.clear()  # positions from before a reset (a pose jump) mean nothing now
         self._last_tracks = ()
         return TrackingResult(self._clock.last_stamp_ns, (), ended, (f"{reason}: tracks reset",), skipped=False)
 
@@ -72,7 +75,10 @@ class PersonTracker:
             return TrackingResult(stamp_ns, self._last_tracks, (), tuple(reasons), skipped=True)
         stamp_ns = verdict.stamp_ns  # a Python int from here on
         table = self._table
-        ended: list[str] = table.clear() if verdict.action == "reset" else []
+        ended: list[str] = []
+        if verdict.action == "reset":
+            ended = table.clear()
+            self._gallery.clear()
         kept, bad = screen(people, stamp_ns)
         reasons.extend(bad)
 
@@ -161,6 +167,8 @@ class PersonTracker:
             & (unseen_s <= max(prm.unseen_max_age_s, prm.max_age_s))
             & (table.confirmed | (table.misses <= prm.tentative_max_misses))
         )
+        self._gallery.remember(table, np.nonzero(~alive)[0])
+        self._gallery.forget_older(stamp_ns)
         ended.extend(table.keep(alive))
 
         born = [kept[c] for c in a.unmatched_measurements]
@@ -188,6 +196,7 @@ class PersonTracker:
         merges = reid_pairs(table, stamp_ns, prm)
         merged = {row for pair in merges for row in pair}
         merges += [p for p in duplicate_pairs(table, stamp_ns, prm) if p[0] not in merged and p[1] not in merged]
+        ended.extend(self._gallery.give_back(table, self._gallery.pairs(table, stamp_ns, {row for pair in merges for row in pair})))
         if merges:
             ended.extend(table.take_over(lost, young) for lost, young in merges)
             gone = np.ones(len(table), dtype=bool)

@@ -65,26 +65,40 @@ def reid_pairs(table: TrackTable, stamp_ns: int, params: TrackerParams) -> list[
     if params.colour_gate > 0:
         lost_sig = table.colour_estimate(lost, MIN_LOST_COLOUR_SAMPLES)
         young_sig = table.colour_estimate(young, 1)
-        dc = signature_distance(lost_sig[:, None, :], young_sig[None, :, :])
-        known = np.isfinite(dc)
-        by_colour = (
-            later
-            & known
-            & (dc <= params.colour_gate)
-            & (d <= params.reid_colour_max_distance_m)
-            & ~(dh > params.reid_colour_height_gate_m)  # an unknown height does not forbid
+        known, by_colour, colour_cost = colour_rule(
+            lost_sig, young_sig, d, dh, params, params.reid_colour_max_distance_m
         )
-        allowed = np.where(known, by_colour, by_height)
-        colour_cost = (
-            (d / params.reid_colour_max_distance_m) ** 2
-            + np.nan_to_num(dh / params.height_std_m, nan=0.0) ** 2
-            + np.nan_to_num(dc / params.colour_std, nan=0.0) ** 2
-        )
+        allowed = np.where(known, later & by_colour, by_height)
         cost = np.where(known, colour_cost, cost)
     if not allowed.any():
         return []
     r, c = linear_sum_assignment(np.where(allowed, cost, _FORBIDDEN))
     return [(int(lost[i]), int(young[j])) for i, j in zip(r, c) if allowed[i, j]]
+
+
+def colour_rule(
+    lost_sig: np.ndarray, young_sig: np.ndarray, d: np.ndarray, dh: np.ndarray, params: TrackerParams, max_distance_m: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The colour path of a re-identification between lost tracks (signatures ``lost_sig``
+    (L, SIGNATURE_SIZE)) and young ones (``young_sig`` (Y, SIGNATURE_SIZE)), ``d`` (L, Y) metres
+    apart with heights ``dh`` (L, Y) apart (NaN: unknown): (known, allowed, cost), each (L, Y).
+    ``known``: both signatures share an entry; ``allowed``: the colours agree (``colour_gate``),
+    the pair is within ``max_distance_m`` and no known height differs by more than
+    ``reid_colour_height_gate_m``; ``cost``: the assignment cost of the pair."""
+    dc = signature_distance(lost_sig[:, None, :], young_sig[None, :, :])
+    known = np.isfinite(dc)
+    allowed = (
+        known
+        & (dc <= params.colour_gate)
+        & (d <= max_distance_m)
+        & ~(dh > params.reid_colour_height_gate_m)  # an unknown height does not forbid
+    )
+    cost = (
+        (d / max_distance_m) ** 2
+        + np.nan_to_num(dh / params.height_std_m, nan=0.0) ** 2
+        + np.nan_to_num(dc / params.colour_std, nan=0.0) ** 2
+    )
+    return known, allowed, cost
 
 
 def duplicate_pairs(table: TrackTable, stamp_ns: int, params: TrackerParams) -> list[tuple[int, int]]:

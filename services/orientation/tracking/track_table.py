@@ -213,50 +213,38 @@ class TrackTable:
         if mask.all():
             return []
         removed = [i for i, k in zip(self.ids, mask) if not k]
-        self.ids = [i for i, k in zip(self.ids, mask) if k]
-        self.external_ids = [e for e, k in zip(self.external_ids, mask) if k]
-        self.measured_index = [e for e, k in zip(self.measured_index, mask) if k]
-        for name in (
-            "state",
-            "cov",
-            "born_ns",
-            "last_hit_ns",
-            "facing_ns",
-            "hits",
-            "whole_hits",
-            "misses",
-            "missed_in_view_s",
-            "in_view",
-            "seeable",
-            "confirmed",
-            "facing",
-            "has_facing",
-            "heights",
-            "height_count",
-            "colours",
-            "colour_count",
-            "colour_pending",
-            "colour_median",
-        ):
+        for name in _ROW_LISTS:
+            setattr(self, name, [e for e, k in zip(getattr(self, name), mask) if k])
+        for name in _ROW_ARRAYS:
             setattr(self, name, getattr(self, name)[mask])
         return removed
 
-    def take_over(self, lost: int, young: int) -> str:
-        """The track at row ``young`` becomes the one at row ``lost`` (re-identified: the same
-        person): it takes that track's id, birth, confirmation and hits; returns the young track's
-        old id. The caller then removes row ``lost``."""
+    def append_rows(self, source: TrackTable, rows: np.ndarray) -> None:
+        """Append copies of ``source``'s tracks at ``rows`` (same parameters), in that order."""
+        if len(rows) == 0:
+            return
+        for name in _ROW_LISTS:
+            getattr(self, name).extend(getattr(source, name)[int(r)] for r in rows)
+        for name in _ROW_ARRAYS:
+            setattr(self, name, np.concatenate([getattr(self, name), getattr(source, name)[rows]]))
+
+    def take_over(self, lost: int, young: int, source: TrackTable | None = None) -> str:
+        """The track at row ``young`` becomes the one at row ``lost`` of ``source`` (default: this
+        table; re-identified: the same person): it takes that track's id, birth, confirmation and
+        hits; returns the young track's old id. The caller then removes row ``lost``."""
+        src = self if source is None else source
         old = self.ids[young]
-        self.ids[young] = self.ids[lost]
-        self.born_ns[young] = self.born_ns[lost]
-        self.confirmed[young] |= self.confirmed[lost]
-        self.hits[young] += self.hits[lost]
-        self.whole_hits[young] += self.whole_hits[lost]
+        self.ids[young] = src.ids[lost]
+        self.born_ns[young] = src.born_ns[lost]
+        self.confirmed[young] |= src.confirmed[lost]
+        self.hits[young] += src.hits[lost]
+        self.whole_hits[young] += src.whole_hits[lost]
         # the older views' heights and colours stay the person's, the newest kept when the ring is full
         self.heights[young], self.height_count[young] = _merged_ring(
-            self.heights[lost], self.height_count[lost], self.heights[young], self.height_count[young]
+            src.heights[lost], src.height_count[lost], self.heights[young], self.height_count[young]
         )
         self.colours[young], self.colour_count[young] = _merged_ring(
-            self.colours[lost], self.colour_count[lost], self.colours[young], self.colour_count[young]
+            src.colours[lost], src.colour_count[lost], self.colours[young], self.colour_count[young]
         )
         self._refresh_colour_median(np.array([young]))
         return old
@@ -297,6 +285,32 @@ class TrackTable:
             )
             for i in range(len(self))
         )
+
+
+# Per-row state: the lists and arrays that ``keep`` and ``append_rows`` carry row by row.
+_ROW_LISTS = ("ids", "external_ids", "measured_index")
+_ROW_ARRAYS = (
+    "state",
+    "cov",
+    "born_ns",
+    "last_hit_ns",
+    "facing_ns",
+    "hits",
+    "whole_hits",
+    "misses",
+    "missed_in_view_s",
+    "in_view",
+    "seeable",
+    "confirmed",
+    "facing",
+    "has_facing",
+    "heights",
+    "height_count",
+    "colours",
+    "colour_count",
+    "colour_pending",
+    "colour_median",
+)
 
 
 def _in_order(ring: np.ndarray, count: int) -> np.ndarray:
