@@ -321,13 +321,13 @@ def test_a_person_back_long_after_their_track_expired_gets_their_id_back_from_th
     assert published and set(published) == {first}
     # without the gallery, or in other clothes, or too far, or after the gallery forgot: a new id
     for changed, back_after, xy, colours in (
-        (dict(gallery_keep_s=0.0), 100, (3.5, 2.0), RED),
+        ({"gallery_keep_s": 0.0}, 100, (3.5, 2.0), RED),
         ({}, 100, (3.5, 2.0), BLUE),
         ({}, 100, (3.0, 6.5), RED),  # 6.5 m from where the track was last
-        (dict(gallery_keep_s=5.0), 100, (3.5, 2.0), RED),
-        (dict(colour_gate=0.0), 100, (3.5, 2.0), RED),
+        ({"gallery_keep_s": 5.0}, 100, (3.5, 2.0), RED),
+        ({"colour_gate": 0.0}, 100, (3.5, 2.0), RED),
     ):
-        p = TrackerParams(**{**dict(min_hits=3, gallery_keep_s=60.0, gallery_max_distance_m=6.0), **changed})
+        p = TrackerParams(**{"min_hits": 3, "gallery_keep_s": 60.0, "gallery_max_distance_m": 6.0, **changed})
         first, ended, published = _expired_then_back(p, back_after, xy, colours)
         assert first in ended
         assert published and first not in published, (changed, xy, colours)

@@ -8,8 +8,8 @@ back: the track is gone. The gallery keeps such a track for ``gallery_keep_s`` w
 confirmed and has colours from at least ``reidentify.MIN_LOST_COLOUR_SAMPLES`` views, as a frozen
 row of a second ``TrackTable`` (its last position, its colour and height rings). After each
 frame's own re-identification, a young track (born at most ``reid_young_s`` ago and after the
-remembered track's last measurement, measured this frame, not merged already) takes the id of the remembered track whose colours agree
-(``reidentify.colour_rule``: ``colour_gate``, ``reid_colour_height_gate_m``) within
+remembered track's last measurement, measured this frame, not merged already) takes the id of
+the remembered track whose colours agree (``reidentify.colour_rule``: ``colour_gate``, ``reid_colour_height_gate_m``) within
 ``gallery_max_distance_m`` of the remembered position, one assignment over all pairs; the entry
 then leaves the gallery. Only colours decide here: after that long, where a person stood says little.
 

@@ -196,7 +196,8 @@ class PersonTracker:
         merges = reid_pairs(table, stamp_ns, prm)
         merged = {row for pair in merges for row in pair}
         merges += [p for p in duplicate_pairs(table, stamp_ns, prm) if p[0] not in merged and p[1] not in merged]
-        ended.extend(self._gallery.give_back(table, self._gallery.pairs(table, stamp_ns, {row for pair in merges for row in pair})))
+        taken = {row for pair in merges for row in pair}
+        ended.extend(self._gallery.give_back(table, self._gallery.pairs(table, stamp_ns, taken)))
         if merges:
             ended.extend(table.take_over(lost, young) for lost, young in merges)
             gone = np.ones(len(table), dtype=bool)

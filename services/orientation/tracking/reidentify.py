@@ -65,9 +65,7 @@ def reid_pairs(table: TrackTable, stamp_ns: int, params: TrackerParams) -> list[
     if params.colour_gate > 0:
         lost_sig = table.colour_estimate(lost, MIN_LOST_COLOUR_SAMPLES)
         young_sig = table.colour_estimate(young, 1)
-        known, by_colour, colour_cost = colour_rule(
-            lost_sig, young_sig, d, dh, params, params.reid_colour_max_distance_m
-        )
+        known, by_colour, colour_cost = colour_rule(lost_sig, young_sig, d, dh, params, params.reid_colour_max_distance_m)
         allowed = np.where(known, later & by_colour, by_height)
         cost = np.where(known, colour_cost, cost)
     if not allowed.any():
