@@ -117,8 +117,11 @@ def test_ids_stay_with_a_walking_person_and_tracks_carry_age_hits_velocity():
     assert stander is not None and math.hypot(stander.vx, stander.vy) < 0.25
 
 
-def test_a_two_frame_miss_keeps_the_id_and_an_expired_track_comes_back_with_a_new_one():
-    step = OrientationStep(FacingCamera(), report=Events())
+def _walker_missed_then_away(params: TrackerParams) -> tuple[list[dict[str, str]], list[dict[str, str]]]:
+    """The walker is missed for two frames (5, 6), then for 1.7 s (frames 10-26) while standing
+    where they were at frame 9, and detected again (27-29). Returns the ids per actor of frames
+    0-26 and of frames 27-29."""
+    step = OrientationStep(FacingCamera(), report=Events(), tracking=params)
     ids, outs = [], []
     for k in range(10):
         dets, cam, boxes = frame_of(walkers(k), k, hide=("walker",) if k in (5, 6) else ())
@@ -131,7 +134,6 @@ def test_a_two_frame_miss_keeps_the_id_and_an_expired_track_comes_back_with_a_ne
     x6, y6, _ = walkers(6)["walker"]
     assert math.hypot(walker6.x - x6, walker6.y - y6) < 0.2 and walker6.depth_m is None
     assert ids[7]["walker"] == ids[4]["walker"] and ids[9]["walker"] == ids[4]["walker"]
-    # the walker leaves for longer than max_age_s (1.5 s): their track ends; back, they get a new id
     first = ids[4]["walker"]
     for k in range(10, 27):
         dets, cam, boxes = frame_of(walkers(9), k, hide=("walker",))
@@ -143,8 +145,19 @@ def test_a_two_frame_miss_keeps_the_id_and_an_expired_track_comes_back_with_a_ne
     for k in range(27, 30):
         dets, cam, boxes = frame_of(walkers(9), k)
         back.append(ids_by_actor(run(step, dets, cam), boxes))
+    return ids, back
+
+
+def test_a_two_frame_miss_keeps_the_id_and_a_track_gone_for_long_comes_back_with_a_new_one():
+    # re-identification off: the walker's track is unmeasured for 1.7 s; back, a new id
+    ids, back = _walker_missed_then_away(TrackerParams(reid_max_distance_m=0.0))
+    first = ids[4]["walker"]
     assert "walker" not in back[0] and back[2]["walker"] != first
     assert back[2]["walker"] not in {i for d in ids for i in d.values()}, "an id was reused"
+    # with it (the default): the lost track is still there, the person is back within
+    # reid_max_distance_m of its prediction with the same height, and takes the old id back
+    ids, back = _walker_missed_then_away(TrackerParams())
+    assert "walker" not in back[0] and back[2]["walker"] == ids[4]["walker"]
 
 
 def test_a_turning_robot_with_odometry_keeps_ids_and_publishes_in_odom():

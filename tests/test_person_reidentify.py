@@ -162,7 +162,7 @@ def _back_with_colours(
 
 
 def test_a_person_back_in_view_far_from_where_they_stood_gets_their_id_back_by_colours():
-    params = TrackerParams(min_hits=3)
+    params = TrackerParams(min_hits=3, reid_max_distance_m=1.0)
     first, published = _back_with_colours(params, (3.0, 2.5), RED)
     # 2.5 m away (beyond reid_max_distance_m, within reid_colour_max_distance_m): the old id, and
     # from the first frame back, before the young track had min_hits views of its own
@@ -171,7 +171,7 @@ def test_a_person_back_in_view_far_from_where_they_stood_gets_their_id_back_by_c
     first, published = _back_with_colours(params, (9.5, 0.0), RED)  # 6.5 m away
     assert published[-1] and first not in published[-1]
     # colours off: the height rule alone (1 m) does not reach 2.5 m
-    first, published = _back_with_colours(TrackerParams(min_hits=3, colour_gate=0.0), (3.0, 2.5), RED)
+    first, published = _back_with_colours(TrackerParams(min_hits=3, reid_max_distance_m=1.0, colour_gate=0.0), (3.0, 2.5), RED)
     assert published[0] == [] and published[-1] and first not in published[-1]
 
 

@@ -47,6 +47,10 @@ class TrackerParams:
       ``lost_after_s``, last measured before the young one was born) whose position is within this
       distance, m, and whose height within ``reid_height_gate_m`` of its own (0: off). A turning
       robot's re-entering people who shifted or walked while unseen get their old id back.
+      2.5 m: chosen on the validation worlds of the demo once colours forbade the pairs whose
+      colours disagree (mean person IDF1 over a still, a turning and a sweeping robot: 1.0 m
+      0.894, 2.0 m 0.898, 2.5 m 0.899, 3.5 m turning 0.805 against 0.832); it is the reach of a
+      person without colours, one always half hidden by a neighbour.
     - ``reid_height_gate_m``: most height difference for that, m.
     - ``colour_gate``: where both the lost track and the young one have a colour signature
       (``common.colour_signature``, sent by the detector: the clothing colours), the most
@@ -149,7 +153,7 @@ class TrackerParams:
     height_gate_m: float = 0.0
     height_std_m: float = 0.05
     lost_after_s: float = 1.0
-    reid_max_distance_m: float = 1.0
+    reid_max_distance_m: float = 2.5
     reid_height_gate_m: float = 0.05
     reid_young_s: float = 1.0
     colour_gate: float = 0.08
