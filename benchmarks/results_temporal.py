@@ -12,11 +12,14 @@ trained model in the same run. ``temporal_section`` renders the table and the is
 
 from __future__ import annotations
 
+import argparse
+import fcntl
 import json
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -55,8 +58,12 @@ def _scores(summary: dict[str, Any], runs: int) -> dict[str, Any]:
     return {t: {k: st(summary[t][k]) for k in ("precision", "recall", "f1")} for t in ("T=2/3", "T=1")}
 
 
+# Bumped when what a run stores changes (2: GROWL's switching filter, with the exponential one beside it).
+STORE_VERSION = 2
+
+
 def run_key(data: str, protocol: str, train: Sequence[str], method: str) -> str:
-    return json.dumps([data, protocol, list(train), method, SEEDS])
+    return json.dumps([data, protocol, list(train), method, SEEDS, STORE_VERSION])
 
 
 def row_of(result: dict[str, Any], data: str, protocol: str, train: Sequence[str], label: str, seconds: float) -> dict[str, Any]:
@@ -71,6 +78,14 @@ def row_of(result: dict[str, Any], data: str, protocol: str, train: Sequence[str
         "temporal": _scores(result["temporal_summary"], n),
         "memories": [r["temporal"]["memory"] for r in result["runs"]],
         "filtered": result["runs"][0]["temporal"]["filtered"],
+        "filter": result["runs"][0]["temporal"]["filter"],
+        "alternatives": {
+            kind: {
+                "scores": _scores(summary, n),
+                "memories": [r["temporal"]["alternatives"][kind]["memory"] for r in result["runs"]],
+            }
+            for kind, summary in result.get("temporal_alternatives_summary", {}).items()
+        },
         "per_run_f1_23": [[r["scores"]["T=2/3"]["f1"], r["temporal"]["scores"]["T=2/3"]["f1"]] for r in result["runs"]],
         "command": command(method, {}, SEEDS if method == "growl" else None, data, protocol, train, "head") + " --temporal",
         "seconds": seconds,
@@ -81,22 +96,40 @@ def _store() -> dict[str, Any]:
     return json.loads(STORE.read_text(encoding="utf-8")) if STORE.is_file() else {}
 
 
-def fill_store(log: Any = print) -> None:
-    """Run every (setting, method) not in the store yet, one at a time, writing the store after each
-    (an interrupted study resumes where it stopped)."""
-    jobs = [(setting, m) for m in METHODS[::-1] for setting in SETTINGS]  # GCFF first (seconds), then GROWL
-    jobs.sort(key=lambda job: job[1][1] == "growl" and job[0][1] == "folds5" and job[0][0] != "cocktail_party")
-    for (data, protocol, train), (label, method) in jobs:  # GROWL's five-split CoffeeBreak (the longest) last
+def jobs() -> list[tuple[tuple[str, str, tuple[str, ...]], tuple[str, str]]]:
+    """Every (setting, method): GCFF first (seconds), then GROWL, its five-split CoffeeBreak last."""
+    out = [(setting, m) for m in METHODS[::-1] for setting in SETTINGS]
+    out.sort(key=lambda job: job[1][1] == "growl" and job[0][1] == "folds5" and job[0][0] != "cocktail_party")
+    return out
+
+
+@contextmanager
+def _locked_store() -> Iterator[None]:
+    """Hold an exclusive lock on the store's lock file (two ``--jobs`` processes share the store)."""
+    STORE.parent.mkdir(parents=True, exist_ok=True)
+    with open(STORE.with_suffix(".lock"), "w", encoding="utf-8") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def fill_store(log: Any = print, only: Sequence[int] | None = None) -> None:
+    """Run every (setting, method) not in the store yet (``only``: those indices of ``jobs()``), one
+    at a time, writing the store after each (an interrupted study resumes where it stopped)."""
+    for index, ((data, protocol, train), (label, method)) in enumerate(jobs()):
         key = run_key(data, protocol, train, method)
-        if key in _store():
+        if (only is not None and index not in only) or key in _store():
             continue
         train_frames = [f for name in train for f in frames(name)] or None
         t0 = time.perf_counter()
         result = evaluate(method, frames(data), protocol, {}, train_frames, SEEDS, temporal=True)
         row = row_of(result, data, protocol, train, label, time.perf_counter() - t0)
-        stored = _store()
-        stored[key] = row
-        STORE.write_text(json.dumps(stored, indent=1) + "\n", encoding="utf-8")
+        with _locked_store():
+            stored = _store()
+            stored[key] = row
+            STORE.write_text(json.dumps(stored, indent=1) + "\n", encoding="utf-8")
         log(
             f"{row['setting']} {label}: single {row['single']['T=2/3']['f1']['mean']:.3f} "
             f"temporal {row['temporal']['T=2/3']['f1']['mean']:.3f} memories {row['memories']} ({row['seconds']:.0f} s)"
@@ -193,4 +226,12 @@ def temporal_section(data: dict[str, Any]) -> str:
 
 
 if __name__ == "__main__":
-    fill_store()
+    ap = argparse.ArgumentParser(description="fill the temporal-grouping run store")
+    ap.add_argument("--jobs", type=int, nargs="*", default=None, help="only these indices of jobs() (two processes: split them)")
+    ap.add_argument("--list", action="store_true", help="print the jobs with their indices and stop")
+    args = ap.parse_args()
+    if args.list:
+        for i, (setting, (label, _)) in enumerate(jobs()):
+            print(i, setting_name(*setting), label)
+    else:
+        fill_store(only=args.jobs)

@@ -275,7 +275,7 @@ def test_evaluate_temporal_prints_both_modes(scene, capsys):
         ["evaluate", "--method", "proximity", "--data", str(scene), "--protocol", "temporal", "--temporal"], capsys
     )
     assert code == 0, err
-    assert "temporal mode, same models (memory chosen on validation per run:" in out
+    assert "temporal mode, exponential filter, same models (memory chosen on validation per run:" in out
     code, out, _ = _cli(
         ["evaluate", "--method", "proximity", "--data", str(scene), "--protocol", "temporal", "--temporal", "--json"], capsys
     )
@@ -291,9 +291,13 @@ def test_predict_temporal_streams_and_memory_errors(scene, tmp_path, capsys):
     argv = ["predict", "--method", "proximity", "--set", "distance_m=1.2", "--data", str(scene), "--out", str(out_path)]
     code, out, err = _cli([*argv, "--temporal", "--memory", "0.5"], capsys)
     assert code == 0, err
-    assert "temporal, memory 0.5" in out
+    assert "temporal, exponential filter, memory 0.5" in out
     assert score_frames([f.groups for f in read_frames(scene)], [f.groups for f in read_frames(out_path)]).f1 == 1.0
     code, _, err = _cli([*argv, "--memory", "0.5"], capsys)
     assert code != 0 and "--memory is used only with --temporal" in err
     code, _, err = _cli([*argv, "--temporal", "--memory", "1.5"], capsys)
     assert code != 0 and "--memory: must be in [0, 1)" in err
+    code, _, err = _cli([*argv, "--filter", "exponential"], capsys)
+    assert code != 0 and "--filter is used only with --temporal" in err
+    code, _, err = _cli([*argv, "--temporal", "--filter", "switching"], capsys)  # proximity has no probabilities
+    assert code != 0 and "--filter: temporal filter 'switching' needs link probabilities" in err

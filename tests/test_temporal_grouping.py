@@ -140,3 +140,80 @@ def test_evaluate_temporal_scores_the_same_models_beside_single_frames():
         assert t["scores"]["T=2/3"]["f1"] == pytest.approx(1.0)
     # the middle folds' validation is half a fold on each side of the test fold: two streams
     assert [r["temporal"]["validation_streams"] for r in result["runs"]] == [1, 2, 2, 2, 1]
+
+
+def test_switching_filter_worked_example_and_no_history():
+    from services.grouper.temporal.switching_filter import SwitchingPairFilter
+
+    f = SwitchingPairFilter(threshold=0.5)
+    first = np.array([[0, 0.9], [0.9, 0]])
+    assert np.array_equal(f.update(["a", "b"], first, 0.8), first)  # no history: the model's own values
+    # memory 0.8: switch probability 0.1; prior 0.9 * 0.9 + 0.1 * 0.1 = 0.82; evidence logit(0.3)
+    out = f.update(["a", "b"], np.array([[0, 0.3], [0.3, 0]]), 0.8)
+    expected = 1 / (1 + np.exp(-(np.log(0.82 / 0.18) + np.log(0.3 / 0.7))))
+    assert out[0, 1] == pytest.approx(expected) and out[1, 0] == pytest.approx(expected) and out[0, 0] == 0.0
+    # memory 0 is the single-frame method
+    cur = np.array([[0, 0.2], [0.2, 0]])
+    assert np.array_equal(f.update(["a", "b"], cur, 0.0), cur)
+    # the evidence is read about the model's threshold: at the threshold, only the prior speaks
+    g = SwitchingPairFilter(threshold=0.3)
+    g.update(["a", "b"], np.array([[0, 0.8], [0.8, 0]]), 0.9)
+    assert g.update(["a", "b"], np.array([[0, 0.3], [0.3, 0]]), 0.9)[0, 1] > 0.3
+    with pytest.raises(ValueError, match=r"threshold must be in \(0, 1\)"):
+        SwitchingPairFilter(threshold=1.0)
+    with pytest.raises(ValueError, match="repeat"):
+        f.update(["a", "a"], np.zeros((2, 2)), 0.5)
+
+
+def test_switching_filter_follows_strong_evidence_at_once_where_the_exponential_one_lags():
+    from services.grouper.temporal.switching_filter import SwitchingPairFilter
+
+    together, apart = np.array([[0, 0.99], [0.99, 0]]), np.array([[0, 0.001], [0.001, 0]])
+    switching, exponential = SwitchingPairFilter(threshold=0.5), PairFilter()
+    for _ in range(20):
+        switching.update(["a", "b"], together, 0.9)
+        exponential.update(["a", "b"], together, 0.9)
+    # the pair splits, and the network is sure of it: the switching filter's prior is capped at
+    # logit(1 - 0.05), so one such frame flips the pair; the exponential filter still holds it
+    assert switching.update(["a", "b"], apart, 0.9)[0, 1] < 0.5
+    assert exponential.update(["a", "b"], apart, 0.9)[0, 1] > 0.5
+    # weak evidence against (0.4) leans on the past: the pair stays together
+    s2 = SwitchingPairFilter(threshold=0.5)
+    for _ in range(5):
+        s2.update(["a", "b"], together, 0.9)
+    assert s2.update(["a", "b"], np.array([[0, 0.4], [0.4, 0]]), 0.9)[0, 1] > 0.5
+
+
+def test_growl_like_methods_use_the_switching_filter_and_others_the_exponential_one():
+    growl_like = TemporalGrouping(FlickerGROWL())
+    assert growl_like.filter_kind == "switching" and growl_like.filter.__class__.__name__ == "SwitchingPairFilter"
+    assert TemporalGrouping(FlickerGROWL(), filter_kind="exponential").filter.__class__.__name__ == "PairFilter"
+    prox = make_method("proximity", distance_m=1.2, tune=False)
+    assert TemporalGrouping(prox).filter_kind == "exponential"
+    with pytest.raises(ValueError, match="needs link probabilities"):
+        TemporalGrouping(prox, filter_kind="switching")
+    with pytest.raises(ValueError, match="unknown kind"):
+        TemporalGrouping(prox, filter_kind="kalman")
+
+
+def test_run_temporal_scores_both_filters_for_a_method_with_probabilities():
+    from services.grouper.evaluation import run_temporal
+    from services.grouper.protocols import Split
+
+    est = FlickerGROWL(odd=("v_2", "t_3"))
+    split = Split("s", [], [frame(f"v_{k}") for k in range(6)], [frame(f"t_{k}") for k in range(6)])
+    out = run_temporal(est, split)
+    assert out["filter"] == "switching" and out["memory"] > 0
+    assert out["scores"]["T=2/3"]["f1"] == pytest.approx(1.0)  # the odd test frame is held by the past
+    alt = out["alternatives"]["exponential"]
+    assert alt["filter"] == "exponential" and set(alt["validation_f1_by_memory"]) == {
+        "0",
+        "0.2",
+        "0.4",
+        "0.5",
+        "0.6",
+        "0.7",
+        "0.8",
+        "0.9",
+    }
+    assert set(out["validation_f1_by_memory"]) == {"0", "0.2", "0.4", "0.6", "0.8", "0.9", "0.96", "0.98"}

@@ -29,6 +29,7 @@ from services.grouper.methods import make_method
 from services.grouper.protocols import Split, make_splits, with_auxiliary_training
 from services.grouper.temporal.frame_scores import FrameScorer
 from services.grouper.temporal.selection import choose_memory, describe, run_streams
+from services.grouper.temporal.stream import EXPONENTIAL
 from services.grouper.temporal.streams import split_streams
 
 THRESHOLDS = {"T=2/3": TWO_THIRDS, "T=1": 1.0}
@@ -85,18 +86,25 @@ def run_split(
 
 def run_temporal(estimator: GroupEstimator, split: Split, positions: dict[int, int] | None = None) -> dict[str, Any]:
     """The temporal mode of a fitted estimator on one split: memory chosen on the validation
-    streams, test streams run in time order, scored like the single-frame predictions."""
+    streams, test streams run in time order, scored like the single-frame predictions. For a
+    method with link probabilities, the exponential filter is also run the same way
+    (``run["alternatives"]["exponential"]``), to compare the two filters on one model."""
+    scorer = FrameScorer(estimator)
     validation = split_streams(split.validation, positions)
-    memory, table = choose_memory(estimator, validation)
     test_streams = split_streams(split.test, positions)
-    predictions = run_streams(estimator, test_streams, memory)
     ordered = [f for s in test_streams for f in s]
-    return {
-        **describe(memory, table, FrameScorer(estimator)),
-        "validation_streams": len(validation),
-        "test_streams": len(test_streams),
-        "scores": score_predictions(ordered, predictions),
-    }
+    val_scores = [[scorer.scores(f) for f in s] for s in validation]
+    test_scores = [[scorer.scores(f) for f in s] for s in test_streams]
+
+    def one(kind: str | None) -> dict[str, Any]:
+        memory, table = choose_memory(estimator, validation, filter_kind=kind, precomputed=val_scores)
+        predictions = run_streams(estimator, test_streams, memory, test_scores, kind)
+        return {**describe(memory, table, scorer, kind), "scores": score_predictions(ordered, predictions)}
+
+    out = {**one(None), "validation_streams": len(validation), "test_streams": len(test_streams)}
+    if scorer.probabilistic:
+        out["alternatives"] = {EXPONENTIAL: one(EXPONENTIAL)}
+    return out
 
 
 def evaluate(
@@ -181,6 +189,18 @@ def evaluate(
         "runs": runs,
         "summary": summarise(runs),
         **({"temporal_summary": summarise([r["temporal"] for r in runs])} if temporal else {}),
+        **_alternatives_summary(runs),
+    }
+
+
+def _alternatives_summary(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """``{"temporal_alternatives_summary": {kind: summary}}`` when the temporal runs carry other filters."""
+    kinds = [set(r.get("temporal", {}).get("alternatives", {})) for r in runs]
+    common = set.intersection(*kinds) if kinds else set()
+    if not common:
+        return {}
+    return {
+        "temporal_alternatives_summary": {k: summarise([r["temporal"]["alternatives"][k] for r in runs]) for k in sorted(common)}
     }
 
 
@@ -223,12 +243,17 @@ def format_table(result: dict[str, Any]) -> str:
         cells = [f"{s[name][k]['mean']:.3f} ± {s[name][k]['std']:.3f}" for k in ("precision", "recall", "f1")]
         lines.append(f"{name:8} " + " ".join(f"{c:>15}" for c in cells))
     if result.get("temporal"):
-        t = result["temporal_summary"]
-        memories = ", ".join(f"{r['temporal']['memory']:g}" for r in result["runs"])
-        lines.append(f"temporal mode, same models (memory chosen on validation per run: {memories}):")
-        for name in THRESHOLDS:
-            cells = [f"{t[name][k]['mean']:.3f} ± {t[name][k]['std']:.3f}" for k in ("precision", "recall", "f1")]
-            lines.append(f"{name:8} " + " ".join(f"{c:>15}" for c in cells))
+        modes = [(result["temporal_summary"], [r["temporal"] for r in result["runs"]])]
+        for kind, summary in result.get("temporal_alternatives_summary", {}).items():
+            modes.append((summary, [r["temporal"]["alternatives"][kind] for r in result["runs"]]))
+        for t, per_run in modes:
+            memories = ", ".join(f"{r['memory']:g}" for r in per_run)
+            lines.append(
+                f"temporal mode, {per_run[0]['filter']} filter, same models (memory chosen on validation per run: {memories}):"
+            )
+            for name in THRESHOLDS:
+                cells = [f"{t[name][k]['mean']:.3f} ± {t[name][k]['std']:.3f}" for k in ("precision", "recall", "f1")]
+                lines.append(f"{name:8} " + " ".join(f"{c:>15}" for c in cells))
     g = s["growl_compat"]
     lines.append(f"(GROWL-paper scorer, lenient, for comparison only: F1 {g['f1']['mean']:.3f} ± {g['f1']['std']:.3f})")
     for run in result["runs"]:

@@ -1,7 +1,7 @@
 """``python -m services.grouper predict``: write a scene file with the predicted groups.
 
     python -m services.grouper predict --method gcff [--model PATH] [--train FILE ...] [--set KEY=VALUE ...] \\
-        --data IN.jsonl --out OUT.jsonl [--temporal --memory M]
+        --data IN.jsonl --out OUT.jsonl [--temporal [--memory M] [--filter switching|exponential]]
 
 The output has the input's frames and people unchanged (head and body orientation both kept) and
 ``groups`` replaced by the prediction. With ``--train`` the method is fitted first (hyperparameters
@@ -9,7 +9,8 @@ chosen on the last contiguous 20 % of the training frames); ``--model`` loads a 
 (GROWL). ``--temporal`` groups causally with the past (services/grouper/temporal): the data file is
 read as streams in file order, one per sequence (``temporal.streams``), with the ids as given, and
 pair scores are filtered with ``--memory`` per frame (with ``--train``, chosen on the training
-file's last 20 % as validation streams when ``--memory`` is not given).
+file's last 20 % as validation streams when ``--memory`` is not given). ``--filter`` picks the
+filter (default: switching for link probabilities, exponential for co-membership).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from services.grouper.methods import make_method, method_class
 from services.grouper.protocols import temporal_holdout
 from services.grouper.temporal.pair_filter import check_memory
 from services.grouper.temporal.selection import choose_memory
-from services.grouper.temporal.stream import TemporalGrouping
+from services.grouper.temporal.stream import EXPONENTIAL, SWITCHING, TemporalGrouping
 from services.grouper.temporal.streams import split_streams
 
 
@@ -40,6 +41,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="--temporal: filter factor per frame in [0, 1) (default: chosen on --train's validation part, else 0.5)",
     )
+    parser.add_argument(
+        "--filter",
+        choices=(SWITCHING, EXPONENTIAL),
+        default=None,
+        help="--temporal: the pair filter (default: switching for link probabilities, exponential for co-membership)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"method '{args.method}' takes no --model")
         params["model"] = args.model
     estimator = make_method(args.method, **params)
+    if args.filter is not None and not args.temporal:
+        raise UserError("--filter is used only with --temporal")
     if args.memory is not None:
         if not args.temporal:
             raise UserError("--memory is used only with --temporal")
@@ -63,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         if args.temporal and args.memory is None:
             fit, validation = temporal_holdout(train)
             estimator.fit(fit, validation)
-            memory, _ = choose_memory(estimator, split_streams(validation))
+            memory, _ = choose_memory(estimator, split_streams(validation), filter_kind=args.filter)
         else:
             estimator.fit(train)
     try:
@@ -71,7 +80,10 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UserError(f"{args.data}: {exc}") from None
     if args.temporal:
-        grouping = TemporalGrouping(estimator, memory)
+        try:
+            grouping = TemporalGrouping(estimator, memory, filter_kind=args.filter)
+        except ValueError as exc:
+            raise UserError(f"--filter: {exc}") from None
         predicted = {id(f): g for stream in split_streams(seen) for f, g in zip(stream, grouping.run(stream))}
         out = [frame.with_groups(predicted[id(s)]) for frame, s in zip(frames, seen)]
     else:
@@ -80,6 +92,6 @@ def run(args: argparse.Namespace) -> int:
         write_frames(args.out, out)
     except OSError as exc:
         raise UserError(f"cannot write {args.out}: {exc.strerror or exc}") from None
-    mode = f", temporal, memory {memory:g}" if args.temporal else ""
+    mode = f", temporal, {grouping.filter_kind} filter, memory {memory:g}" if args.temporal else ""
     print(f"wrote {len(out)} frames to {args.out} ({getattr(estimator, 'model_id', args.method)}{mode})")
     return 0

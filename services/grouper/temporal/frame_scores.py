@@ -1,11 +1,11 @@
 """What the temporal mode filters for a method, and how it cuts groups from the filtered scores.
 
 - GROWL (any estimator with ``link_probabilities``, ``threshold_used`` and ``growl_config``): the
-  symmetric link matrix its own grouping step thresholds, cut by that same step
+  symmetric link matrix its own grouping step thresholds (filtered by ``switching_filter``), cut by that same step
   (``growl.grouping.group_labels`` with the model's threshold and rule). With no history this gives
   exactly the single-frame groups.
 - Every other method (GCFF, proximity, REFORM, ...): co-membership, 1 for a pair the method puts in
-  one group this frame, else 0; the filtered value is then the recent share of frames that grouped
+  one group this frame, else 0 (filtered by ``pair_filter``); the filtered value is then the recent share of frames that grouped
   the pair, cut by average linkage at 1/2 (a pair stays together while most recent frames agree).
   With no history this again gives the single-frame groups.
 """
@@ -50,6 +50,14 @@ class FrameScorer:
     def __post_init__(self) -> None:
         self.probabilistic = is_growl_like(self.estimator)
 
+    @property
+    def threshold(self) -> float:
+        """The link threshold of a probabilistic method's own cut (0.5 for co-membership)."""
+        if not self.probabilistic:
+            return CO_MEMBERSHIP_CUT
+        est: Any = self.estimator
+        return float(est.threshold_used)
+
     def scores(self, frame: Frame) -> np.ndarray:
         n = len(frame)
         if n < 2:
@@ -64,7 +72,7 @@ class FrameScorer:
             return ()
         if self.probabilistic:
             est: Any = self.estimator
-            labels = group_labels(matrix, float(est.threshold_used), est.growl_config.grouping)
+            labels = group_labels(matrix, self.threshold, est.growl_config.grouping)
         else:
             labels = average_linkage(matrix, CO_MEMBERSHIP_CUT)
         return groups_from_labels(list(ids), labels)

@@ -39,20 +39,35 @@ class PairFilter:
 
     def update(self, ids: Sequence[str], scores: np.ndarray, memory: float) -> np.ndarray:
         """The filtered matrix for this frame (rows and columns in ``ids`` order); becomes the past."""
-        ids = list(ids)
-        current = np.asarray(scores, dtype=np.float64)
-        if current.shape != (len(ids), len(ids)):
-            raise ValueError(f"pair scores of shape {current.shape} for {len(ids)} ids")
-        if len(set(ids)) != len(ids):
-            raise ValueError("person ids repeat within the frame: pair history would be ambiguous")
-        previous = {pid: k for k, pid in enumerate(self._ids)}
-        rows = np.array([previous.get(pid, -1) for pid in ids], dtype=np.int64)
-        known = rows >= 0
+        ids, current = checked_scores(ids, scores)
+        both, past = carried_over(self._ids, self._matrix, ids)
         out = current.copy()
-        if memory > 0.0 and known.any():
-            both = known[:, None] & known[None, :]
-            safe = np.where(known, rows, 0)
-            past = self._matrix[np.ix_(safe, safe)]
+        if memory > 0.0 and both.any():
             out = np.where(both, memory * past + (1.0 - memory) * current, current)
         self._ids, self._matrix = ids, out
         return out
+
+
+def checked_scores(ids: Sequence[str], scores: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """``ids`` as a list and ``scores`` as an (n, n) float array; ``ValueError`` for a shape that
+    does not fit or a repeated id."""
+    ids = list(ids)
+    current = np.asarray(scores, dtype=np.float64)
+    if current.shape != (len(ids), len(ids)):
+        raise ValueError(f"pair scores of shape {current.shape} for {len(ids)} ids")
+    if len(set(ids)) != len(ids):
+        raise ValueError("person ids repeat within the frame: pair history would be ambiguous")
+    return ids, current
+
+
+def carried_over(previous_ids: Sequence[str], previous: np.ndarray, ids: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(both, past), each (n, n) for the current ``ids``: ``both`` is True where both people were
+    in the previous frame, ``past`` holds their previous filtered value there (anything elsewhere)."""
+    index = {pid: k for k, pid in enumerate(previous_ids)}
+    rows = np.array([index.get(pid, -1) for pid in ids], dtype=np.int64)
+    known = rows >= 0
+    both = known[:, None] & known[None, :]
+    if not known.any():
+        return both, np.zeros(both.shape)
+    safe = np.where(known, rows, 0)
+    return both, previous[np.ix_(safe, safe)]

@@ -1,10 +1,12 @@
 """``TemporalGrouping``: one grouping method run causally over one stream of frames.
 
-Per frame: the method's pair scores (``frame_scores``), filtered with the stream's past
-(``pair_filter``), cut into groups by the method's own step. ``memory`` is the filter factor per
-frame, for data files whose frames are evenly spaced; ``time_constant_s`` (the service, frames at
-whatever rate tracking delivers) makes it per second instead: memory = exp(-dt / time_constant_s)
-for a frame dt seconds after the last. A stream break (``reset``) forgets everything.
+Per frame: the method's pair scores (``frame_scores``), filtered with the stream's past, cut into
+groups by the method's own step. Link probabilities (GROWL) go through the switching-state filter
+(``switching_filter``), co-membership (every other method) through the exponential one
+(``pair_filter``); ``filter_kind`` (``switching`` or ``exponential``) overrides that default.
+``memory`` is the filter factor per frame, for data files whose frames are evenly spaced;
+``time_constant_s`` (the service, frames at whatever rate tracking delivers) makes it per second
+instead: memory = exp(-dt / time_constant_s) for a frame dt seconds after the last. A stream break (``reset``) forgets everything.
 """
 
 from __future__ import annotations
@@ -17,18 +19,47 @@ from common.scene import Frame, Group
 from services.grouper.estimator import GroupEstimator
 from services.grouper.temporal.frame_scores import FrameScorer
 from services.grouper.temporal.pair_filter import PairFilter, check_memory
+from services.grouper.temporal.switching_filter import SwitchingPairFilter
+
+SWITCHING, EXPONENTIAL = "switching", "exponential"
+
+
+def default_filter_kind(scorer: FrameScorer) -> str:
+    """Link probabilities: the switching filter; co-membership: the exponential one."""
+    return SWITCHING if scorer.probabilistic else EXPONENTIAL
+
+
+def check_filter_kind(kind: str | None, scorer: FrameScorer) -> str:
+    """``kind`` (None: the default for ``scorer``); ``ValueError`` for an unknown one, or the
+    switching filter for a method without probabilities."""
+    if kind is None:
+        return default_filter_kind(scorer)
+    if kind not in (SWITCHING, EXPONENTIAL):
+        raise ValueError(f"temporal filter: unknown kind {kind!r} (known: {SWITCHING}, {EXPONENTIAL})")
+    if kind == SWITCHING and not scorer.probabilistic:
+        raise ValueError("temporal filter 'switching' needs link probabilities; this method gives co-membership only")
+    return kind
 
 
 class TemporalGrouping:
     """``step(frame[, dt_s]) -> (groups, filtered pair scores)``; see the module docstring."""
 
-    def __init__(self, estimator: GroupEstimator, memory: float = 0.0, time_constant_s: float | None = None) -> None:
+    def __init__(
+        self,
+        estimator: GroupEstimator,
+        memory: float = 0.0,
+        time_constant_s: float | None = None,
+        filter_kind: str | None = None,
+    ) -> None:
         self.scorer = FrameScorer(estimator)
+        self.filter_kind = check_filter_kind(filter_kind, self.scorer)
         self.memory = check_memory(memory, "temporal memory")
         if time_constant_s is not None and not (math.isfinite(time_constant_s) and time_constant_s > 0):
             raise ValueError(f"temporal time constant: must be a finite number of seconds > 0, got {time_constant_s!r}")
         self.time_constant_s = time_constant_s
-        self.filter = PairFilter()
+        self.filter: PairFilter | SwitchingPairFilter = (
+            SwitchingPairFilter(self.scorer.threshold) if self.filter_kind == SWITCHING else PairFilter()
+        )
 
     def reset(self) -> None:
         self.filter.reset()
