@@ -183,29 +183,40 @@ def _targets(rows: list[dict[str, Any]]) -> list[str]:
     return out
 
 
+def _modes(r: dict[str, Any]) -> list[tuple[str, dict[str, Any], str]]:
+    """(mode label, scores, memories cell) of a row: single frame, the default filter, the others."""
+    filt = r.get("filter", "exponential")
+    out = [("single frame", r["single"], ""), (f"temporal, {filt}", r["temporal"], ", ".join(f"{m:g}" for m in r["memories"]))]
+    for kind, alt in r.get("alternatives", {}).items():
+        out.append((f"temporal, {kind}", alt["scores"], ", ".join(f"{m:g}" for m in alt["memories"])))
+    return out
+
+
 def temporal_section(data: dict[str, Any]) -> str:
     rows, commands = [], []
     for r in data["rows"]:
-        for mode, label in (("single", "single frame"), ("temporal", "temporal")):
-            s = r[mode]
+        for label, s, memo in _modes(r):
             cells = [cell(s[t][k]) for t in ("T=2/3", "T=1") for k in ("precision", "recall", "f1")]
-            memo = ", ".join(f"{m:g}" for m in r["memories"]) if mode == "temporal" else ""
             rows.append(f"| {r['setting']} | {r['method']} | {label} | " + " | ".join(cells) + f" | {memo} | {r['runs']} |")
         commands.append(command_line(r["command"], r["seconds"]))
     return "\n".join(
         [
             "## Temporal grouping (causal, same models)",
             "",
-            "Grouping that uses the past (services/grouper/temporal): per pair of tracked ids, an exponentially",
-            "filtered score, `memory * previous + (1 - memory) * current`, restarted for a person new to the",
-            "stream; groups are cut from the filtered scores by the method's own step. GROWL filters its link",
-            "probabilities and cuts them with its own threshold and rule; GCFF, which has no probabilities,",
-            "filters co-membership (1 when a frame groups the pair) and cuts by average linkage at 1/2. `memory`",
-            "per frame is chosen per split on the validation frames alone, processed as streams in time order",
-            "(one stream per sequence and contiguous run of the file; candidates 0 to 0.9, 0 being the",
+            "Grouping that uses the past (services/grouper/temporal): per pair of tracked ids, a filtered score,",
+            "restarted for a person new to the stream; groups are cut from the filtered scores by the method's own",
+            "step. GROWL's link probabilities go through a switching-state filter (`switching_filter.py`: each",
+            "pair is together or apart and switches between frames with probability (1 - memory) / 2; a frame's",
+            "probability is evidence about the model's own threshold; the output is cut with that threshold and",
+            "rule). GCFF, which has no probabilities, filters co-membership (1 when a frame groups the pair) with",
+            "the exponential filter `memory * previous + (1 - memory) * current` and cuts by average linkage at",
+            "1/2. For GROWL the exponential filter (the previous round's) is run beside it on the same model:",
+            "`temporal, exponential`. `memory` per frame is chosen per split and per filter on the validation",
+            "frames alone, processed as streams in time order (one stream per sequence and contiguous run of the",
+            "file; candidates 0 to 0.98 for the switching filter, 0 to 0.9 for the exponential one, 0 being the",
             "single-frame method, ties to the smaller), by Setti F1 at T=2/3; each test block is then processed",
             "as one stream per sequence, in time order, from a fresh filter. Protocols as in the grouping",
-            "table. Single-frame and temporal figures of a row pair are the same fitted model in the same run;",
+            "table. All figures of a setting and method come from the same fitted model in the same run;",
             f"GROWL is trained with {data['seeds']} seed per split (± is the std over folds, ddof = 1).",
             "",
             "| setting | method | mode | P @2/3 | R @2/3 | F1 @2/3 | P @1 | R @1 | F1 @1 | memory per run | runs |",
@@ -213,12 +224,14 @@ def temporal_section(data: dict[str, Any]) -> str:
             *rows,
             "",
             *(["Not measured yet: " + "; ".join(data["missing"]) + ".", ""] if data.get("missing") else []),
-            "Targets of issue 17:",
+            "Targets of issue 17 (GROWL best, its default filter):",
             "",
             *_targets(data["rows"]),
             "",
-            "Reproduce with `python -m benchmarks.make_results --section temporal-grouping`, or one row pair with",
-            "(the time each took here on one shared core is noted):",
+            "Reproduce with `python -m benchmarks.make_results --section temporal-grouping` (or fill the run",
+            "store in two processes first: `python -m benchmarks.results_temporal --list`, then",
+            "`--jobs ...` each), or one setting and method with (the time each took here on one shared core",
+            "is noted):",
             "",
             *commands,
         ]

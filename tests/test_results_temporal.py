@@ -3,11 +3,12 @@
 from benchmarks.results_temporal import temporal_section
 
 
-def _row(setting, method, single, temporal):
-    def scores(f):
-        stat = {"mean": f, "std": 0.01}
-        return {t: dict.fromkeys(("precision", "recall", "f1"), stat) for t in ("T=2/3", "T=1")}
+def scores(f):
+    stat = {"mean": f, "std": 0.01}
+    return {t: dict.fromkeys(("precision", "recall", "f1"), stat) for t in ("T=2/3", "T=1")}
 
+
+def _row(setting, method, single, temporal):
     return {
         "setting": setting,
         "method": method,
@@ -32,8 +33,20 @@ def test_section_renders_rows_and_targets():
         ],
     }
     text = temporal_section(data)
-    assert "| cocktail_party (folds5) | GROWL best | temporal | 0.860 ± 0.010 |" in text
+    assert "| cocktail_party (folds5) | GROWL best | temporal, exponential | 0.860 ± 0.010 |" in text  # a version-1 row
     assert "| 0.5, 0, 0.7, 0.5, 0.6 | 5 |" in text
     assert "0.860 against 0.840: **met**" in text and "DANTE's 0.883 not passed" in text
     assert "**not met**: loses on coffeebreak (folds5) at T=2/3 (0.810 against 0.820)" in text
     assert "--temporal   # 12 s" in text
+
+
+def test_a_row_with_the_switching_filter_shows_the_exponential_one_beside_it():
+    row = _row("cocktail_party (folds5)", "GROWL best", 0.84, 0.85)
+    row["filter"] = "switching"
+    row["alternatives"] = {"exponential": {"scores": scores(0.87), "memories": [0.5, 0.4, 0.2, 0, 0]}}
+    text = temporal_section({"seeds": 1, "rows": [row]})
+    assert "| cocktail_party (folds5) | GROWL best | temporal, switching | 0.850 ± 0.010 |" in text
+    assert "| cocktail_party (folds5) | GROWL best | temporal, exponential | 0.870 ± 0.010 |" in text
+    assert "| 0.5, 0.4, 0.2, 0, 0 | 5 |" in text
+    # the targets judge the default filter
+    assert "0.850 against 0.840: **met**" in text
