@@ -26,10 +26,12 @@ from services.grouper.methods import method_names
 # Group tracks: a group is published once seen for CONFIRM_S, dissolves after DROPOUT_S unseen, and
 # continues a track when its members overlap it by MIN_JACCARD (services/grouper/group_tracking.py).
 DEFAULT_TRACKING = GroupTrackerParams()
-# Temporal mode: off by default. On the grouping table (docs/RESULTS.md "temporal-grouping") it helps
-# GROWL on Cocktail Party folds5 and salsa_cpp but loses from SALSA to Cocktail Party, and the datasets'
-# frames are 3-5 s apart while the service sees tracks at 10 fps, so no measured setting carries over;
-# the time constant below is a starting point, not a measured choice.
+# Temporal mode: off by default. On the demo's validation worlds (seeds 10-14, tracked people at
+# 10 fps; `python -m benchmarks.tracking_replay score --motions none turn:20 --temporal
+# --temporal-time-constant-s T`) it does not help: Setti F1@2/3 0.954 / 0.942-0.945 (still / turning
+# robot) for T = 0.5, 2 and 8 s against 0.957 / 0.943 off; the trackers already hold the groups.
+# On the datasets (docs/RESULTS.md "temporal-grouping", frames 3-5 s apart) GROWL gains from it.
+# The time constant below is a starting point, not a measured choice.
 DEFAULT_TEMPORAL = False
 DEFAULT_TIME_CONSTANT_S = 2.0
 
@@ -94,7 +96,8 @@ def add_tracking_arguments(parser: argparse.ArgumentParser) -> None:
         "--temporal-time-constant-s",
         type=float,
         default=_env_float("GROWL_TEMPORAL_TIME_CONSTANT_S", DEFAULT_TIME_CONSTANT_S),
-        help="temporal mode: memory of the pair filter, seconds (memory per frame = exp(-dt / this); "
+        help="temporal mode: memory of the pair filter, seconds (memory per frame = exp(-dt / this); for "
+        "GROWL's switching filter a pair switches with probability (1 - memory) / 2 per frame; "
         "env GROWL_TEMPORAL_TIME_CONSTANT_S; default %(default)s)",
     )
 
