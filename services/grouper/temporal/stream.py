@@ -6,7 +6,8 @@ groups by the method's own step. Link probabilities (GROWL) go through the switc
 (``pair_filter``); ``filter_kind`` (``switching`` or ``exponential``) overrides that default.
 ``memory`` is the filter factor per frame, for data files whose frames are evenly spaced;
 ``time_constant_s`` (the service, frames at whatever rate tracking delivers) makes it per second
-instead: memory = exp(-dt / time_constant_s) for a frame dt seconds after the last. A stream break (``reset``) forgets everything.
+instead: memory = exp(-dt / time_constant_s) for a frame dt seconds after the last. A stream
+break (``reset``) forgets everything.
 """
 
 from __future__ import annotations
