@@ -20,8 +20,6 @@ probabilities on every payload, or the benchmark fails.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import statistics
 import time
 from pathlib import Path
@@ -31,6 +29,7 @@ import numpy as np
 import torch
 
 from benchmarks.random_layouts import random_scene
+from benchmarks.results_common import machine
 from common.messages.groups import GroupEntry, Groups
 from common.messages.people import People, PersonEntry
 from common.messages.trace import Stage
@@ -175,12 +174,7 @@ def grouper_step_data(
         "repeats": repeats,
         "scenes_per_size": scenes_per_size,
         "seed": SEED,
-        "machine": {
-            "cpus": os.cpu_count(),
-            "processor": platform.processor() or platform.machine(),
-            "python": platform.python_version(),
-            "torch": torch.__version__,
-        },
+        "machine": machine(torch=torch.__version__),
         "seconds": round(time.perf_counter() - t_start, 1),
         "rows": rows,
     }

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import sys
 import tempfile
 import time
@@ -27,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from benchmarks.live_view_probe import probe
+from benchmarks.results_common import machine
 
 COMMAND = "python -m benchmarks.bench_live_view"
 FRAMES = 300
@@ -47,12 +47,7 @@ def live_view_data(frames: int = FRAMES, rate: float = RATE, screenshot: Path | 
         "rate_fps": rate,
         "target_ms": TARGET_MS,
         "browser": runs[0].browser if runs else "",
-        "machine": {
-            "cpus": os.cpu_count(),
-            "processor": platform.processor() or platform.machine(),
-            "python": platform.python_version(),
-            "load_average_1min": round(os.getloadavg()[0], 2),
-        },
+        "machine": machine(load_average_1min=round(os.getloadavg()[0], 2)),
         "seconds": round(time.perf_counter() - t0, 1),
         "modes": [run.summary() for run in runs],
         "page_errors": sorted({e for run in runs for e in run.page_errors}),

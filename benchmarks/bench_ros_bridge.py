@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import statistics
 import sys
 import time
@@ -28,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from benchmarks.random_layouts import random_scene
+from benchmarks.results_common import machine
 from common.messages import groups
 from common.messages.groups import GroupEntry, GroupModel, Groups
 from common.messages.people import PersonEntry, TrackInfo
@@ -114,12 +114,7 @@ def ros_bridge_data(
         "repeats": repeats,
         "scenes_per_size": scenes_per_size,
         "seed": SEED,
-        "machine": {
-            "cpus": os.cpu_count(),
-            "processor": platform.processor() or platform.machine(),
-            "python": platform.python_version(),
-            "load_average_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)],
-        },
+        "machine": machine(load_average_1min=[round(load_before, 2), round(os.getloadavg()[0], 2)]),
         "seconds": round(time.perf_counter() - t_start, 1),
         "rows": rows,
     }

@@ -23,8 +23,6 @@ Medians over ``--frames`` frames after a warm-up, one process, one thread. ``--s
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import statistics
 import sys
 import time
@@ -34,6 +32,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from benchmarks.results_common import machine
 from common.camera import DEFAULT_CAMERA
 from common.messages import camera_frame
 from common.ros.images import array_to_image, camera_info, jpeg_to_compressed
@@ -163,13 +162,7 @@ def ros_camera_data(frames: int = FRAMES) -> dict[str, Any]:
         "warmup": WARMUP,
         "target_ms": TARGET_MS,
         "rows": rows,
-        "machine": {
-            "cpus": os.cpu_count(),
-            "processor": platform.processor() or platform.machine(),
-            "python": platform.python_version(),
-            "opencv": cv2.__version__,
-            "numpy": np.__version__,
-        },
+        "machine": machine(opencv=cv2.__version__, numpy=np.__version__),
         "seconds": round(time.perf_counter() - t_start, 1),
     }
 

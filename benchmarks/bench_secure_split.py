@@ -18,8 +18,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import platform
 import random
 import signal
 import statistics
@@ -32,6 +30,7 @@ import uuid
 from pathlib import Path
 from typing import Any
 
+from benchmarks.results_common import machine
 from common.keys import Keys
 from common.messages import groups, people
 from common.messages.people import People, PersonEntry
@@ -194,11 +193,7 @@ def secure_split_data(frames: int = 150, rounds: int = 2, rate: float = 10.0, me
         "rounds_detail": results,
         "modes": by_mode,
         "p50_difference_ms": by_mode["secure"]["p50_ms"] - by_mode["plain"]["p50_ms"],
-        "machine": {
-            "cpus": os.cpu_count(),
-            "processor": platform.processor() or platform.machine(),
-            "python": platform.python_version(),
-        },
+        "machine": machine(),
         "seconds": time.monotonic() - started,
     }
 

@@ -12,6 +12,7 @@ figures it summarises.
 from __future__ import annotations
 
 import os
+import platform
 from collections.abc import Sequence
 from typing import Any
 
@@ -83,3 +84,13 @@ def command_line(command: str, seconds: float | None = None, note: str | None = 
     if note:
         return f"    {command}   # {note}"
     return f"    {command}"
+
+
+def machine(**extra: Any) -> dict[str, Any]:
+    """The machine a benchmark ran on (CPUs, processor, Python) and ``extra`` entries, for its JSON."""
+    return {
+        "cpus": os.cpu_count(),
+        "processor": platform.processor() or platform.machine(),
+        "python": platform.python_version(),
+        **extra,
+    }
