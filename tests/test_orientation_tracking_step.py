@@ -309,6 +309,11 @@ def test_serve_flags_and_env_overrides_make_the_tracker_params(monkeypatch):
     got = parse("--min-hits", "2", "--max-age-s", "3", "--facing-time-constant-s", "0", "--fuse-heading", "on")
     assert (got.min_hits, got.max_age_s, got.orientation_time_constant_s, got.fuse_heading) == (2, 3.0, 0.0, True)
     assert parse("--publish-coasting-s", "0").publish_coasting_s == 0.0
+    assert parse("--gallery-keep-s", "0").gallery_keep_s == 0.0 and parse().gallery_keep_s == TrackerParams().gallery_keep_s
+    with pytest.raises(UserError, match="gallery_keep_s: must be >= 0"):
+        parse("--gallery-keep-s", "-1")
+    monkeypatch.setenv("GROWL_TRACK_GALLERY_KEEP_S", "20")
+    assert parse().gallery_keep_s == 20.0
     monkeypatch.setenv("GROWL_TRACK_MIN_HITS", "1")
     monkeypatch.setenv("GROWL_TRACK_PUBLISH_COASTING_S", "0.2")
     monkeypatch.setenv("GROWL_TRACKING", "on")

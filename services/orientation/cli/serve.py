@@ -98,6 +98,13 @@ def add_tracking_arguments(parser: argparse.ArgumentParser) -> None:
         "(env GROWL_TRACK_REID_MAX_DISTANCE_M; default %(default)s)",
     )
     parser.add_argument(
+        "--gallery-keep-s",
+        type=float,
+        default=float(env("GROWL_TRACK_GALLERY_KEEP_S", str(d.gallery_keep_s))),
+        help="a track that ended is remembered this long (s) by its clothing colours, and a person back in view in "
+        "those colours takes its id again, 0 = off (env GROWL_TRACK_GALLERY_KEEP_S; default %(default)s)",
+    )
+    parser.add_argument(
         "--track-colours",
         choices=("on", "off"),
         default=env("GROWL_TRACK_COLOURS", "on" if d.uses_colours else "off"),
@@ -128,6 +135,7 @@ def tracking_from_args(args: argparse.Namespace) -> TrackerParams | None:
             orientation_time_constant_s=args.facing_time_constant_s,
             fuse_heading=args.fuse_heading == "on",
             reid_max_distance_m=args.reid_max_distance_m,
+            gallery_keep_s=args.gallery_keep_s,
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
