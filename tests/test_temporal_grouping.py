@@ -12,6 +12,7 @@ from services.grouper.temporal.pair_filter import PairFilter, check_memory
 from services.grouper.temporal.selection import choose_memory, run_streams
 from services.grouper.temporal.stream import TemporalGrouping
 from services.grouper.temporal.streams import sequence_of, split_streams
+from services.grouper.temporal.switching_filter import SwitchingPairFilter
 
 
 class FlickerGROWL(GroupEstimator):
@@ -143,8 +144,6 @@ def test_evaluate_temporal_scores_the_same_models_beside_single_frames():
 
 
 def test_switching_filter_worked_example_and_no_history():
-    from services.grouper.temporal.switching_filter import SwitchingPairFilter
-
     f = SwitchingPairFilter(threshold=0.5)
     first = np.array([[0, 0.9], [0.9, 0]])
     assert np.array_equal(f.update(["a", "b"], first, 0.8), first)  # no history: the model's own values
@@ -166,8 +165,6 @@ def test_switching_filter_worked_example_and_no_history():
 
 
 def test_switching_filter_follows_strong_evidence_at_once_where_the_exponential_one_lags():
-    from services.grouper.temporal.switching_filter import SwitchingPairFilter
-
     together, apart = np.array([[0, 0.99], [0.99, 0]]), np.array([[0, 0.001], [0.001, 0]])
     switching, exponential = SwitchingPairFilter(threshold=0.5), PairFilter()
     for _ in range(20):
@@ -186,8 +183,8 @@ def test_switching_filter_follows_strong_evidence_at_once_where_the_exponential_
 
 def test_growl_like_methods_use_the_switching_filter_and_others_the_exponential_one():
     growl_like = TemporalGrouping(FlickerGROWL())
-    assert growl_like.filter_kind == "switching" and growl_like.filter.__class__.__name__ == "SwitchingPairFilter"
-    assert TemporalGrouping(FlickerGROWL(), filter_kind="exponential").filter.__class__.__name__ == "PairFilter"
+    assert growl_like.filter_kind == "switching" and isinstance(growl_like.filter, SwitchingPairFilter)
+    assert isinstance(TemporalGrouping(FlickerGROWL(), filter_kind="exponential").filter, PairFilter)
     prox = make_method("proximity", distance_m=1.2, tune=False)
     assert TemporalGrouping(prox).filter_kind == "exponential"
     with pytest.raises(ValueError, match="needs link probabilities"):

@@ -28,7 +28,7 @@ from services.grouper.estimator import GroupEstimator
 from services.grouper.methods import make_method
 from services.grouper.protocols import Split, make_splits, with_auxiliary_training
 from services.grouper.temporal.frame_scores import FrameScorer
-from services.grouper.temporal.selection import choose_memory, describe, run_streams
+from services.grouper.temporal.selection import choose_memory, describe, run_streams, stream_scores
 from services.grouper.temporal.stream import EXPONENTIAL
 from services.grouper.temporal.streams import split_streams
 
@@ -93,8 +93,8 @@ def run_temporal(estimator: GroupEstimator, split: Split, positions: dict[int, i
     validation = split_streams(split.validation, positions)
     test_streams = split_streams(split.test, positions)
     ordered = [f for s in test_streams for f in s]
-    val_scores = [[scorer.scores(f) for f in s] for s in validation]
-    test_scores = [[scorer.scores(f) for f in s] for s in test_streams]
+    val_scores = stream_scores(scorer, validation)
+    test_scores = stream_scores(scorer, test_streams)
 
     def one(kind: str | None) -> dict[str, Any]:
         memory, table = choose_memory(estimator, validation, filter_kind=kind, precomputed=val_scores)

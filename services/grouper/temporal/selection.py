@@ -32,7 +32,8 @@ def memory_grid(filter_kind: str) -> tuple[float, ...]:
     return SWITCHING_MEMORY_GRID if filter_kind == SWITCHING else MEMORY_GRID
 
 
-def _stream_scores(scorer: FrameScorer, streams: Sequence[Sequence[Frame]]) -> list[list[np.ndarray]]:
+def stream_scores(scorer: FrameScorer, streams: Sequence[Sequence[Frame]]) -> list[list[np.ndarray]]:
+    """The method's per-frame pair scores of every frame of every stream (computed once, reused per candidate)."""
     return [[scorer.scores(f) for f in s] for s in streams]
 
 
@@ -45,11 +46,11 @@ def run_streams(
 ) -> list[tuple[Group, ...]]:
     """Groups of every frame of every stream (streams concatenated in order), each stream from a fresh filter."""
     grouping = TemporalGrouping(estimator, memory, filter_kind=filter_kind)
-    scores = precomputed if precomputed is not None else _stream_scores(grouping.scorer, streams)
+    scores = precomputed if precomputed is not None else stream_scores(grouping.scorer, streams)
     out: list[tuple[Group, ...]] = []
-    for stream, stream_scores in zip(streams, scores):
+    for stream, scores_of_stream in zip(streams, scores):
         grouping.reset()
-        out.extend(grouping.step_scores(f.ids, s)[0] for f, s in zip(stream, stream_scores))
+        out.extend(grouping.step_scores(f.ids, s)[0] for f, s in zip(stream, scores_of_stream))
     return out
 
 
@@ -69,7 +70,7 @@ def choose_memory(
     scorer = FrameScorer(estimator)
     kind = check_filter_kind(filter_kind, scorer)
     grid = memory_grid(kind) if grid is None else grid
-    scores = precomputed if precomputed is not None else _stream_scores(scorer, validation_streams)
+    scores = precomputed if precomputed is not None else stream_scores(scorer, validation_streams)
     truths = [f.groups for f in frames]
     table: dict[str, float] = {}
     best, best_f1 = 0.0, -1.0

@@ -71,8 +71,7 @@ class SwitchingPairFilter:
             posterior = np.where(both, evidence + prior, evidence)
         np.fill_diagonal(posterior, 0.0)
         self._ids, self._posterior = ids, posterior
-        out = _sigmoid(posterior + self.threshold_log_odds)
-        no_history = ~both if memory > 0.0 else np.ones_like(both)
-        out = np.where(no_history, current, out)  # exactly the model's own values without history
+        # without history, exactly the model's own values (not their round trip through log-odds)
+        out: np.ndarray = np.where(both & (memory > 0.0), _sigmoid(posterior + self.threshold_log_odds), current)
         np.fill_diagonal(out, 0.0)
         return out

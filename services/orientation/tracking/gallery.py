@@ -21,16 +21,20 @@ An id the tracker reported as ended can thus come back.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from common.frame_clock import NS_PER_S
 from services.orientation.tracking.params import TrackerParams
-from services.orientation.tracking.reidentify import MIN_LOST_COLOUR_SAMPLES, colour_rule
+from services.orientation.tracking.reidentify import (
+    MIN_LOST_COLOUR_SAMPLES,
+    assigned_pairs,
+    colour_rule,
+    floor_distances,
+    young_rows,
+)
 from services.orientation.tracking.track_table import TrackTable
 
 # Most departed tracks remembered: a crowd's churn must not make every frame's matching slow.
 GALLERY_SIZE = 64
-_FORBIDDEN = 1.0e9
 
 
 class Gallery:
@@ -73,17 +77,12 @@ class Gallery:
         if not self.enabled or not len(self.table) or not len(tracks):
             return []
         prm = self.params
-        measured = np.array([i is not None for i in tracks.measured_index], dtype=bool)
-        age_s = (stamp_ns - tracks.born_ns) / NS_PER_S
-        young = np.nonzero(measured & (age_s <= prm.reid_young_s + 1e-9) & (tracks.colour_count >= 1))[0]
+        young = young_rows(tracks, stamp_ns, prm, with_colours=True)
         young = np.array([r for r in young if int(r) not in taken], dtype=np.int64)
         if len(young) == 0:
             return []
         gone = np.arange(len(self.table))
-        d = np.hypot(
-            tracks.state[young, 0][None, :] - self.table.state[gone, 0][:, None],
-            tracks.state[young, 1][None, :] - self.table.state[gone, 1][:, None],
-        )
+        d = floor_distances(self.table.state[:, :2], tracks.state[young, :2])
         dh = np.abs(tracks.height_estimate()[young][None, :] - self.table.height_estimate()[gone][:, None])
         later = tracks.born_ns[young][None, :] > self.table.last_hit_ns[gone][:, None]
         _, allowed, cost = colour_rule(
@@ -94,11 +93,7 @@ class Gallery:
             prm,
             prm.gallery_max_distance_m,
         )
-        allowed &= later
-        if not allowed.any():
-            return []
-        r, c = linear_sum_assignment(np.where(allowed, cost, _FORBIDDEN))
-        return [(int(gone[i]), int(young[j])) for i, j in zip(r, c) if allowed[i, j]]
+        return assigned_pairs(gone, young, allowed & later, cost)
 
     def give_back(self, tracks: TrackTable, pairs: list[tuple[int, int]]) -> list[str]:
         """Each young track of ``pairs`` takes its departed track's id (``TrackTable.take_over``),

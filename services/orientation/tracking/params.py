@@ -85,7 +85,8 @@ class TrackerParams:
       (``gallery.py``), and a young track of the same colours (``colour_gate``) within
       ``gallery_max_distance_m`` of where it was last takes its id back (0: off): a person who
       walked off while a turning robot looked away is back after the track expired. 60 s: on the
-      validation worlds of the demo with a robot turning at 20 deg/s, person IDF1 0.814 -> 0.828
+      validation worlds of the demo with a robot turning at 20 deg/s (and ``reid_max_distance_m``
+      1.0 m, as then), person IDF1 0.814 -> 0.828
       (30 s: 0.820; 120 s: 0.828), still and sweeping robots unchanged (0.935, 0.920 -> 0.919).
     - ``gallery_max_distance_m``: most distance for that, m (6 and 12 m gave the same figures).
     - ``edge_confirms``: whether hits from boxes at the image's side count toward ``min_hits``

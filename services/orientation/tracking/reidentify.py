@@ -41,23 +41,51 @@ _FORBIDDEN = 1.0e9
 MIN_LOST_COLOUR_SAMPLES = 3
 
 
+def measured_rows(table: TrackTable) -> np.ndarray:
+    """(n,) True for the tracks measured this frame."""
+    return np.array([i is not None for i in table.measured_index], dtype=bool)
+
+
+def young_rows(table: TrackTable, stamp_ns: int, params: TrackerParams, with_colours: bool = False) -> np.ndarray:
+    """Rows of the tracks measured this frame and born at most ``reid_young_s`` ago (``with_colours``:
+    and with at least one colour signature): the candidates for taking an older track's id."""
+    age_s = (stamp_ns - table.born_ns) / NS_PER_S
+    young = measured_rows(table) & (age_s <= params.reid_young_s + 1e-9)
+    if with_colours:
+        young &= table.colour_count >= 1
+    out: np.ndarray = np.nonzero(young)[0]
+    return out
+
+
+def floor_distances(old_xy: np.ndarray, young_xy: np.ndarray) -> np.ndarray:
+    """(len(old_xy), len(young_xy)) distances on the floor between two sets of positions (k, 2), m."""
+    out: np.ndarray = np.hypot(
+        young_xy[None, :, 0] - old_xy[:, None, 0],
+        young_xy[None, :, 1] - old_xy[:, None, 1],
+    )
+    return out
+
+
+def assigned_pairs(old: np.ndarray, young: np.ndarray, allowed: np.ndarray, cost: np.ndarray) -> list[tuple[int, int]]:
+    """(old row, young row) pairs of one assignment on ``cost`` over the ``allowed`` pairs (both (O, Y))."""
+    if not allowed.any():
+        return []
+    r, c = linear_sum_assignment(np.where(allowed, cost, _FORBIDDEN))
+    return [(int(old[i]), int(young[j])) for i, j in zip(r, c) if allowed[i, j]]
+
+
 def reid_pairs(table: TrackTable, stamp_ns: int, params: TrackerParams) -> list[tuple[int, int]]:
     """(lost row, young row) pairs to merge this frame (none when ``reid_max_distance_m`` is 0)."""
     if params.reid_max_distance_m <= 0 or len(table) < 2:
         return []
-    measured = np.array([i is not None for i in table.measured_index], dtype=bool)
     unseen_s = (stamp_ns - table.last_hit_ns) / NS_PER_S
-    age_s = (stamp_ns - table.born_ns) / NS_PER_S
-    lost = np.nonzero(table.confirmed & ~measured & (unseen_s >= params.lost_after_s))[0]
-    young = np.nonzero(measured & (age_s <= params.reid_young_s + 1e-9))[0]
+    lost = np.nonzero(table.confirmed & ~measured_rows(table) & (unseen_s >= params.lost_after_s))[0]
+    young = young_rows(table, stamp_ns, params)
     if len(lost) == 0 or len(young) == 0:  # most frames: no median taken
         return []
     height = table.height_estimate()
     dh = np.abs(height[young][None, :] - height[lost][:, None])  # NaN where either is unknown
-    d = np.hypot(
-        table.state[young, 0][None, :] - table.state[lost, 0][:, None],
-        table.state[young, 1][None, :] - table.state[lost, 1][:, None],
-    )
+    d = floor_distances(table.state[lost, :2], table.state[young, :2])
     later = table.born_ns[young][None, :] > table.last_hit_ns[lost][:, None]
     by_height = later & (d <= params.reid_max_distance_m) & (dh <= params.reid_height_gate_m)
     cost = (d / params.reid_max_distance_m) ** 2 + np.nan_to_num(dh / params.height_std_m, nan=0.0) ** 2
@@ -68,10 +96,7 @@ def reid_pairs(table: TrackTable, stamp_ns: int, params: TrackerParams) -> list[
         known, by_colour, colour_cost = colour_rule(lost_sig, young_sig, d, dh, params, params.reid_colour_max_distance_m)
         allowed = np.where(known, later & by_colour, by_height)
         cost = np.where(known, colour_cost, cost)
-    if not allowed.any():
-        return []
-    r, c = linear_sum_assignment(np.where(allowed, cost, _FORBIDDEN))
-    return [(int(lost[i]), int(young[j])) for i, j in zip(r, c) if allowed[i, j]]
+    return assigned_pairs(lost, young, allowed, cost)
 
 
 def colour_rule(
@@ -108,16 +133,12 @@ def duplicate_pairs(table: TrackTable, stamp_ns: int, params: TrackerParams) -> 
     ``duplicate_distance_m`` or ``colour_gate`` is 0."""
     if params.duplicate_distance_m <= 0 or params.colour_gate <= 0 or len(table) < 2:
         return []
-    measured = np.array([i is not None for i in table.measured_index], dtype=bool)
-    age_s = (stamp_ns - table.born_ns) / NS_PER_S
-    young = np.nonzero(measured & (age_s <= params.reid_young_s + 1e-9) & (table.colour_count >= 1))[0]
+    measured = measured_rows(table)
+    young = young_rows(table, stamp_ns, params, with_colours=True)
     older = np.nonzero(table.confirmed & (table.colour_count >= MIN_LOST_COLOUR_SAMPLES))[0]
     if len(young) == 0 or len(older) == 0:
         return []
-    d = np.hypot(
-        table.state[young, 0][None, :] - table.state[older, 0][:, None],
-        table.state[young, 1][None, :] - table.state[older, 1][:, None],
-    )
+    d = floor_distances(table.state[older, :2], table.state[young, :2])
     dc = signature_distance(
         table.colour_estimate(older, MIN_LOST_COLOUR_SAMPLES)[:, None, :], table.colour_estimate(young, 1)[None, :, :]
     )
@@ -127,8 +148,5 @@ def duplicate_pairs(table: TrackTable, stamp_ns: int, params: TrackerParams) -> 
         & ~measured[older][:, None]
         & (table.born_ns[older][:, None] < table.born_ns[young][None, :])
     )
-    if not allowed.any():
-        return []
     cost = (d / params.duplicate_distance_m) ** 2 + np.nan_to_num(dc / params.colour_std, nan=0.0) ** 2
-    r, c = linear_sum_assignment(np.where(allowed, cost, _FORBIDDEN))
-    return [(int(older[i]), int(young[j])) for i, j in zip(r, c) if allowed[i, j]]
+    return assigned_pairs(older, young, allowed, cost)
