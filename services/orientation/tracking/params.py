@@ -36,10 +36,7 @@ class TrackerParams:
       median of its recent heights) by more than this is not paired with it, m (0: heights not
       used). People's heights differ by about 0.1 m (standard deviation), one person's measured
       height by a few centimetres; it keeps a person who comes back into view near where someone
-      else stood from taking that person's id. 0.1 m: chosen on the validation worlds of the demo
-      once colours and the gallery were in (person IDF1 still / turning / sweeping 0.942 / 0.832 /
-      0.923 off, 0.945 / 0.855 / 0.922 at 0.08 m, 0.944 / 0.855 / 0.923 at 0.1 m, 0.944 / 0.855 /
-      0.921 at 0.12 m); before colours it cost turning IDF1 (0.15 m: 0.674 against 0.744).
+      else stood from taking that person's id.
     - ``lost_after_s``: only a track unmeasured for at least this long is judged by its
       height, s (a track measured a moment ago is where its position says; one odd box must not
       cut it off and start a second track on the same person).
@@ -154,7 +151,7 @@ class TrackerParams:
     edge_measurement_std_m: float = 0.0
     edge_box_px: float = 1.0
     edge_confirms: bool = False
-    height_gate_m: float = 0.1
+    height_gate_m: float = 0.0
     height_std_m: float = 0.05
     lost_after_s: float = 1.0
     reid_max_distance_m: float = 2.5
