@@ -277,9 +277,10 @@ def tracking_section(data: dict[str, Any]) -> str:
         + ", ".join(f"{k}={v}" for k, v in data["settings"]["group_tracking"].items())
         + f"; temporal time constant {data['settings']['temporal_time_constant_s']} s.",
         "",
-        "The trackers' defaults were chosen on validation worlds only: seeds 10-14, robot still and `turn:20`,",
-        "replayed with `python -m benchmarks.tracking_replay score --seeds 10 11 12 13 14 --set ...` (the same",
-        "steps and scores on stored perception); the seeds in this table were not used to choose them.",
+        "The trackers' defaults were chosen on validation worlds only: seeds 10-14 (from the fifth round of",
+        "tuning, 10-19), robot still, `turn:20` and `sweep:20:15`, replayed with `python -m",
+        "benchmarks.tracking_replay score --set ...` (the same steps and scores on stored perception); the",
+        "seeds in this table were not used to choose them.",
         "`kept id (ceiling)`: the ceiling is that of a tracker that ends a track once it is out of sight for",
         "`max_age_s` (each actor's longest run of visible frames without such a gap); tracks kept while out of",
         "view or hidden (`unseen_max_age_s`) and paired again in `odom` can pass it.",

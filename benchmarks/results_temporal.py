@@ -23,8 +23,11 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from benchmarks.results_common import cell, command_line, frames
 from benchmarks.results_grouping import command
+from common.paired_bootstrap import BLOCK_FRAMES, PairedRun, paired_difference
 from services.grouper.evaluation import evaluate
 
 # (test data, protocol, training data for 'cross'); Cocktail Party first: the issue's target.
@@ -58,8 +61,9 @@ def _scores(summary: dict[str, Any], runs: int) -> dict[str, Any]:
     return {t: {k: st(summary[t][k]) for k in ("precision", "recall", "f1")} for t in ("T=2/3", "T=1")}
 
 
-# Bumped when what a run stores changes (2: GROWL's switching filter, with the exponential one beside it).
-STORE_VERSION = 2
+# Bumped when what a run stores changes (2: GROWL's switching filter, with the exponential one beside it;
+# 3: the paired bootstrap interval of temporal minus single-frame F1).
+STORE_VERSION = 3
 
 
 def run_key(data: str, protocol: str, train: Sequence[str], method: str) -> str:
@@ -87,9 +91,27 @@ def row_of(result: dict[str, Any], data: str, protocol: str, train: Sequence[str
             for kind, summary in result.get("temporal_alternatives_summary", {}).items()
         },
         "per_run_f1_23": [[r["scores"]["T=2/3"]["f1"], r["temporal"]["scores"]["T=2/3"]["f1"]] for r in result["runs"]],
+        "difference": difference_of(result["runs"]),
         "command": command(method, {}, SEEDS if method == "growl" else None, data, protocol, train, "head") + " --temporal",
         "seconds": seconds,
     }
+
+
+def difference_of(runs: Sequence[dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """Temporal minus single-frame F1 per threshold, mean over runs, with its 95 % paired block
+    bootstrap interval over the test frames (``common.paired_bootstrap``)."""
+    out = {}
+    for t in ("T=2/3", "T=1"):
+        paired = [
+            PairedRun(
+                np.array(r["temporal"]["per_frame"][t]["single"]).reshape(-1, 2),
+                np.array(r["temporal"]["per_frame"][t]["temporal"]).reshape(-1, 2),
+                tuple(r["temporal"]["stream_lengths"]),
+            )
+            for r in runs
+        ]
+        out[t] = paired_difference(paired).as_dict()
+    return out
 
 
 def _store() -> dict[str, Any]:
@@ -175,11 +197,30 @@ def _targets(rows: list[dict[str, Any]]) -> list[str]:
         for t in ("T=2/3", "T=1"):
             a, b = r["single"][t]["f1"]["mean"], r["temporal"][t]["f1"]["mean"]
             if b < a - 1e-9:
-                losses.append(f"{r['setting']} at {t} ({b:.3f} against {a:.3f})")
+                losses.append(f"{r['setting']} at {t} ({b:.3f} against {a:.3f}{_interval(r, t)})")
     out.append(
         "- Temporal does not lose on any other setting (GROWL best, F1 at T=2/3 and T=1): "
         + ("**met**." if not losses else "**not met**: loses on " + "; ".join(losses) + ".")
     )
+    return out
+
+
+def _interval(r: dict[str, Any], t: str) -> str:
+    d = r.get("difference", {}).get(t)
+    return "" if d is None else f"; difference {d['difference']:+.3f}, 95 % interval {d['low']:+.3f} to {d['high']:+.3f}"
+
+
+def _difference_rows(rows: list[dict[str, Any]]) -> list[str]:
+    out = []
+    for r in rows:
+        if "difference" not in r:
+            continue
+        cells = []
+        for t in ("T=2/3", "T=1"):
+            d = r["difference"][t]
+            sure = "gain" if d["low"] > 0 else "loss" if d["high"] < 0 else "not sure"
+            cells.append(f"{d['difference']:+.3f} ({d['low']:+.3f} to {d['high']:+.3f}) | {sure}")
+        out.append(f"| {r['setting']} | {r['method']} | " + " | ".join(cells) + " |")
     return out
 
 
@@ -230,6 +271,17 @@ def temporal_section(data: dict[str, Any]) -> str:
             *rows,
             "",
             *(["Not measured yet: " + "; ".join(data["missing"]) + ".", ""] if data.get("missing") else []),
+            "How sure each difference is: temporal (the default filter) minus single-frame F1, the mean over",
+            "runs as in the table, with a 95 % interval from a paired block bootstrap over the test frames",
+            f"(`common/paired_bootstrap.py`: both predictions resampled together, in blocks of {BLOCK_FRAMES}",
+            "consecutive frames of a stream, each run on its own; 2000 resamples, seed 0). `gain` / `loss`:",
+            "the interval lies above / below zero. The interval covers the test frames' sampling only, not",
+            "the training seed or the choice of memory on validation.",
+            "",
+            "| setting | method | F1 @2/3: temporal - single (95 % interval) | | F1 @1: temporal - single (95 % interval) | |",
+            "| --- | --- | --- | --- | --- | --- |",
+            *_difference_rows(data["rows"]),
+            "",
             "Targets of issue 17 (GROWL best, its default filter):",
             "",
             *_targets(data["rows"]),

@@ -1,7 +1,7 @@
 """Fast re-runs of the tracking benchmark's tracked variants, for choosing tracker parameters.
 
-    python -m benchmarks.tracking_replay record --seeds 10 11 12 13 14 --motions none turn:20 [--cache DIR]
-    python -m benchmarks.tracking_replay score --seeds 10 11 12 13 14 --motions none turn:20 [--set name=value ...]
+    python -m benchmarks.tracking_replay record [--seeds 10 ... 19] --motions none turn:20 sweep:20:15 [--cache DIR]
+    python -m benchmarks.tracking_replay score [--seeds 10 ... 19] --motions none turn:20 sweep:20:15 [--set name=value ...]
 
 Why: one demo world through the whole chain (render, depth detector, orientation network) takes
 about 40 s, and the trackers are a small part of it. ``record`` runs the perception of
@@ -14,7 +14,9 @@ figures as the benchmark for the same parameters (tests/test_tracking_replay.py:
 the frames a full run gives). Parameters are set with ``--set person.NAME=VALUE`` (``TrackerParams``)
 or ``--set group.NAME=VALUE`` (``GroupTrackerParams``).
 
-Tuning uses validation worlds only (seeds other than the benchmark's reported 0 and 1).
+Tuning uses validation worlds only (seeds other than the benchmark's reported 0 and 1): by
+default the ten seeds 10-19 (``VALIDATION_SEEDS``). Until the fifth round of tuning it was 10-14;
+a change that gained on those five (a height gate in the frame-to-frame pairing) did not on ten.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from benchmarks import bench_tracking_demo as demo_bench
 
 _EMPTY_RGB = np.zeros((0, 0, 3), dtype=np.uint8)
 _EMPTY_DEPTH = np.zeros((0, 0), dtype=np.uint16)
+VALIDATION_SEEDS = tuple(range(10, 20))
 DEFAULT_CACHE = Path(os.environ.get("GROWL_TRACKING_CACHE", "/tmp/growl-tracking-cache"))
 
 
@@ -194,7 +197,7 @@ KEYS = (
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("action", choices=("record", "score"))
-    ap.add_argument("--seeds", type=int, nargs="+", default=[10, 11, 12, 13, 14])
+    ap.add_argument("--seeds", type=int, nargs="+", default=list(VALIDATION_SEEDS))
     ap.add_argument("--motions", nargs="+", default=["none", "turn:20"])
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--rate", type=float, default=10.0)

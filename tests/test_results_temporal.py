@@ -50,3 +50,36 @@ def test_a_row_with_the_switching_filter_shows_the_exponential_one_beside_it():
     assert "| 0.5, 0.4, 0.2, 0, 0 | 5 |" in text
     # the targets judge the default filter
     assert "0.850 against 0.840: **met**" in text
+
+
+def test_a_row_with_per_frame_scores_gets_its_paired_interval():
+    import pytest
+
+    from benchmarks.results_temporal import difference_of
+
+    # one run, 20 test frames: the temporal mode recovers 4 frames the single frame missed
+    single = [[1.0, 1.0]] * 16 + [[0.0, 0.0]] * 4
+    temporal = [[1.0, 1.0]] * 20
+    run = {
+        "temporal": {
+            "stream_lengths": [12, 8],
+            "per_frame": {t: {"single": single, "temporal": temporal} for t in ("T=2/3", "T=1")},
+        }
+    }
+    diff = difference_of([run])
+    assert diff["T=2/3"]["difference"] == pytest.approx(0.2)
+    assert 0 <= diff["T=2/3"]["low"] <= 0.2 <= diff["T=2/3"]["high"]
+    row = _row("coffeebreak (folds5)", "GROWL best", 0.80, 0.81)
+    row["difference"] = {
+        "T=2/3": {"difference": 0.01, "low": -0.02, "high": 0.04},
+        "T=1": {"difference": -0.03, "low": -0.05, "high": -0.01},
+    }
+    text = temporal_section({"seeds": 1, "rows": [row]})
+    assert (
+        "| coffeebreak (folds5) | GROWL best | +0.010 (-0.020 to +0.040) | not sure | -0.030 (-0.050 to -0.010) | loss |" in text
+    )
+    lost = _row("coffeebreak (folds5)", "GROWL best", 0.82, 0.81)
+    lost["difference"] = row["difference"]
+    assert "(0.810 against 0.820; difference -0.030, 95 % interval -0.050 to -0.010)" in temporal_section(
+        {"seeds": 1, "rows": [lost]}
+    )

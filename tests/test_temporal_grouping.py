@@ -202,6 +202,10 @@ def test_run_temporal_scores_both_filters_for_a_method_with_probabilities():
     out = run_temporal(est, split)
     assert out["filter"] == "switching" and out["memory"] > 0
     assert out["scores"]["T=2/3"]["f1"] == pytest.approx(1.0)  # the odd test frame is held by the past
+    # per-frame scores for the paired bootstrap: the single-frame method misses on the odd frame only
+    assert out["stream_lengths"] == [6]
+    single, temporal = out["per_frame"]["T=2/3"]["single"], out["per_frame"]["T=2/3"]["temporal"]
+    assert [k for k, pr in enumerate(single) if pr != [1.0, 1.0]] == [3] and temporal == [[1.0, 1.0]] * 6
     alt = out["alternatives"]["exponential"]
     assert alt["filter"] == "exponential" and set(alt["validation_f1_by_memory"]) == {
         "0",

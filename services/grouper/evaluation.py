@@ -23,6 +23,7 @@ import numpy as np
 
 from common import growl_compat_metric
 from common.group_metric import TWO_THIRDS, score_frames
+from common.paired_bootstrap import frame_precision_recall
 from common.scene import Frame
 from services.grouper.estimator import GroupEstimator
 from services.grouper.methods import make_method
@@ -67,7 +68,7 @@ def run_split(
     predict_s = time.perf_counter() - t0
     extra: dict[str, Any] = {}
     if temporal:
-        extra["temporal"] = run_temporal(estimator, split, positions)
+        extra["temporal"] = run_temporal(estimator, split, positions, predictions)
     return {
         "split": split.name,
         "n_train": len(split.train),
@@ -84,26 +85,58 @@ def run_split(
     }
 
 
-def run_temporal(estimator: GroupEstimator, split: Split, positions: dict[int, int] | None = None) -> dict[str, Any]:
+def run_temporal(
+    estimator: GroupEstimator,
+    split: Split,
+    positions: dict[int, int] | None = None,
+    single_predictions: Sequence[Sequence[Sequence[str]]] | None = None,
+) -> dict[str, Any]:
     """The temporal mode of a fitted estimator on one split: memory chosen on the validation
     streams, test streams run in time order, scored like the single-frame predictions. For a
     method with link probabilities, the exponential filter is also run the same way
-    (``run["alternatives"]["exponential"]``), to compare the two filters on one model."""
+    (``run["alternatives"]["exponential"]``), to compare the two filters on one model.
+
+    ``run["per_frame"]``: each test frame's Setti precision and recall (in stream order, streams of
+    ``run["stream_lengths"]`` frames) for the single-frame ``single_predictions`` (of
+    ``split.test``, in its order; default: the method run with memory 0) and the temporal mode,
+    at both thresholds: what ``common.paired_bootstrap`` needs to say how sure their difference is.
+    """
     scorer = FrameScorer(estimator)
     validation = split_streams(split.validation, positions)
     test_streams = split_streams(split.test, positions)
     ordered = [f for s in test_streams for f in s]
     val_scores = stream_scores(scorer, validation)
     test_scores = stream_scores(scorer, test_streams)
+    single: list[Any]
+    if single_predictions is None:
+        single = list(run_streams(estimator, test_streams, 0.0, test_scores))
+    else:
+        by_frame = {id(f): p for f, p in zip(split.test, single_predictions)}
+        single = [by_frame[id(f)] for f in ordered]
+    truths = [f.groups for f in ordered]
 
-    def one(kind: str | None) -> dict[str, Any]:
+    def one(kind: str | None) -> tuple[dict[str, Any], list[Any]]:
         memory, table = choose_memory(estimator, validation, filter_kind=kind, precomputed=val_scores)
         predictions = run_streams(estimator, test_streams, memory, test_scores, kind)
-        return {**describe(memory, table, scorer, kind), "scores": score_predictions(ordered, predictions)}
+        return {**describe(memory, table, scorer, kind), "scores": score_predictions(ordered, predictions)}, predictions
 
-    out = {**one(None), "validation_streams": len(validation), "test_streams": len(test_streams)}
+    chosen, predictions = one(None)
+    per_frame = {
+        name: {
+            mode: np.round(frame_precision_recall(truths, p, t), 6).tolist()
+            for mode, p in (("single", single), ("temporal", predictions))
+        }
+        for name, t in THRESHOLDS.items()
+    }
+    out = {
+        **chosen,
+        "validation_streams": len(validation),
+        "test_streams": len(test_streams),
+        "stream_lengths": [len(s) for s in test_streams],
+        "per_frame": per_frame,
+    }
     if scorer.probabilistic:
-        out["alternatives"] = {EXPONENTIAL: one(EXPONENTIAL)}
+        out["alternatives"] = {EXPONENTIAL: one(EXPONENTIAL)[0]}
     return out
 
 
