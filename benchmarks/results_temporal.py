@@ -278,7 +278,8 @@ def temporal_section(data: dict[str, Any]) -> str:
             "the interval lies above / below zero. The interval covers the test frames' sampling only, not",
             "the training seed or the choice of memory on validation.",
             "",
-            "| setting | method | F1 @2/3: temporal - single (95 % interval) | @2/3 | F1 @1: temporal - single (95 % interval) | @1 |",
+            "| setting | method | F1 @2/3: temporal - single (95 % interval) | @2/3 "
+            "| F1 @1: temporal - single (95 % interval) | @1 |",
             "| --- | --- | --- | --- | --- | --- |",
             *_difference_rows(data["rows"]),
             "",
