@@ -23,12 +23,10 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from benchmarks.results_common import cell, command_line, frames
 from benchmarks.results_grouping import command
-from common.paired_bootstrap import BLOCK_FRAMES, PairedRun, paired_difference
-from services.grouper.evaluation import evaluate
+from common.paired_bootstrap import BLOCK_FRAMES
+from services.grouper.evaluation import evaluate, temporal_difference
 
 # (test data, protocol, training data for 'cross'); Cocktail Party first: the issue's target.
 SETTINGS: list[tuple[str, str, tuple[str, ...]]] = [
@@ -91,27 +89,10 @@ def row_of(result: dict[str, Any], data: str, protocol: str, train: Sequence[str
             for kind, summary in result.get("temporal_alternatives_summary", {}).items()
         },
         "per_run_f1_23": [[r["scores"]["T=2/3"]["f1"], r["temporal"]["scores"]["T=2/3"]["f1"]] for r in result["runs"]],
-        "difference": difference_of(result["runs"]),
+        "difference": result.get("temporal_difference") or temporal_difference(result["runs"]),
         "command": command(method, {}, SEEDS if method == "growl" else None, data, protocol, train, "head") + " --temporal",
         "seconds": seconds,
     }
-
-
-def difference_of(runs: Sequence[dict[str, Any]]) -> dict[str, dict[str, float]]:
-    """Temporal minus single-frame F1 per threshold, mean over runs, with its 95 % paired block
-    bootstrap interval over the test frames (``common.paired_bootstrap``)."""
-    out = {}
-    for t in ("T=2/3", "T=1"):
-        paired = [
-            PairedRun(
-                np.array(r["temporal"]["per_frame"][t]["single"]).reshape(-1, 2),
-                np.array(r["temporal"]["per_frame"][t]["temporal"]).reshape(-1, 2),
-                tuple(r["temporal"]["stream_lengths"]),
-            )
-            for r in runs
-        ]
-        out[t] = paired_difference(paired).as_dict()
-    return out
 
 
 def _store() -> dict[str, Any]:

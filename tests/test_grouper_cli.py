@@ -276,6 +276,7 @@ def test_evaluate_temporal_prints_both_modes(scene, capsys):
     )
     assert code == 0, err
     assert "temporal mode, exponential filter, same models (memory chosen on validation per run:" in out
+    assert "temporal minus single-frame F1 (95 % paired block bootstrap interval over the test frames): T=2/3 " in out
     code, out, _ = _cli(
         ["evaluate", "--method", "proximity", "--data", str(scene), "--protocol", "temporal", "--temporal", "--json"], capsys
     )
@@ -284,6 +285,11 @@ def test_evaluate_temporal_prints_both_modes(scene, capsys):
     assert result["temporal_summary"]["T=2/3"]["f1"]["mean"] == pytest.approx(
         result["runs"][0]["temporal"]["scores"]["T=2/3"]["f1"]
     )
+    diff = result["temporal_difference"]["T=2/3"]
+    assert diff["difference"] == pytest.approx(
+        result["temporal_summary"]["T=2/3"]["f1"]["mean"] - result["summary"]["T=2/3"]["f1"]["mean"]
+    )
+    assert diff["low"] <= diff["difference"] <= diff["high"]
 
 
 def test_predict_temporal_streams_and_memory_errors(scene, tmp_path, capsys):

@@ -55,7 +55,7 @@ def test_a_row_with_the_switching_filter_shows_the_exponential_one_beside_it():
 def test_a_row_with_per_frame_scores_gets_its_paired_interval():
     import pytest
 
-    from benchmarks.results_temporal import difference_of
+    from services.grouper.evaluation import temporal_difference
 
     # one run, 20 test frames: the temporal mode recovers 4 frames the single frame missed
     single = [[1.0, 1.0]] * 16 + [[0.0, 0.0]] * 4
@@ -66,7 +66,7 @@ def test_a_row_with_per_frame_scores_gets_its_paired_interval():
             "per_frame": {t: {"single": single, "temporal": temporal} for t in ("T=2/3", "T=1")},
         }
     }
-    diff = difference_of([run])
+    diff = temporal_difference([run])
     assert diff["T=2/3"]["difference"] == pytest.approx(0.2)
     assert 0 <= diff["T=2/3"]["low"] <= 0.2 <= diff["T=2/3"]["high"]
     row = _row("coffeebreak (folds5)", "GROWL best", 0.80, 0.81)

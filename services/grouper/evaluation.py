@@ -23,7 +23,7 @@ import numpy as np
 
 from common import growl_compat_metric
 from common.group_metric import TWO_THIRDS, score_frames
-from common.paired_bootstrap import frame_precision_recall
+from common.paired_bootstrap import PairedRun, frame_precision_recall, paired_difference
 from common.scene import Frame
 from services.grouper.estimator import GroupEstimator
 from services.grouper.methods import make_method
@@ -222,8 +222,27 @@ def evaluate(
         "runs": runs,
         "summary": summarise(runs),
         **({"temporal_summary": summarise([r["temporal"] for r in runs])} if temporal else {}),
+        **({"temporal_difference": temporal_difference(runs)} if temporal else {}),
         **_alternatives_summary(runs),
     }
+
+
+def temporal_difference(runs: Sequence[dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """Temporal minus single-frame F1 per threshold, the mean over ``runs`` (of ``run_split(...,
+    temporal=True)``), with its 95 % paired block bootstrap interval over the test frames
+    (``common.paired_bootstrap``)."""
+    out = {}
+    for name in THRESHOLDS:
+        paired = [
+            PairedRun(
+                np.array(r["temporal"]["per_frame"][name]["single"], dtype=np.float64).reshape(-1, 2),
+                np.array(r["temporal"]["per_frame"][name]["temporal"], dtype=np.float64).reshape(-1, 2),
+                tuple(r["temporal"]["stream_lengths"]),
+            )
+            for r in runs
+        ]
+        out[name] = paired_difference(paired).as_dict()
+    return out
 
 
 def _alternatives_summary(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -287,6 +306,14 @@ def format_table(result: dict[str, Any]) -> str:
             for name in THRESHOLDS:
                 cells = [f"{t[name][k]['mean']:.3f} ± {t[name][k]['std']:.3f}" for k in ("precision", "recall", "f1")]
                 lines.append(f"{name:8} " + " ".join(f"{c:>15}" for c in cells))
+            if t is result["temporal_summary"] and "temporal_difference" in result:
+                lines.append(
+                    "temporal minus single-frame F1 (95 % paired block bootstrap interval over the test frames): "
+                    + ", ".join(
+                        f"{name} {d['difference']:+.3f} ({d['low']:+.3f} to {d['high']:+.3f})"
+                        for name, d in result["temporal_difference"].items()
+                    )
+                )
     g = s["growl_compat"]
     lines.append(f"(GROWL-paper scorer, lenient, for comparison only: F1 {g['f1']['mean']:.3f} ± {g['f1']['std']:.3f})")
     for run in result["runs"]:
