@@ -25,8 +25,8 @@ from typing import Any
 
 from benchmarks.results_common import cell, command_line, frames
 from benchmarks.results_grouping import command
-from common.paired_bootstrap import BLOCK_FRAMES
-from services.grouper.evaluation import evaluate, temporal_difference
+from common.paired_bootstrap import BLOCK_FRAMES, RESAMPLES
+from services.grouper.evaluation import evaluate
 
 # (test data, protocol, training data for 'cross'); Cocktail Party first: the issue's target.
 SETTINGS: list[tuple[str, str, tuple[str, ...]]] = [
@@ -89,7 +89,7 @@ def row_of(result: dict[str, Any], data: str, protocol: str, train: Sequence[str
             for kind, summary in result.get("temporal_alternatives_summary", {}).items()
         },
         "per_run_f1_23": [[r["scores"]["T=2/3"]["f1"], r["temporal"]["scores"]["T=2/3"]["f1"]] for r in result["runs"]],
-        "difference": result.get("temporal_difference") or temporal_difference(result["runs"]),
+        "difference": result["temporal_difference"],
         "command": command(method, {}, SEEDS if method == "growl" else None, data, protocol, train, "head") + " --temporal",
         "seconds": seconds,
     }
@@ -255,7 +255,7 @@ def temporal_section(data: dict[str, Any]) -> str:
             "How sure each difference is: temporal (the default filter) minus single-frame F1, the mean over",
             "runs as in the table, with a 95 % interval from a paired block bootstrap over the test frames",
             f"(`common/paired_bootstrap.py`: both predictions resampled together, in blocks of {BLOCK_FRAMES}",
-            "consecutive frames of a stream, each run on its own; 2000 resamples, seed 0). `gain` / `loss`:",
+            f"consecutive frames of a stream, each run on its own; {RESAMPLES} resamples, seed 0). `gain` / `loss`:",
             "the interval lies above / below zero. The interval covers the test frames' sampling only, not",
             "the training seed or the choice of memory on validation.",
             "",

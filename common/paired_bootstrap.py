@@ -22,7 +22,9 @@ import numpy as np
 
 from common.group_metric import score_frame
 
-BLOCK_FRAMES = 10  # about the frames a group stands unchanged in the annotated data sets
+# Frames per block: a choice, not measured or tuned. Blocks only need to be longer than the run of
+# frames that stay alike.
+BLOCK_FRAMES = 10
 RESAMPLES = 2000
 
 
@@ -69,13 +71,10 @@ def frame_precision_recall(
     return np.array([[s.precision, s.recall] for s in scores], dtype=np.float64).reshape(-1, 2)
 
 
-def f1_of_means(pr: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
-    """F1 of the (weighted) mean precision and recall over the frames axis: ``pr`` (..., n, 2),
-    ``weights`` (..., n) frame counts of a resample (default: each frame once)."""
-    if weights is None:
-        mean = pr.mean(axis=-2)
-    else:
-        mean = (weights[..., None] * pr).sum(axis=-2) / np.maximum(weights.sum(axis=-1), 1)[..., None]
+def f1_of_means(pr: np.ndarray, counts: np.ndarray | None = None) -> np.ndarray:
+    """F1 of the mean precision and recall of the frames ``pr`` (n, 2): one value, or with
+    ``counts`` (r, n) (how often each frame is drawn in each of r resamples) one per resample."""
+    mean = pr.mean(axis=0) if counts is None else (counts @ pr) / np.maximum(counts.sum(axis=1), 1)[:, None]
     p, r = mean[..., 0], mean[..., 1]
     out: np.ndarray = np.where(p + r > 0, 2.0 * p * r / np.where(p + r > 0, p + r, 1.0), 0.0)
     return out
@@ -121,9 +120,7 @@ def paired_difference(
     for run in runs:
         observed += float(f1_of_means(run.b) - f1_of_means(run.a))
         counts = block_counts(run.stream_lengths, block_frames, resamples, rng)
-        resampled += f1_of_means(np.broadcast_to(run.b, (resamples, *run.b.shape)), counts) - f1_of_means(
-            np.broadcast_to(run.a, (resamples, *run.a.shape)), counts
-        )
+        resampled += f1_of_means(run.b, counts) - f1_of_means(run.a, counts)
     observed, resampled = observed / len(runs), resampled / len(runs)
     tail = 100.0 * (1.0 - level) / 2.0
     low, high = np.percentile(resampled, [tail, 100.0 - tail])

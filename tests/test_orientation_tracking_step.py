@@ -293,7 +293,7 @@ def test_the_default_report_logs_one_line_per_cause_and_interval(caplog):
     assert len(lines) == 1 and "max_time_jump_s" in lines[0]
 
 
-def test_serve_flags_and_env_overrides_make_the_tracker_params(monkeypatch):
+def test_serve_flags_and_env_overrides_make_the_tracker_params(monkeypatch, capsys):
     import argparse
 
     from common.cli import UserError
@@ -327,6 +327,11 @@ def test_serve_flags_and_env_overrides_make_the_tracker_params(monkeypatch):
     monkeypatch.setenv("GROWL_TRACK_COLOURS", "maybe")
     with pytest.raises(UserError, match="GROWL_TRACK_COLOURS must be 'on' or 'off', got 'maybe'"):
         parse()
+    monkeypatch.setenv("GROWL_TRACK_COLOURS", "on")
+    monkeypatch.setenv("GROWL_TRACK_MAX_AGE_S", "soon")  # a bad env value: argparse names the flag
+    with pytest.raises(SystemExit):
+        parse()
+    assert "argument --max-age-s: invalid float value: 'soon'" in capsys.readouterr().err
 
 
 def test_a_robot_that_looks_away_for_longer_than_max_age_gets_the_same_ids_back():

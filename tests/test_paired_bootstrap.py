@@ -24,9 +24,10 @@ def test_f1_is_that_of_the_mean_precision_and_recall():
     pr = np.array([[1.0, 1.0], [1.0, 0.5], [0.0, 0.0]])
     p, r = 2 / 3, 0.5
     assert float(f1_of_means(pr)) == pytest.approx(2 * p * r / (p + r))
-    # weights: the second frame twice, the third not at all
+    # two resamples: the second frame twice and the third not at all; only the first frame
     p, r = 1.0, 2 / 3
-    assert float(f1_of_means(pr, np.array([1, 2, 0]))) == pytest.approx(2 * p * r / (p + r))
+    both = f1_of_means(pr, np.array([[1, 2, 0], [1, 0, 0]]))
+    assert both.tolist() == pytest.approx([2 * p * r / (p + r), 1.0])
     assert float(f1_of_means(np.zeros((2, 2)))) == 0.0
 
 

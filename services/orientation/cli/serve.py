@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from collections.abc import Callable
 from dataclasses import replace
 
 from common.cli import UserError
@@ -55,6 +56,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_service_arguments(parser)
 
 
+def _number_flag(parser: argparse.ArgumentParser) -> Callable[[str, type, str, float, str], None]:
+    """Adds a numeric flag whose default comes from an env variable. The default stays a string, so
+    argparse converts it like a typed value: a bad env value is an error naming the flag, not a
+    traceback at start-up."""
+
+    def add(flag: str, kind: type, env_name: str, default: float, text: str) -> None:
+        parser.add_argument(
+            flag,
+            type=kind,
+            default=os.environ.get(env_name, str(default)),
+            help=f"{text} (env {env_name}; default %(default)s)",
+        )
+
+    return add
+
+
 def add_tracking_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags of the person tracker (each with an env override, like the other flags)."""
     d = TrackerParams()
@@ -65,44 +82,37 @@ def add_tracking_arguments(parser: argparse.ArgumentParser) -> None:
         default=env("GROWL_TRACKING", "on"),
         help="publish person tracks (on) or per-frame people, ids p0, p1, ... (off) (env GROWL_TRACKING; default %(default)s)",
     )
-    parser.add_argument(
-        "--min-hits",
-        type=int,
-        default=int(env("GROWL_TRACK_MIN_HITS", str(d.min_hits))),
-        help="frames a person must be measured in before being published (env GROWL_TRACK_MIN_HITS; default %(default)s)",
-    )
-    parser.add_argument(
-        "--max-age-s",
-        type=float,
-        default=float(env("GROWL_TRACK_MAX_AGE_S", str(d.max_age_s))),
-        help="seconds a track survives unmeasured, e.g. occluded (env GROWL_TRACK_MAX_AGE_S; default %(default)s)",
-    )
-    parser.add_argument(
+    number = _number_flag(parser)
+    number("--min-hits", int, "GROWL_TRACK_MIN_HITS", d.min_hits, "frames a person must be measured in before being published")
+    number("--max-age-s", float, "GROWL_TRACK_MAX_AGE_S", d.max_age_s, "seconds a track survives unmeasured, e.g. occluded")
+    number(
         "--publish-coasting-s",
-        type=float,
-        default=float(env("GROWL_TRACK_PUBLISH_COASTING_S", str(d.publish_coasting_s))),
-        help="seconds a person missed in view is still published at the track's prediction, 0 = off "
-        "(env GROWL_TRACK_PUBLISH_COASTING_S; default %(default)s)",
+        float,
+        "GROWL_TRACK_PUBLISH_COASTING_S",
+        d.publish_coasting_s,
+        "seconds a person missed in view is still published at the track's prediction, 0 = off",
     )
-    parser.add_argument(
+    number(
         "--facing-time-constant-s",
-        type=float,
-        default=float(env("GROWL_FACING_TIME_CONSTANT_S", str(d.orientation_time_constant_s))),
-        help="time constant of the per-track facing smoothing, 0 = off (env GROWL_FACING_TIME_CONSTANT_S; default %(default)s)",
+        float,
+        "GROWL_FACING_TIME_CONSTANT_S",
+        d.orientation_time_constant_s,
+        "time constant of the per-track facing smoothing, 0 = off",
     )
-    parser.add_argument(
+    number(
         "--reid-max-distance-m",
-        type=float,
-        default=float(env("GROWL_TRACK_REID_MAX_DISTANCE_M", str(d.reid_max_distance_m))),
-        help="a person back in view within this distance (m) of a lost track of the same height takes its id, 0 = off "
-        "(env GROWL_TRACK_REID_MAX_DISTANCE_M; default %(default)s)",
+        float,
+        "GROWL_TRACK_REID_MAX_DISTANCE_M",
+        d.reid_max_distance_m,
+        "a person back in view within this distance (m) of a lost track of the same height takes its id, 0 = off",
     )
-    parser.add_argument(
+    number(
         "--gallery-keep-s",
-        type=float,
-        default=float(env("GROWL_TRACK_GALLERY_KEEP_S", str(d.gallery_keep_s))),
-        help="a track that ended is remembered this long (s) by its clothing colours, and a person back in view in "
-        "those colours takes its id again, 0 = off (env GROWL_TRACK_GALLERY_KEEP_S; default %(default)s)",
+        float,
+        "GROWL_TRACK_GALLERY_KEEP_S",
+        d.gallery_keep_s,
+        "a track that ended is remembered this long (s) by its clothing colours, and a person back in view in "
+        "those colours takes its id again, 0 = off",
     )
     parser.add_argument(
         "--track-colours",
