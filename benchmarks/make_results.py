@@ -78,6 +78,9 @@ SECTIONS: dict[str, Section] = {
         "benchmarks.bench_facing_smoothing:facing_smoothing_data", "benchmarks.bench_facing_smoothing:facing_smoothing_section"
     ),
     "temporal-grouping": Section("benchmarks.results_temporal:temporal_data", "benchmarks.results_temporal:temporal_section"),
+    "temporal-input-smoothing": Section(
+        "benchmarks.temporal_input_smoothing:smoothing_data", "benchmarks.temporal_input_smoothing:smoothing_section"
+    ),
     "tracking": Section("benchmarks.bench_tracking_demo:tracking_data", "benchmarks.bench_tracking_demo:tracking_section"),
     "fuzz": Section("benchmarks.bench_fuzz:fuzz_data", "benchmarks.bench_fuzz:fuzz_section"),
     "ros-camera": Section("benchmarks.bench_ros_camera:ros_camera_data", "benchmarks.bench_ros_camera:ros_camera_section"),
