@@ -50,6 +50,7 @@ from services.grouper.temporal.frame_scores import FrameScorer
 from services.grouper.temporal.selection import SWITCHING_MEMORY_GRID, run_streams, stream_scores
 from services.grouper.temporal.stream import SWITCHING
 from services.grouper.temporal.streams import split_streams
+from services.orientation.tracking.orientation_smoothing import angles, unit_vectors
 
 POSITION_MEMORIES = (0.0, 0.5, 0.8)
 FACING_MEMORIES = (0.0, 0.3, 0.5, 0.7, 0.8, 0.9)
@@ -63,16 +64,13 @@ def smooth_stream(stream: Iterable[Frame], position_memory: float, facing_memory
     past: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     out = []
     for frame in stream:
-        now: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-        people = []
-        for p in frame.people:
-            xy, facing = np.array([p.x, p.y]), np.array([np.cos(p.theta), np.sin(p.theta)])
-            if p.id in past:
-                xy = position_memory * past[p.id][0] + (1.0 - position_memory) * xy
-                facing = facing_memory * past[p.id][1] + (1.0 - facing_memory) * facing
-            now[p.id] = (xy, facing)
-            people.append(replace(p, x=float(xy[0]), y=float(xy[1]), theta=float(np.arctan2(facing[1], facing[0]))))
-        past = now
+        xy, facing = frame.positions(), unit_vectors(frame.orientations())
+        for row, pid in enumerate(frame.ids):
+            if pid in past:
+                xy[row] = position_memory * past[pid][0] + (1.0 - position_memory) * xy[row]
+                facing[row] = facing_memory * past[pid][1] + (1.0 - facing_memory) * facing[row]
+        past = {pid: (xy[row], facing[row]) for row, pid in enumerate(frame.ids)}
+        people = (replace(p, x=float(x), y=float(y), theta=float(t)) for p, (x, y), t in zip(frame.people, xy, angles(facing)))
         out.append(replace(frame, people=tuple(people)))
     return out
 
@@ -119,6 +117,7 @@ def fitted(split_name: str, k: int, split: Any, cache: Path | None) -> GroupEsti
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         checkpoint.save(str(path), est.network_, est.growl_config_, est.threshold_)
+        # scored as loaded, so a first run and a rerun from the cache score the very same estimator
         return make_method("growl", model=str(path))
     return est
 
@@ -129,39 +128,32 @@ def study_setting(data: str, protocol: str, train: Sequence[str], cache: Path | 
     positions = _train_positions({id(f): i for i, f in enumerate(test_frames)}, train_frames)
     key = "_".join([data, protocol, *train])
     runs: list[dict[str, Any]] = []
+    tests: list[dict[Candidate, tuple[float, float]]] = []
     for k, split in enumerate(make_splits(protocol, test_frames, train_frames)):
         t0 = time.perf_counter()
         est = fitted(key, k, split, cache)
         val = candidate_scores(est, split_streams(split.validation, positions))
-        test = candidate_scores(est, split_streams(split.test, positions))
+        tests.append(candidate_scores(est, split_streams(split.test, positions)))
         picks = {rule: choose(val, cands) for rule, cands in RULES.items()}
-        runs.append(
-            {
-                "rules": {rule: {"chosen": list(c), "test": list(test[c]), "validation": val[c][0]} for rule, c in picks.items()},
-                "test_by_candidate": [[*c, *(round(v, 6) for v in test[c])] for c in RULES["joint"]],
-            }
-        )
+        runs.append({rule: {"chosen": list(c), "test": list(tests[-1][c]), "validation": val[c][0]} for rule, c in picks.items()})
         print(f"{key} split {k}: {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
     return {
         "setting": setting_name(data, protocol, train),
         "runs": runs,
-        "mean": {rule: [float(np.mean([r["rules"][rule]["test"][t] for r in runs])) for t in (0, 1)] for rule in RULES},
-        "ceiling": ceilings(runs),
+        "mean": {rule: [float(np.mean([r[rule]["test"][t] for r in runs])) for t in (0, 1)] for rule in RULES},
+        "ceiling": ceilings(tests),
     }
 
 
-def ceilings(runs: Sequence[dict[str, Any]]) -> dict[str, list[float]]:
-    """Per rule, the one candidate (the same on every split) with the best mean *test* F1 at T=2/3,
-    as (its factors..., F1 @2/3, F1 @1): what the rule could reach with a perfect choice, for
-    insight only (a choice on test frames is no method)."""
-    table: dict[Candidate, list[list[float]]] = {}
-    for run in runs:
-        for *c, f23, f1 in run["test_by_candidate"]:
-            table.setdefault((c[0], c[1], c[2]), []).append([f23, f1])
+def ceilings(tests: Sequence[dict[Candidate, tuple[float, float]]]) -> dict[str, list[float]]:
+    """Per rule, the one candidate (the same on every split) with the best mean *test* F1 at T=2/3
+    over the splits' ``candidate_scores``, as (its factors..., F1 @2/3, F1 @1): what the rule could
+    reach with a perfect choice, for insight only (a choice on test frames is no method)."""
     out = {}
     for rule in ("switching", "smoothing", "joint"):
-        best = max(sorted(RULES[rule], key=sum), key=lambda c: round(float(np.mean([x[0] for x in table[c]])), 9))
-        out[rule] = [*best, *np.mean(table[best], axis=0).tolist()]
+        mean = {c: np.mean([t[c] for t in tests], axis=0) for c in RULES[rule]}
+        best = max(sorted(RULES[rule], key=sum), key=lambda c: round(float(mean[c][0]), 9))
+        out[rule] = [*best, *mean[best].tolist()]
     return out
 
 
@@ -250,7 +242,7 @@ def smoothing_section(data: dict[str, Any]) -> str:
         lines.append(f"- `{q}`: {len(lost)} of {2 * len(data['settings'])}" + (f" ({'; '.join(lost)})" if lost else ""))
     lines += ["", "Factors chosen per split (position, facing, switching memory):", ""]
     for r in data["settings"]:
-        chosen = "; ".join(f"`{q}` " + ", ".join(_factors(run["rules"][q]["chosen"]) for run in r["runs"]) for q in rules[1:])
+        chosen = "; ".join(f"`{q}` " + ", ".join(_factors(run[q]["chosen"]) for run in r["runs"]) for q in rules[1:])
         lines.append(f"- {r['setting']}: {chosen}")
     lines += [
         "",
@@ -288,7 +280,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"| {r['setting']} | " + " | ".join(cells) + " |")
     print("(Setti F1 at T=2/3 / T=1 on the test frames, mean over splits)")
     for r in results:
-        print(r["setting"], {rule: [tuple(run["rules"][rule]["chosen"]) for run in r["runs"]] for rule in RULES})
+        print(r["setting"], {rule: [tuple(run[rule]["chosen"]) for run in r["runs"]] for rule in RULES})
         print("   ceiling (one candidate for all splits, chosen on test):", r["ceiling"])
     if args.json is not None:
         args.json.write_text(json.dumps(results, indent=1))

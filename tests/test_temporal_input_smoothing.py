@@ -47,19 +47,23 @@ def test_choice_uses_validation_only_and_ties_go_to_the_smaller_factors():
 
 
 def _data():
-    def run(best, f23):
+    joint = RULES["joint"]
+    best = (0.5, 0.9, 0.98)
+    tests = [dict.fromkeys(joint, (0.8, 0.6)) for _ in range(2)]
+    tests[0][best], tests[1][best] = (0.84, 0.64), (0.86, 0.66)  # the best fixed candidate only on average
+    tests[0][(0.0, 0.5, 0.0)] = (0.99, 0.9)  # best on one split alone, not on average
+    tests[1][(0.0, 0.5, 0.0)] = (0.6, 0.4)
+
+    def run(f23):
         rules = {q: {"chosen": [0.0, 0.0, 0.0], "test": [0.8, 0.6], "validation": 0.9} for q in RULES}
         rules["joint"] = {"chosen": list(best), "test": [f23, 0.5], "validation": 0.95}
-        grid = [[*c, 0.8, 0.6] for c in RULES["joint"]]
-        grid[RULES["joint"].index(best)] = [*best, 0.85, 0.65]
-        return {"rules": rules, "test_by_candidate": grid}
+        return rules
 
-    runs = [run((0.5, 0.9, 0.98), 0.7), run((0.5, 0.9, 0.98), 0.9)]
     mean = {q: [0.8, 0.6] for q in RULES}
     mean["joint"] = [0.8, 0.5]
     return {
         "rules": list(RULES),
-        "settings": [{"setting": "x (folds5)", "runs": runs, "mean": mean, "ceiling": ceilings(runs)}],
+        "settings": [{"setting": "x (folds5)", "runs": [run(0.7), run(0.9)], "mean": mean, "ceiling": ceilings(tests)}],
         "seconds": 42.0,
     }
 
@@ -74,6 +78,7 @@ def test_ceiling_is_one_candidate_for_every_split():
     data = _data()
     assert data["settings"][0]["ceiling"]["joint"] == pytest.approx([0.5, 0.9, 0.98, 0.85, 0.65])
     assert data["settings"][0]["ceiling"]["switching"] == pytest.approx([0.0, 0.0, 0.0, 0.8, 0.6])
+    assert data["settings"][0]["ceiling"]["smoothing"] == pytest.approx([0.0, 0.0, 0.0, 0.8, 0.6])  # 0.795 on average
 
 
 def test_section_renders_table_losses_and_command():
