@@ -216,6 +216,14 @@ def conclusions(data: dict[str, Any]) -> list[str]:
     return out
 
 
+def mean_table(settings: Sequence[dict[str, Any]], rules: Sequence[str]) -> list[str]:
+    """Markdown lines: per setting, each rule's mean test F1 at T=2/3 / T=1."""
+    lines = ["| setting | " + " | ".join(rules) + " |", "| --- " * (len(rules) + 1) + "|"]
+    for r in settings:
+        lines.append(f"| {r['setting']} | " + " | ".join(f"{r['mean'][q][0]:.3f} / {r['mean'][q][1]:.3f}" for q in rules) + " |")
+    return lines
+
+
 def smoothing_section(data: dict[str, Any]) -> str:
     rules = data["rules"]
     lines = [
@@ -231,11 +239,8 @@ def smoothing_section(data: dict[str, Any]) -> str:
         "`facing only` was added after the other rules had been seen on the test frames, so it is not a",
         "clean test of a rule fixed in advance.",
         "",
-        "| setting | " + " | ".join(rules) + " |",
-        "| --- " * (len(rules) + 1) + "|",
+        *mean_table(data["settings"], rules),
     ]
-    for r in data["settings"]:
-        lines.append(f"| {r['setting']} | " + " | ".join(f"{r['mean'][q][0]:.3f} / {r['mean'][q][1]:.3f}" for q in rules) + " |")
     lines += ["", "Setti F1 at T=2/3 / T=1 on the test frames, mean over splits. Where each rule loses to the single frame:", ""]
     for q in rules[1:]:
         lost = losses(data, q)
@@ -273,11 +278,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     chosen = range(len(SETTINGS)) if args.settings is None else args.settings
     results = [study_setting(*SETTINGS[i], cache=args.cache) for i in chosen]
-    print("| setting | " + " | ".join(RULES) + " |")
-    print("| --- " * (len(RULES) + 1) + "|")
-    for r in results:
-        cells = [f"{r['mean'][rule][0]:.3f} / {r['mean'][rule][1]:.3f}" for rule in RULES]
-        print(f"| {r['setting']} | " + " | ".join(cells) + " |")
+    print("\n".join(mean_table(results, list(RULES))))
     print("(Setti F1 at T=2/3 / T=1 on the test frames, mean over splits)")
     for r in results:
         print(r["setting"], {rule: [tuple(run[rule]["chosen"]) for run in r["runs"]] for rule in RULES})

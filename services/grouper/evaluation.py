@@ -281,6 +281,15 @@ def _mean_std(values: Sequence[float]) -> dict[str, float]:
     return {"mean": float(arr.mean()), "std": float(arr.std(ddof=1)) if arr.size > 1 else 0.0}
 
 
+def _summary_rows(summary: dict[str, Any]) -> list[str]:
+    """One line per threshold: P, R and F1 as mean ± std over runs."""
+    rows = []
+    for name in THRESHOLDS:
+        cells = [f"{summary[name][k]['mean']:.3f} ± {summary[name][k]['std']:.3f}" for k in ("precision", "recall", "f1")]
+        rows.append(f"{name:8} " + " ".join(f"{c:>15}" for c in cells))
+    return rows
+
+
 def format_table(result: dict[str, Any]) -> str:
     """A plain-text table of the summary (P, R, F1 at T = 2/3 and T = 1, mean ± std over runs)."""
     s = result["summary"]
@@ -291,27 +300,23 @@ def format_table(result: dict[str, Any]) -> str:
     if result["leaky"]:
         lines.append(f"WARNING: protocol '{result['protocol']}' is TEMPORALLY LEAKY ({result['note']})")
     lines.append(f"{'':8} {'P':>15} {'R':>15} {'F1':>15}")
-    for name in THRESHOLDS:
-        cells = [f"{s[name][k]['mean']:.3f} ± {s[name][k]['std']:.3f}" for k in ("precision", "recall", "f1")]
-        lines.append(f"{name:8} " + " ".join(f"{c:>15}" for c in cells))
+    lines += _summary_rows(s)
     if result.get("temporal"):
-        modes = [(result["temporal_summary"], [r["temporal"] for r in result["runs"]])]
+        # (summary, per-run records, temporal minus single-frame difference): the default filter first
+        modes = [(result["temporal_summary"], [r["temporal"] for r in result["runs"]], result.get("temporal_difference"))]
         for kind, summary in result.get("temporal_alternatives_summary", {}).items():
-            modes.append((summary, [r["temporal"]["alternatives"][kind] for r in result["runs"]]))
-        for t, per_run in modes:
+            modes.append((summary, [r["temporal"]["alternatives"][kind] for r in result["runs"]], None))
+        for t, per_run, difference in modes:
             memories = ", ".join(f"{r['memory']:g}" for r in per_run)
             lines.append(
                 f"temporal mode, {per_run[0]['filter']} filter, same models (memory chosen on validation per run: {memories}):"
             )
-            for name in THRESHOLDS:
-                cells = [f"{t[name][k]['mean']:.3f} ± {t[name][k]['std']:.3f}" for k in ("precision", "recall", "f1")]
-                lines.append(f"{name:8} " + " ".join(f"{c:>15}" for c in cells))
-            if t is result["temporal_summary"] and "temporal_difference" in result:
+            lines += _summary_rows(t)
+            if difference is not None:
                 lines.append(
                     "temporal minus single-frame F1 (95 % paired block bootstrap interval over the test frames): "
                     + ", ".join(
-                        f"{name} {d['difference']:+.3f} ({d['low']:+.3f} to {d['high']:+.3f})"
-                        for name, d in result["temporal_difference"].items()
+                        f"{name} {d['difference']:+.3f} ({d['low']:+.3f} to {d['high']:+.3f})" for name, d in difference.items()
                     )
                 )
     g = s["growl_compat"]
